@@ -1,0 +1,177 @@
+"""Unit strings of the physics package as FMI 2.0 unit definitions (section 2.2.2).
+
+Syntax (the project's standard): symbols joined with ``.``, at most one ``/``, an integer exponent written right
+after a symbol (``m3``, ``s-1``), parentheses allowed around the part after ``/``; ``1`` is dimensionless.
+Everything after the ``/`` is the denominator: ``W/m2.K`` reads W/(m2.K). A symbol is an exact unit name
+(``Pa``, ``min``, ``mol``, ``cd``) or a decimal prefix followed by one (``mA``, ``mm``, ``kPa``, ``us``); exact names
+win, so ``min`` is the minute and ``cd`` the candela.
+
+:func:`parse_unit` returns a :class:`Unit`: the exponents of the FMI base units kg m s A K mol cd rad and the factor
+to them (value in base units = factor * value in the unit). The radian is kept as a base unit, as FMI allows, so
+that rad/s and 1/s stay distinguishable.
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from functools import lru_cache
+from xml.etree.ElementTree import Element, SubElement
+
+BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+# name -> (factor, exponents over BASE)
+_UNITS: dict[str, tuple[float, tuple[int, ...]]] = {
+    "kg": (1.0, (1, 0, 0, 0, 0, 0, 0, 0)),
+    "g": (1e-3, (1, 0, 0, 0, 0, 0, 0, 0)),
+    "m": (1.0, (0, 1, 0, 0, 0, 0, 0, 0)),
+    "s": (1.0, (0, 0, 1, 0, 0, 0, 0, 0)),
+    "A": (1.0, (0, 0, 0, 1, 0, 0, 0, 0)),
+    "K": (1.0, (0, 0, 0, 0, 1, 0, 0, 0)),
+    "mol": (1.0, (0, 0, 0, 0, 0, 1, 0, 0)),
+    "cd": (1.0, (0, 0, 0, 0, 0, 0, 1, 0)),
+    "rad": (1.0, (0, 0, 0, 0, 0, 0, 0, 1)),
+    "deg": (math.pi / 180.0, (0, 0, 0, 0, 0, 0, 0, 1)),
+    "rev": (2.0 * math.pi, (0, 0, 0, 0, 0, 0, 0, 1)),
+    "N": (1.0, (1, 1, -2, 0, 0, 0, 0, 0)),
+    "Pa": (1.0, (1, -1, -2, 0, 0, 0, 0, 0)),
+    "bar": (1e5, (1, -1, -2, 0, 0, 0, 0, 0)),
+    "J": (1.0, (1, 2, -2, 0, 0, 0, 0, 0)),
+    "W": (1.0, (1, 2, -3, 0, 0, 0, 0, 0)),
+    "V": (1.0, (1, 2, -3, -1, 0, 0, 0, 0)),
+    "Ohm": (1.0, (1, 2, -3, -2, 0, 0, 0, 0)),
+    "H": (1.0, (1, 2, -2, -2, 0, 0, 0, 0)),
+    "C": (1.0, (0, 0, 1, 1, 0, 0, 0, 0)),
+    "Hz": (1.0, (0, 0, -1, 0, 0, 0, 0, 0)),
+    "L": (1e-3, (0, 3, 0, 0, 0, 0, 0, 0)),
+    "l": (1e-3, (0, 3, 0, 0, 0, 0, 0, 0)),
+    "min": (60.0, (0, 0, 1, 0, 0, 0, 0, 0)),
+    "h": (3600.0, (0, 0, 1, 0, 0, 0, 0, 0)),
+    "rpm": (2.0 * math.pi / 60.0, (0, 0, -1, 0, 0, 0, 0, 1)),
+}
+_PREFIXES = {"p": 1e-12, "n": 1e-9, "u": 1e-6, "\u00b5": 1e-6, "m": 1e-3, "c": 1e-2, "d": 1e-1,
+             "k": 1e3, "M": 1e6, "G": 1e9}
+_FACTOR = re.compile(r"^([A-Za-z\u00b5]+)(-?\d+)?$")
+
+
+class UnitError(ValueError):
+    """A unit string that does not follow the project's syntax or names an unknown symbol."""
+
+
+@dataclass(frozen=True)
+class Unit:
+    """A unit as FMI base-unit exponents and factor."""
+
+    name: str
+    factor: float
+    exponents: tuple[int, ...]
+
+    def base_unit_attributes(self) -> dict[str, str]:
+        attrib = {b: str(e) for b, e in zip(BASE, self.exponents) if e}
+        if self.factor != 1.0:
+            attrib["factor"] = repr(self.factor)
+        return attrib
+
+    def same_dimension(self, other: "Unit") -> bool:
+        return self.exponents == other.exponents
+
+
+def _symbol(sym: str, text: str) -> tuple[float, tuple[int, ...]]:
+    if sym in _UNITS:
+        return _UNITS[sym]
+    if len(sym) > 1 and sym[0] in _PREFIXES and sym[1:] in _UNITS and sym[1:] not in ("kg",):
+        factor, exps = _UNITS[sym[1:]]
+        return _PREFIXES[sym[0]] * factor, exps
+    raise UnitError(f"unit {text!r}: unknown symbol {sym!r}")
+
+
+def _product(part: str, text: str) -> tuple[float, list[int]]:
+    factor, exps = 1.0, [0] * len(BASE)
+    if part == "1":
+        return factor, exps
+    for item in part.split("."):
+        m = _FACTOR.match(item)
+        if not m:
+            raise UnitError(f"unit {text!r}: cannot read {item!r} (expected a symbol with an optional "
+                            f"integer exponent, such as m3 or s-1)")
+        power = int(m.group(2)) if m.group(2) else 1
+        if power == 0:
+            raise UnitError(f"unit {text!r}: exponent 0 in {item!r}")
+        f, e = _symbol(m.group(1), text)
+        factor *= f ** power
+        exps = [a + power * b for a, b in zip(exps, e)]
+    return factor, exps
+
+
+@lru_cache(maxsize=None)
+def parse_unit(text: str) -> Unit:
+    """Parse a unit string of the project's syntax (see the module docstring)."""
+    if not isinstance(text, str) or not text or text != text.strip() or " " in text:
+        raise UnitError(f"unit {text!r}: empty or contains blanks")
+    if text.count("/") > 1:
+        raise UnitError(f"unit {text!r}: more than one '/'")
+    num, _, den = text.partition("/")
+    if "(" in num or ")" in num:
+        raise UnitError(f"unit {text!r}: parentheses are only allowed after '/'")
+    if den.startswith("(") and den.endswith(")"):
+        den = den[1:-1]
+    if "(" in den or ")" in den:
+        raise UnitError(f"unit {text!r}: unbalanced parentheses")
+    if not num or (_ and not den):
+        raise UnitError(f"unit {text!r}: empty numerator or denominator")
+    f_num, e_num = _product(num, text)
+    f_den, e_den = _product(den, text) if den else (1.0, [0] * len(BASE))
+    return Unit(text, f_num / f_den, tuple(a - b for a, b in zip(e_num, e_den)))
+
+
+# Display units offered to tools for the common quantities: unit -> ((display name, factor), ...),
+# with value_display = factor * value (FMI 2.0 DisplayUnit, offset 0).
+DISPLAY_UNITS: dict[str, tuple[tuple[str, float], ...]] = {
+    "Pa": (("bar", 1e-5),),
+    "A": (("mA", 1e3),),
+    "m3/s": (("L/min", 6e4),),
+    "rad/s": (("rpm", 60.0 / (2.0 * math.pi)),),
+    "rad": (("deg", 180.0 / math.pi),),
+    "m": (("mm", 1e3),),
+}
+
+# Quantities for TypeDefinitions: unit -> (type name, quantity).
+QUANTITIES: dict[str, tuple[str, str]] = {
+    "Pa": ("Pressure", "Pressure"),
+    "m3/s": ("VolumeFlowRate", "VolumeFlowRate"),
+    "Pa.s/m3": ("HydraulicImpedance", "HydraulicImpedance"),
+    "rad": ("Angle", "Angle"),
+    "rad/s": ("AngularVelocity", "AngularVelocity"),
+    "N.m": ("Torque", "Torque"),
+    "A": ("Current", "ElectricCurrent"),
+    "m": ("Length", "Length"),
+    "m/s": ("Velocity", "Velocity"),
+    "s": ("Time", "Time"),
+    "m3": ("Volume", "Volume"),
+    "m2": ("Area", "Area"),
+}
+
+
+def unit_definitions(units) -> Element:
+    """A ``UnitDefinitions`` element for the given unit strings (sorted, each once)."""
+    node = Element("UnitDefinitions")
+    for name in sorted(set(units)):
+        unit = parse_unit(name)
+        u = SubElement(node, "Unit", name=name)
+        SubElement(u, "BaseUnit", unit.base_unit_attributes())
+        for display, factor in DISPLAY_UNITS.get(name, ()):
+            SubElement(u, "DisplayUnit", name=display, factor=repr(factor))
+    return node
+
+
+def type_definitions(units) -> Element | None:
+    """``TypeDefinitions`` with one Real SimpleType per unit that has a named quantity, or None."""
+    used = sorted(u for u in set(units) if u in QUANTITIES)
+    if not used:
+        return None
+    node = Element("TypeDefinitions")
+    for unit in used:
+        type_name, quantity = QUANTITIES[unit]
+        st = SubElement(node, "SimpleType", name=type_name)
+        SubElement(st, "Real", quantity=quantity, unit=unit)
+    return node

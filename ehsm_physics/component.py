@@ -1,0 +1,220 @@
+"""The contract every subsystem model meets, and the base class that implements the common part.
+
+A subsystem declares, in one place each: its parameters (:class:`~ehsm_physics.params.ParameterSet`), its inputs,
+outputs and states (:class:`Variable`: name, unit, description, start, physical range), a compiled right-hand side
+and an output function. The base class then provides:
+
+- construction from parameter overrides by name, validated (``ParameterError`` names the parameter and range);
+- ``set_inputs`` / ``set_input`` with a range check (``InputError`` names the variable and the value);
+- ``step(t, H)``: advance over one communication step with inputs held (``StepError`` on failure, state unchanged);
+- ``outputs``: valid as soon as the object exists (computed from the initial state and start inputs);
+- ``get_state`` / ``set_state``: the complete state (integrator's substep included), a plain list of floats, so a
+  restored state continues bit for bit.
+
+Subsystems without continuous dynamics or with a closed-form update override ``_advance``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, ClassVar, Mapping, Sequence
+
+import numpy as np
+
+from . import integrator
+from .params import ParameterError, ParameterSet
+
+
+class PhysicsError(Exception):
+    """Base of the errors a subsystem raises for bad input or a failed step."""
+
+
+class InputError(PhysicsError, ValueError):
+    """An input value is not finite or outside its physical range."""
+
+
+class StepError(PhysicsError, RuntimeError):
+    """The subsystem could not be advanced over a communication step; its state is unchanged."""
+
+
+__all__ = ["Variable", "Subsystem", "PhysicsError", "InputError", "StepError", "ParameterError"]
+
+
+@dataclass(frozen=True)
+class Variable:
+    """An input, output or state. ``lo``/``hi`` are the physical range (inputs are checked against it);
+    ``atol`` is the integrator's absolute tolerance for a state."""
+
+    name: str
+    unit: str
+    description: str
+    start: float = 0.0
+    lo: float = -math.inf
+    hi: float = math.inf
+    atol: float = 1e-6
+
+    def check(self, value: float) -> str | None:
+        if not math.isfinite(value):
+            return f"{self.name} = {value!r} is not finite"
+        if value < self.lo or value > self.hi:
+            return f"{self.name} = {value:g} {self.unit} is outside its physical range [{self.lo:g}, {self.hi:g}]"
+        return None
+
+
+class Subsystem:
+    """Base class of the subsystem models (see the module docstring for the contract)."""
+
+    name: ClassVar[str]
+    parameters: ClassVar[ParameterSet]
+    inputs: ClassVar[tuple[Variable, ...]] = ()
+    outputs: ClassVar[tuple[Variable, ...]] = ()
+    states: ClassVar[tuple[Variable, ...]] = ()
+    rtol: ClassVar[float] = 1e-6
+    dependencies: ClassVar[dict[str, tuple[str, ...]]] = {}
+    """Direct feedthrough: output name -> the input names it depends on at the same instant. An output not
+    listed depends on the state only. A subsystem with any feedthrough recomputes its outputs on every input set."""
+    stepper: ClassVar[Callable] = staticmethod(integrator.advance_sdirk2)
+
+    def __init__(self, **overrides: float):
+        self.values: Mapping[str, float] = self.parameters.resolve(overrides)
+        self.check_parameters(self.values)
+        self.p = np.ascontiguousarray(self.pack(self.values), dtype=np.float64)
+        self.u = np.array([v.start for v in self.inputs], dtype=np.float64)
+        self.y = np.zeros(len(self.outputs))
+        self.t = 0.0
+        self.x = np.ascontiguousarray(self.initial_state(), dtype=np.float64)
+        self.atol = np.array([v.atol for v in self.states], dtype=np.float64)
+        self.hwork = np.zeros(1)
+        self.stats = np.zeros(4, dtype=np.int64)
+        self._in_index = {v.name: i for i, v in enumerate(self.inputs)}
+        self._out_index = {v.name: i for i, v in enumerate(self.outputs)}
+        self.update_outputs()
+
+    # --- to be provided by a subsystem -------------------------------------------------------------
+    @staticmethod
+    def rhs(t, x, u, p, dxdt):  # pragma: no cover - replaced by a compiled function
+        raise NotImplementedError
+
+    def pack(self, values: Mapping[str, float]) -> np.ndarray:
+        """Primary and derived parameters as the float64 array the compiled kernels read."""
+        raise NotImplementedError
+
+    def initial_state(self) -> np.ndarray:
+        return np.array([v.start for v in self.states], dtype=np.float64)
+
+    def compute_outputs(self) -> None:
+        """Fill ``self.y`` from ``self.t``, ``self.x``, ``self.u`` and ``self.p``."""
+        raise NotImplementedError
+
+    def check_parameters(self, values: Mapping[str, float]) -> None:
+        """Checks that involve several parameters; raise ParameterError naming them."""
+
+    # --- common behaviour ---------------------------------------------------------------------------
+    def update_outputs(self) -> None:
+        self.compute_outputs()
+        for var, val in zip(self.outputs, self.y):
+            if not math.isfinite(val):
+                raise StepError(f"{self.name}: output {var.name} is {val!r} at t = {self.t:g} s")
+
+    def input_index(self, name: str) -> int:
+        try:
+            return self._in_index[name]
+        except KeyError:
+            raise InputError(f"{self.name}: unknown input {name!r} (inputs: "
+                             f"{', '.join(self._in_index)})") from None
+
+    def output(self, name: str) -> float:
+        return float(self.y[self._out_index[name]])
+
+    def output_dict(self) -> dict[str, float]:
+        return {v.name: float(y) for v, y in zip(self.outputs, self.y)}
+
+    def set_input(self, name: str, value: float) -> None:
+        i = self.input_index(name)
+        value = float(value)
+        problem = self.inputs[i].check(value)
+        if problem:
+            raise InputError(f"{self.name}: input {problem}")
+        self.u[i] = value
+        if self.dependencies:
+            self.update_outputs()
+
+    def set_inputs(self, values: Sequence[float] | Mapping[str, float]) -> None:
+        """Set several inputs at once (a mapping by name, or a sequence in declaration order)."""
+        if isinstance(values, Mapping):
+            arr = self.u.copy()
+            for name, value in values.items():
+                arr[self.input_index(name)] = float(value)
+            values = arr
+        arr = np.asarray(values, dtype=np.float64)
+        if arr.shape != self.u.shape:
+            raise InputError(f"{self.name}: expected {self.u.size} inputs, got {arr.size}")
+        problems = [p for v, a in zip(self.inputs, arr) if (p := v.check(float(a)))]
+        if problems:
+            raise InputError(f"{self.name}: input " + "; ".join(problems))
+        self.u[:] = arr
+        if self.dependencies:
+            self.update_outputs()
+
+    def set_parameter(self, name: str, value: float) -> None:
+        """Change one parameter (for tunable parameters, between steps); re-validated and re-packed."""
+        values = dict(self.values)
+        values[name] = value
+        new = self.parameters.resolve(values)
+        self.check_parameters(new)
+        self.values = new
+        self.p[:] = self.pack(new)
+        self.update_outputs()
+
+    def step(self, t: float, H: float) -> None:
+        """Advance from t to t + H with the inputs held. Raises StepError (state unchanged) on failure."""
+        t, H = float(t), float(H)
+        if not (math.isfinite(t) and math.isfinite(H)) or H < 0.0:
+            raise StepError(f"{self.name}: illegal step from t = {t!r} with H = {H!r}")
+        saved = self.get_state()
+        try:
+            self._advance(t, H)
+            self.t = t + H
+            self.update_outputs()
+        except StepError:
+            self.set_state(saved)
+            raise
+
+    def _advance(self, t: float, H: float) -> None:
+        if self.x.size == 0 or H == 0.0:
+            return
+        code = self.stepper(self.rhs, self.x, t, H, self.u, self.p, self.atol, self.rtol, self.hwork, self.stats)
+        if code != integrator.OK:
+            raise StepError(f"{self.name}: step from t = {t:.9g} s over H = {H:g} s failed: "
+                            f"{integrator.FAILURE_TEXT.get(code, code)}")
+
+    def derivatives(self) -> np.ndarray:
+        dx = np.zeros_like(self.x)
+        if self.x.size:
+            self.rhs(self.t, self.x, self.u, self.p, dx)
+        return dx
+
+    def get_state(self) -> list[float]:
+        """The complete state as a flat list of floats: t, hwork, x, u, y, extra state."""
+        return [self.t, float(self.hwork[0]), *self.x.tolist(), *self.u.tolist(), *self.y.tolist(),
+                *self.extra_state()]
+
+    def set_state(self, state: Sequence[float]) -> None:
+        nx, nu, ny = self.x.size, self.u.size, self.y.size
+        base = 2 + nx + nu + ny
+        if len(state) < base:
+            raise PhysicsError(f"{self.name}: state of length {len(state)} is too short (need >= {base})")
+        self.t = float(state[0])
+        self.hwork[0] = float(state[1])
+        self.x[:] = state[2:2 + nx]
+        self.u[:] = state[2 + nx:2 + nx + nu]
+        self.y[:] = state[2 + nx + nu:base]
+        self.set_extra_state(list(state[base:]))
+
+    def extra_state(self) -> list[float]:
+        """State held outside x (for example a controller's sample-and-hold); empty by default."""
+        return []
+
+    def set_extra_state(self, extra: list[float]) -> None:
+        if extra:
+            raise PhysicsError(f"{self.name}: unexpected extra state of length {len(extra)}")

@@ -1,0 +1,155 @@
+"""Fluid properties and the orifice laws every subsystem shares.
+
+Pressures are gauge pressures in Pa (tank = 0); the absolute pressure is ``p + P_ATM``.
+
+Orifice (resolved form of paper eqs 8-12, 19-20; physics notes, defect 8): turbulent flow with reversible
+sign, regularised near zero pressure drop in the form Simscape uses,
+
+    q = K dp / (dp^2 + dp_t^2)^(1/4),     K = Cd A sqrt(2 / rho),
+
+which tends to K sgn(dp) sqrt(|dp|) for |dp| >> dp_t and is linear (laminar) with a finite slope for
+|dp| << dp_t. The transition pressure follows from a critical Reynolds number on the hydraulic diameter
+D_h = sqrt(4 A / pi):  dp_t = (rho / 2) (Re_cr nu / (Cd D_h))^2.
+
+Cavitation (no negative absolute pressures): the pressure seen by an orifice is clamped at the vapour
+pressure, and a volume's effective bulk modulus falls linearly to a small floor as the absolute pressure
+approaches zero, so that no flow balance can drive a chamber below vacuum.
+"""
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .params import Param, ParameterSet, positive
+
+P_ATM = 1.01325e5
+"""Atmospheric pressure, Pa; gauge pressure + P_ATM = absolute pressure."""
+
+P_VAPOUR_GAUGE = -P_ATM
+"""Gauge pressure at which the oil cavitates (vapour pressure taken as 0 Pa absolute)."""
+
+CAVITATION_KNEE = 0.5e5
+"""Absolute pressure, Pa, below which the effective bulk modulus falls towards its floor."""
+
+BULK_FLOOR = 1e-4
+"""Floor of the effective bulk modulus, as a fraction of B, reached at zero absolute pressure."""
+
+FLUID_PARAMETERS = (
+    positive("B", 1.5e9, "Pa", "effective bulk modulus of the oil", "paper", hi=1e11),
+    positive("rho", 867.0, "kg/m3", "oil density", "paper", hi=2e3),
+    positive("nu", 32e-6, "m2/s", "kinematic viscosity (ISO VG 32 at 40 C)", "chosen", hi=1e-2),
+    positive("Cd", 0.61, "1", "orifice discharge coefficient (Merritt)", "chosen", hi=1.5),
+    positive("Re_cr", 12.0, "1", "critical Reynolds number of the orifice laminar/turbulent transition", "chosen",
+             hi=1e4),
+)
+"""Fluid parameters every hydraulic subsystem declares (each FMU carries its own copy)."""
+
+
+def fluid_parameter_set(subsystem: str) -> ParameterSet:
+    return ParameterSet(subsystem, FLUID_PARAMETERS)
+
+
+def fluid_params(extra: tuple[Param, ...]) -> tuple[Param, ...]:
+    """The fluid parameters followed by a subsystem's own."""
+    return FLUID_PARAMETERS + tuple(extra)
+
+
+def orifice_coefficient(Cd: float, area: float, rho: float) -> float:
+    """K = Cd A sqrt(2 / rho), in m3/(s Pa^0.5)."""
+    return Cd * area * math.sqrt(2.0 / rho)
+
+
+@njit(cache=True)
+def transition_pressure(Cd, area, rho, nu, Re_cr):
+    """dp_t of the regularised orifice for a given area (Pa); large for vanishing areas."""
+    if area <= 0.0:
+        return 1.0
+    d_h = math.sqrt(4.0 * area / math.pi)
+    v = Re_cr * nu / (Cd * d_h)
+    return 0.5 * rho * v * v
+
+
+@njit(cache=True)
+def orifice_flow(K, dp, dp_t):
+    """Regularised turbulent orifice flow (m3/s) for coefficient K and pressure drop dp (Pa)."""
+    if K <= 0.0:
+        return 0.0
+    return K * dp / (dp * dp + dp_t * dp_t) ** 0.25
+
+
+@njit(cache=True)
+def orifice_flow_dp(K, dp, dp_t):
+    """Derivative of :func:`orifice_flow` with respect to dp, m3/(s Pa); always >= 0."""
+    if K <= 0.0:
+        return 0.0
+    s = dp * dp + dp_t * dp_t
+    return K * (0.5 * dp * dp + dp_t * dp_t) / s ** 1.25
+
+
+@njit(cache=True)
+def area_orifice_flow(Cd, area, rho, nu, Re_cr, dp):
+    """Orifice flow for a geometric area (m2): coefficient and transition pressure computed here."""
+    if area <= 0.0:
+        return 0.0
+    K = Cd * area * math.sqrt(2.0 / rho)
+    return orifice_flow(K, dp, transition_pressure(Cd, area, rho, nu, Re_cr))
+
+
+@njit(cache=True)
+def cavitation_clamp(p):
+    """Pressure an orifice sees: never below the vapour pressure (gauge, Pa)."""
+    return p if p > P_VAPOUR_GAUGE else P_VAPOUR_GAUGE
+
+
+@njit(cache=True)
+def effective_bulk_modulus(B, p):
+    """Bulk modulus of a volume at gauge pressure p: B, falling linearly to B*BULK_FLOOR at vacuum."""
+    p_abs = p + P_ATM
+    if p_abs >= CAVITATION_KNEE:
+        return B
+    frac = p_abs / CAVITATION_KNEE
+    if frac < 0.0:
+        frac = 0.0
+    return B * (BULK_FLOOR + (1.0 - BULK_FLOOR) * frac)
+
+
+@njit(cache=True)
+def tlm_orifice_flow(K, c1, Z1, c2, Z2, dp_t):
+    """Flow from TLM node 1 to TLM node 2 through an orifice, with p_i = c_i + Z_i q_i (q_i into node i).
+
+    With q the flow 1 -> 2: p1 = c1 - Z1 q, p2 = c2 + Z2 q, so q solves q = f(c1 - c2 - (Z1 + Z2) q) with f
+    the regularised orifice law. The left side rises and the right side falls in q, so the root is unique;
+    it is bracketed by 0 and the flow at zero impedance and found by safeguarded Newton iteration.
+    For the unregularised law this is Hopsan's closed form q = K (sqrt(dc + Z^2 K^2 / 4) - Z K / 2).
+    """
+    dc = c1 - c2
+    Z = Z1 + Z2
+    if K <= 0.0 or dc == 0.0:
+        return 0.0
+    q_hi = orifice_flow(K, dc, dp_t)
+    if Z <= 0.0:
+        return q_hi
+    lo = 0.0 if q_hi > 0.0 else q_hi
+    hi = q_hi if q_hi > 0.0 else 0.0
+    q = q_hi
+    adc = abs(dc)
+    if adc > dp_t:
+        # Hopsan's closed form for the pure square-root law: an excellent first guess.
+        s = 1.0 if dc > 0.0 else -1.0
+        q = s * K * (math.sqrt(adc + Z * Z * K * K / 4.0) - Z * K / 2.0)
+    for _ in range(60):
+        dp = dc - Z * q
+        g = q - orifice_flow(K, dp, dp_t)
+        if g > 0.0:
+            hi = q
+        else:
+            lo = q
+        dg = 1.0 + Z * orifice_flow_dp(K, dp, dp_t)
+        q_new = q - g / dg
+        if not (lo < q_new < hi):
+            q_new = 0.5 * (lo + hi)
+        if abs(q_new - q) <= 1e-14 * (abs(q) + 1e-18) + 1e-22:
+            return q_new
+        q = q_new
+    return q

@@ -1,0 +1,358 @@
+"""Compiled implicit integrators that advance a subsystem over one communication step with inputs held.
+
+Contract of a right-hand side (a numba ``@njit(cache=True)`` function): ``rhs(t, x, u, p, dxdt) -> None`` writes
+dx/dt into ``dxdt`` for state ``x``, held inputs ``u`` and packed parameters ``p`` (all C-contiguous float64 arrays).
+
+The integrators are specialised on the rhs they are given (numba inlines it: several times faster than a call
+through a first-class function pointer, measured here). numba cannot cache such specialisations across
+processes, so each process compiles them once per subsystem (about 2 s each); the kernels themselves are cached.
+
+:func:`advance_sdirk2` is the default. It is Alexander's two-stage, stiffly accurate, L-stable SDIRK of order 2
+(gamma = 1 - 1/sqrt 2), with substeps chosen by an embedded first-order error estimate filtered through
+(I - h gamma J)^-1 (Hairer & Wanner, IV.8) so that stiff modes (piston chambers, flapper seat contact, pilot
+chambers) do not force tiny steps. Each stage is solved by Newton's method with a backtracking line search (the
+square-root orifice makes plain Newton overshoot) on a finite-difference Jacobian computed once per substep and
+an LU factorisation reused over the iterations. :func:`advance_euler` (backward Euler, same machinery, error
+estimated by comparing one step with two half steps) is kept for the integrator comparison in ``bench/``.
+
+The suggested next substep is kept in ``hwork[0]``: it is part of the subsystem state so that a restored state
+continues bit for bit. ``stats`` accumulates [substeps, rejected substeps, Newton iterations, Jacobians].
+
+Return codes: OK, or a failure code; on failure ``x`` is left unchanged.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+OK = 0
+FAIL_STEP_UNDERFLOW = 1
+FAIL_TOO_MANY_SUBSTEPS = 2
+FAIL_NOT_FINITE = 3
+
+FAILURE_TEXT = {
+    FAIL_STEP_UNDERFLOW: "integrator step size underflow (Newton iteration did not converge)",
+    FAIL_TOO_MANY_SUBSTEPS: "integrator exceeded its substep budget within one communication step",
+    FAIL_NOT_FINITE: "state became non-finite",
+}
+
+GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
+MAX_SUBSTEPS = 200000
+NEWTON_MAX_ITER = 12
+H_MIN_FRACTION = 1e-12
+
+
+@njit(cache=True)
+def lu_factor(a, piv):
+    """In-place LU factorisation with partial pivoting of a small dense matrix; False if singular."""
+    n = a.shape[0]
+    for k in range(n):
+        m = k
+        big = abs(a[k, k])
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > big:
+                big = abs(a[i, k])
+                m = i
+        piv[k] = m
+        if big == 0.0 or not math.isfinite(big):
+            return False
+        if m != k:
+            for j in range(n):
+                tmp = a[k, j]
+                a[k, j] = a[m, j]
+                a[m, j] = tmp
+        inv = 1.0 / a[k, k]
+        for i in range(k + 1, n):
+            a[i, k] *= inv
+            f = a[i, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    a[i, j] -= f * a[k, j]
+    return True
+
+
+@njit(cache=True)
+def lu_solve(a, piv, b):
+    """Solve in place with the factors of :func:`lu_factor`."""
+    n = a.shape[0]
+    for k in range(n):
+        m = piv[k]
+        if m != k:
+            tmp = b[k]
+            b[k] = b[m]
+            b[m] = tmp
+    for i in range(n):
+        s = b[i]
+        for j in range(i):
+            s -= a[i, j] * b[j]
+        b[i] = s
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= a[i, j] * b[j]
+        b[i] = s / a[i, i]
+
+
+@njit(cache=True)
+def error_norm(e, x, atol, rtol):
+    """RMS of e_i / (atol_i + rtol |x_i|)."""
+    n = e.shape[0]
+    s = 0.0
+    for i in range(n):
+        w = atol[i] + rtol * abs(x[i])
+        r = e[i] / w
+        s += r * r
+    return math.sqrt(s / n)
+
+
+@njit(cache=True)
+def fd_jacobian(rhs, t, x, u, p, f0, atol, jac, xp, fp):
+    """Forward-difference Jacobian of rhs at (t, x), perturbation scaled by |x_j| and atol_j."""
+    n = x.shape[0]
+    for j in range(n):
+        xp[j] = x[j]
+    for j in range(n):
+        scale = abs(x[j])
+        floor = atol[j] * 1e3
+        if scale < floor:
+            scale = floor
+        d = 1.5e-8 * scale
+        xp[j] = x[j] + d
+        d = xp[j] - x[j]
+        rhs(t, xp, u, p, fp)
+        for i in range(n):
+            jac[i, j] = (fp[i] - f0[i]) / d
+        xp[j] = x[j]
+
+
+@njit(cache=True)
+def _solve_stage(rhs, t, base, hg, z, u, p, atol, rtol, lu, piv, f, r, dz, zt, stats):
+    """Solve z - hg f(t, z) = base for z (z holds the guess). Returns True on convergence, f = f(t, z)."""
+    n = z.shape[0]
+    rhs(t, z, u, p, f)
+    for i in range(n):
+        r[i] = z[i] - hg * f[i] - base[i]
+    rnorm = error_norm(r, z, atol, rtol)
+    for it in range(NEWTON_MAX_ITER):
+        stats[2] += 1
+        for i in range(n):
+            dz[i] = -r[i]
+        lu_solve(lu, piv, dz)
+        dnorm = error_norm(dz, z, atol, rtol)
+        if not math.isfinite(dnorm):
+            return False
+        lam = 1.0
+        accepted = False
+        for _ls in range(8):
+            for i in range(n):
+                zt[i] = z[i] + lam * dz[i]
+            rhs(t, zt, u, p, f)
+            for i in range(n):
+                r[i] = zt[i] - hg * f[i] - base[i]
+            rn = error_norm(r, zt, atol, rtol)
+            if math.isfinite(rn) and (rn < rnorm or rn < 1e-3):
+                accepted = True
+                break
+            lam *= 0.5
+        if not accepted:
+            return False
+        for i in range(n):
+            z[i] = zt[i]
+        rnorm = rn
+        if lam * dnorm < 1e-3 and rnorm < 1e-2:
+            return True
+    return False
+
+
+@njit(cache=True)
+def advance_sdirk2(rhs, x, t0, H, u, p, atol, rtol, hwork, stats):
+    """Advance x from t0 to t0 + H with inputs u held (see module docstring)."""
+    n = x.shape[0]
+    if H <= 0.0:
+        return OK
+    x0 = x.copy()
+    f0 = np.empty(n)
+    f1 = np.empty(n)
+    f2 = np.empty(n)
+    z1 = np.empty(n)
+    z2 = np.empty(n)
+    base = np.empty(n)
+    r = np.empty(n)
+    dz = np.empty(n)
+    zt = np.empty(n)
+    err = np.empty(n)
+    jac = np.empty((n, n))
+    lu = np.empty((n, n))
+    piv = np.empty(n, dtype=np.int64)
+    t = t0
+    t_end = t0 + H
+    h = hwork[0]
+    if not (h > 0.0) or h > H:
+        h = H
+    h_min = H * H_MIN_FRACTION
+    have_jac = False
+    substeps = 0
+    while t < t_end:
+        last = t + h >= t_end
+        h_step = t_end - t if last else h
+        if not have_jac:
+            rhs(t, x, u, p, f0)
+            fd_jacobian(rhs, t, x, u, p, f0, atol, jac, zt, f1)
+            stats[3] += 1
+            have_jac = True
+        hg = h_step * GAMMA
+        for i in range(n):
+            for j in range(n):
+                lu[i, j] = -hg * jac[i, j]
+            lu[i, i] += 1.0
+        ok = lu_factor(lu, piv)
+        if ok:
+            # stage 1: z1 = x + h g f(z1)
+            for i in range(n):
+                base[i] = x[i]
+                z1[i] = x[i]
+            ok = _solve_stage(rhs, t + hg, base, hg, z1, u, p, atol, rtol, lu, piv, f1, r, dz, zt, stats)
+        if ok:
+            # stage 2: z2 = x + h (1 - g) f(z1) + h g f(z2)
+            for i in range(n):
+                base[i] = x[i] + h_step * (1.0 - GAMMA) * f1[i]
+                z2[i] = z1[i] + (z1[i] - x[i]) * (1.0 - GAMMA) / GAMMA
+            ok = _solve_stage(rhs, t + h_step, base, hg, z2, u, p, atol, rtol, lu, piv, f2, r, dz, zt, stats)
+        if ok:
+            # embedded first-order solution x + h f(z1): error h ((1-g) f1 + g f2 - f1), filtered.
+            for i in range(n):
+                err[i] = h_step * GAMMA * (f2[i] - f1[i])
+            lu_solve(lu, piv, err)
+            en = error_norm(err, z2, atol, rtol)
+            ok = math.isfinite(en)
+        if ok and en <= 1.0:
+            for i in range(n):
+                x[i] = z2[i]
+            t = t_end if last else t + h_step
+            stats[0] += 1
+            substeps += 1
+            have_jac = False
+            fac = 0.9 / math.sqrt(max(en, 1e-10))
+            if fac > 4.0:
+                fac = 4.0
+            if fac < 0.2:
+                fac = 0.2
+            if not last or h_step >= h:
+                h = h_step * fac
+        else:
+            stats[1] += 1
+            if ok:
+                fac = 0.9 / math.sqrt(en)
+                if fac < 0.1:
+                    fac = 0.1
+            else:
+                fac = 0.25
+            h = h_step * fac
+            if h < h_min:
+                for i in range(n):
+                    x[i] = x0[i]
+                return FAIL_STEP_UNDERFLOW
+        if substeps > MAX_SUBSTEPS:
+            for i in range(n):
+                x[i] = x0[i]
+            return FAIL_TOO_MANY_SUBSTEPS
+    for i in range(n):
+        if not math.isfinite(x[i]):
+            for k in range(n):
+                x[k] = x0[k]
+            return FAIL_NOT_FINITE
+    hwork[0] = h if h < H else H
+    return OK
+
+
+@njit(cache=True)
+def _euler_step(rhs, t, h, x, u, p, atol, rtol, jac, lu, piv, f, r, dz, zt, base, out, stats):
+    n = x.shape[0]
+    for i in range(n):
+        for j in range(n):
+            lu[i, j] = -h * jac[i, j]
+        lu[i, i] += 1.0
+    if not lu_factor(lu, piv):
+        return False
+    for i in range(n):
+        base[i] = x[i]
+        out[i] = x[i]
+    return _solve_stage(rhs, t + h, base, h, out, u, p, atol, rtol, lu, piv, f, r, dz, zt, stats)
+
+
+@njit(cache=True)
+def advance_euler(rhs, x, t0, H, u, p, atol, rtol, hwork, stats):
+    """Backward Euler with step-doubling error control; same contract as :func:`advance_sdirk2`."""
+    n = x.shape[0]
+    if H <= 0.0:
+        return OK
+    x0 = x.copy()
+    f = np.empty(n)
+    fp = np.empty(n)
+    r = np.empty(n)
+    dz = np.empty(n)
+    zt = np.empty(n)
+    base = np.empty(n)
+    full = np.empty(n)
+    half = np.empty(n)
+    half2 = np.empty(n)
+    err = np.empty(n)
+    jac = np.empty((n, n))
+    lu = np.empty((n, n))
+    piv = np.empty(n, dtype=np.int64)
+    t = t0
+    t_end = t0 + H
+    h = hwork[0]
+    if not (h > 0.0) or h > H:
+        h = H
+    h_min = H * H_MIN_FRACTION
+    substeps = 0
+    while t < t_end:
+        last = t + h >= t_end
+        h_step = t_end - t if last else h
+        rhs(t, x, u, p, f)
+        fd_jacobian(rhs, t, x, u, p, f, atol, jac, zt, fp)
+        stats[3] += 1
+        ok = _euler_step(rhs, t, h_step, x, u, p, atol, rtol, jac, lu, piv, f, r, dz, zt, base, full, stats)
+        if ok:
+            ok = _euler_step(rhs, t, 0.5 * h_step, x, u, p, atol, rtol, jac, lu, piv, f, r, dz, zt, base, half,
+                             stats)
+        if ok:
+            ok = _euler_step(rhs, t + 0.5 * h_step, 0.5 * h_step, half, u, p, atol, rtol, jac, lu, piv, f, r, dz,
+                             zt, base, half2, stats)
+        en = 2.0
+        if ok:
+            for i in range(n):
+                err[i] = half2[i] - full[i]
+            en = error_norm(err, half2, atol, rtol)
+            ok = math.isfinite(en)
+        if ok and en <= 1.0:
+            for i in range(n):
+                x[i] = half2[i]
+            t = t_end if last else t + h_step
+            stats[0] += 1
+            substeps += 1
+            fac = 0.9 / math.sqrt(max(en, 1e-10))
+            fac = min(4.0, max(0.2, fac))
+            if not last or h_step >= h:
+                h = h_step * fac
+        else:
+            stats[1] += 1
+            h = h_step * (0.25 if not ok else max(0.1, 0.9 / math.sqrt(en)))
+            if h < h_min:
+                for i in range(n):
+                    x[i] = x0[i]
+                return FAIL_STEP_UNDERFLOW
+        if substeps > MAX_SUBSTEPS:
+            for i in range(n):
+                x[i] = x0[i]
+            return FAIL_TOO_MANY_SUBSTEPS
+    for i in range(n):
+        if not math.isfinite(x[i]):
+            for k in range(n):
+                x[k] = x0[k]
+            return FAIL_NOT_FINITE
+    hwork[0] = h if h < H else H
+    return OK

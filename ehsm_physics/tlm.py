@@ -1,0 +1,51 @@
+"""Transmission-line (TLM) coupling of hydraulic ports: the convention every hydraulic subsystem follows.
+
+A hydraulic connection between two subsystems is a lossless line of delay T and characteristic impedance Zc
+(Hopsan's formulation; physics notes, section 3). The line carries the capacitance of the volume it stands for,
+V = B T / Zc, so a subsystem that owns a volume at its port (the motor's lines A and B, the HPS outlet volume)
+represents that volume as the line: ``Zc = B T / V``, with T equal to the communication step.
+
+Port variables (``X`` is the port name, for example ``A``):
+
+======================  ==============================  =====================================================
+role                    outputs                         inputs
+======================  ==============================  =====================================================
+C-type (capacitive)     ``X_c`` Pa, ``X_Zc`` Pa s/m3    ``X_q`` m3/s, ``X_p`` Pa  (from the Q-type side)
+Q-type (resistive)      ``X_q`` m3/s, ``X_p`` Pa        ``X_c`` Pa, ``X_Zc`` Pa s/m3  (from the C-type side)
+======================  ==============================  =====================================================
+
+``X_q`` is always the flow from the Q-type side into the C-type side's node; the Q-type side solves its flow with
+the port pressure ``p = c + Zc q`` and publishes both q and that p. A C-type side needs nothing else: it does not
+depend on the order in which a master calls the two sides.
+
+Inside the C-type subsystem the line runs from the external end (1, at the Q-type side) to the internal end (2, at
+the subsystem's own node). With q_k the flow *into the line* at end k:
+
+    c2 = p1 + Zc q1          held over the next communication step (p1 = X_p, q1 = X_q)
+    p2 = c2 + Zc q2          the internal node, solved together with the subsystem's own flows
+    c1 = p2 + Zc q2          published as X_c at the end of the step
+
+At steady state q2 = -q1 and p1 = p2. With Zc = 0 the port degenerates to a plain pressure: p2 = X_p. The one-step
+delay of the exchange is the line's physical delay, which is why the scheme is stable for any orifice conductance
+and any step, unlike a zero-order-hold exchange of pressure and flow.
+"""
+from __future__ import annotations
+
+from numba import njit
+
+
+def line_impedance(bulk_modulus: float, delay: float, volume: float) -> float:
+    """Characteristic impedance Zc = B T / V (Pa s/m3) of a line that carries volume V with delay T."""
+    return bulk_modulus * delay / volume
+
+
+@njit(cache=True)
+def incoming_wave(p_ext, q_ext, Zc):
+    """Wave variable c2 reaching the internal end: c2 = p1 + Zc q1."""
+    return p_ext + Zc * q_ext
+
+
+@njit(cache=True)
+def outgoing_wave(p_int, q_int, Zc):
+    """Wave variable c1 published at the external end: c1 = p2 + Zc q2 (q2 into the line at the internal end)."""
+    return p_int + Zc * q_int
