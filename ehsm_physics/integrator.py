@@ -6,6 +6,9 @@ dx/dt into ``dxdt`` for state ``x``, held inputs ``u`` and packed parameters ``p
 The integrators are specialised on the rhs they are given (numba inlines it: several times faster than a call
 through a first-class function pointer, measured here). numba cannot cache such specialisations across
 processes, so each process compiles them once per subsystem (about 2 s each); the kernels themselves are cached.
+The functions that take the rhs are therefore compiled without ``cache=True``: with it, numba stores one index entry
+per process, never reuses it, and fails while saving the index once it holds a stale dispatcher type
+(``ReferenceError: underlying object has vanished``).
 
 :func:`advance_sdirk2` is the default. It is Alexander's two-stage, stiffly accurate, L-stable SDIRK of order 2
 (gamma = 1 - 1/sqrt 2), with substeps chosen by an embedded first-order error estimate filtered through
@@ -107,7 +110,7 @@ def error_norm(e, x, atol, rtol):
     return math.sqrt(s / n)
 
 
-@njit(cache=True)
+@njit  # not cached: specialised on its rhs argument (see the module docstring)
 def fd_jacobian(rhs, t, x, u, p, f0, atol, jac, xp, fp):
     """Forward-difference Jacobian of rhs at (t, x), perturbation scaled by |x_j| and atol_j."""
     n = x.shape[0]
@@ -127,7 +130,7 @@ def fd_jacobian(rhs, t, x, u, p, f0, atol, jac, xp, fp):
         xp[j] = x[j]
 
 
-@njit(cache=True)
+@njit  # not cached: specialised on its rhs argument (see the module docstring)
 def _solve_stage(rhs, t, base, hg, z, u, p, atol, rtol, lu, piv, f, r, dz, zt, stats):
     """Solve z - hg f(t, z) = base for z (z holds the guess). Returns True on convergence, f = f(t, z)."""
     n = z.shape[0]
@@ -166,7 +169,7 @@ def _solve_stage(rhs, t, base, hg, z, u, p, atol, rtol, lu, piv, f, r, dz, zt, s
     return False
 
 
-@njit(cache=True)
+@njit  # not cached: specialised on its rhs argument (see the module docstring)
 def advance_sdirk2(rhs, x, t0, H, u, p, atol, rtol, hwork, stats):
     """Advance x from t0 to t0 + H with inputs u held (see module docstring)."""
     n = x.shape[0]
@@ -267,7 +270,7 @@ def advance_sdirk2(rhs, x, t0, H, u, p, atol, rtol, hwork, stats):
     return OK
 
 
-@njit(cache=True)
+@njit  # not cached: specialised on its rhs argument (see the module docstring)
 def _euler_step(rhs, t, h, x, u, p, atol, rtol, jac, lu, piv, f, r, dz, zt, base, out, stats):
     n = x.shape[0]
     for i in range(n):
@@ -282,7 +285,7 @@ def _euler_step(rhs, t, h, x, u, p, atol, rtol, jac, lu, piv, f, r, dz, zt, base
     return _solve_stage(rhs, t + h, base, h, out, u, p, atol, rtol, lu, piv, f, r, dz, zt, stats)
 
 
-@njit(cache=True)
+@njit  # not cached: specialised on its rhs argument (see the module docstring)
 def advance_euler(rhs, x, t0, H, u, p, atol, rtol, hwork, stats):
     """Backward Euler with step-doubling error control; same contract as :func:`advance_sdirk2`."""
     n = x.shape[0]

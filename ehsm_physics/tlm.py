@@ -15,8 +15,13 @@ Q-type (resistive)      ``X_q`` m3/s, ``X_p`` Pa        ``X_c`` Pa, ``X_Zc`` Pa 
 ======================  ==============================  =====================================================
 
 ``X_q`` is always the flow from the Q-type side into the C-type side's node; the Q-type side solves its flow with
-the port pressure ``p = c + Zc q`` and publishes both q and that p. A C-type side needs nothing else: it does not
-depend on the order in which a master calls the two sides.
+the port pressure ``p = c + Zc q`` and publishes both q and that p.
+
+Timing rule: *neither side has direct feedthrough at a hydraulic port*. Both publish at the end of each
+communication step, computed from their state then and the port inputs held over the step. The exchange round trip
+is therefore 2 H whatever the order in which a master sets, steps and reads the two sides (Jacobi and Gauss-Seidel
+exchange the same values, bit for bit), the line's one-way delay is T = H, and a system of hydraulic FMUs contains no
+algebraic loop.
 
 Inside the C-type subsystem the line runs from the external end (1, at the Q-type side) to the internal end (2, at
 the subsystem's own node). With q_k the flow *into the line* at end k:
@@ -25,8 +30,8 @@ the subsystem's own node). With q_k the flow *into the line* at end k:
     p2 = c2 + Zc q2          the internal node, solved together with the subsystem's own flows
     c1 = p2 + Zc q2          published as X_c at the end of the step
 
-At steady state q2 = -q1 and p1 = p2. With Zc = 0 the port degenerates to a plain pressure: p2 = X_p. The one-step
-delay of the exchange is the line's physical delay, which is why the scheme is stable for any orifice conductance
+At steady state q2 = -q1 and p1 = p2. With Zc = 0 the port degenerates to a plain pressure: p2 = X_p. The delay of
+the exchange is the line's physical delay, which is why the scheme is stable for any orifice conductance
 and any step, unlike a zero-order-hold exchange of pressure and flow.
 """
 from __future__ import annotations

@@ -1,0 +1,214 @@
+"""Position controllers of the motor angle: PID (paper section 3) and series PD-PI (paper section 4).
+
+Both read the set point and the measured motor angle and command the servo-valve current. Signals only: no
+hydraulic port.
+
+Error and feedback scaling (physics notes, section 1): e = K_fb (theta_ref - theta). K_fb = 1 is the paper's
+literal reading (angle error in rad, current in mA); the paper's gains need a stated scaling for a stable loop,
+chosen by the scenario work. Gains are in the paper's units (mA) and converted to A when packed.
+
+Control laws, with the derivative filtered by N (x_f: filtered error, dx_f/dt = N (e - x_f)):
+    PID:    i_u = Kp e + J + Kd N (e - x_f),                  dJ/dt = Ki e
+    PD-PI:  w = K_pc e + K_dc N (e - x_f)   (the PD stage, C_PD(s) = K_pc + K_dc s / (1 + s/N))
+            i_u = K_pi w + J,                                 dJ/dt = K_ii w
+    i = clip(i_u, -i_max, i_max)     (rated current 10 mA, paper)
+J is the integral term itself (in A), so a change of Ki during a run is bumpless. With K_pc = 1, K_dc = 0,
+K_pi = Kp, K_ii = Ki the PD-PI performs the same floating-point operations as the PID and gives the same output
+to the last bit.
+
+Anti-windup: back-calculation (Astrom & Hagglund) with tracking gain K_aw = 1/T_t: while the output is saturated at
+i_lim, dJ/dt gains the term K_aw (i_lim - i_u). K_aw = 0 switches anti-windup off. The default T_t = 10 ms (chosen)
+is far below the integral time Kp/Ki = 4.2 s, so the integrator follows the limit within a few tens of ms.
+
+Discrete-time behaviour: the inputs are held over a communication step, so e is constant and every signal is a
+constant plus a multiple of exp(-N t); J and x_f are integrated over the step in closed form (exact for the held
+input). The saturation status is sampled at the start of each step and held over it, as a sampled-data controller
+does; a saturation that begins inside a step is acted on from the next step.
+The outputs depend directly on both inputs: a master reads the command right after setting the angle.
+
+Packed parameters:
+    PID   : 0 K_fb, 1 Kp (A/rad), 2 Ki (A/(rad.s)), 3 Kd (A.s/rad), 4 N (1/s), 5 i_max (A), 6 K_aw (1/s)
+    PD-PI : 0 K_fb, 1 K_pc, 2 K_dc (s), 3 K_pi (A/rad), 4 K_ii (A/(rad.s)), 5 N (1/s), 6 i_max (A), 7 K_aw (1/s)
+"""
+from __future__ import annotations
+
+import math
+from typing import Mapping
+
+import numpy as np
+from numba import njit
+
+from .component import Subsystem, Variable
+from .params import ParameterSet, nonnegative, positive
+
+MILLI = 1e-3
+"""mA -> A: the gains are declared in the paper's mA units."""
+
+_COMMON_HEAD = (
+    positive("K_fb", 1.0, "1", "feedback scaling of the angle error, e = K_fb (theta_ref - theta)", "chosen",
+             tunable=True, hi=1e6, note="1 = the paper's literal reading; physics notes section 1"),
+)
+_COMMON_TAIL = (
+    positive("N", 1000.0, "1/s", "derivative filter bandwidth", "chosen", tunable=True, hi=1e8,
+             note="about 160 Hz: above the position loop, below the valve armature mode (740 Hz)"),
+    positive("i_max", 0.01, "A", "output saturation (rated valve current)", "paper", tunable=True, hi=10.0),
+    nonnegative("K_aw", 100.0, "1/s", "anti-windup back-calculation gain 1/T_t (0 = off)", "chosen", tunable=True,
+                hi=1e8, note="T_t = 10 ms"),
+)
+
+PID_PARAMETERS = ParameterSet("PID", _COMMON_HEAD + (
+    nonnegative("Kp", 21.0, "mA/rad", "proportional gain", "paper", tunable=True, hi=1e9),
+    nonnegative("Ki", 5.0, "mA/(rad.s)", "integral gain", "paper", tunable=True, hi=1e9),
+    nonnegative("Kd", 0.0, "mA.s/rad", "derivative gain", "paper", tunable=True, hi=1e9),
+) + _COMMON_TAIL)
+
+PDPI_PARAMETERS = ParameterSet("PDPI", _COMMON_HEAD + (
+    nonnegative("K_pc", 1.0, "1", "PD stage proportional gain", "chosen", tunable=True, hi=1e9,
+                note="paper gives no PD-PI gains; 1 with K_dc = 0 reproduces the PID"),
+    nonnegative("K_dc", 0.0, "s", "PD stage derivative gain", "chosen", tunable=True, hi=1e9),
+    nonnegative("K_pi", 21.0, "mA/rad", "PI stage proportional gain", "chosen", tunable=True, hi=1e9),
+    nonnegative("K_ii", 5.0, "mA/(rad.s)", "PI stage integral gain", "chosen", tunable=True, hi=1e9),
+) + _COMMON_TAIL)
+
+
+# --- closed-form step update -------------------------------------------------------------------------------------
+@njit(cache=True)
+def _phi(z):
+    """(1 - exp(-z)) / z, = 1 at z = 0, accurate for small z."""
+    if z == 0.0:
+        return 1.0
+    return -math.expm1(-z) / z
+
+
+@njit(cache=True)
+def _convolved_decay(a, b, H):
+    """Integral over [0, H] of exp(-a (H - t)) exp(-b t) dt, for a, b >= 0, without overflow."""
+    z = a - b
+    if z >= 0.0:
+        return math.exp(-b * H) * H * _phi(z * H)
+    return math.exp(-a * H) * H * _phi(-z * H)
+
+
+@njit(cache=True)
+def controller_output(P, Q, J, i_max):
+    """Unsaturated and saturated command from the terms i_u = P + Q + J."""
+    i_u = P + Q + J
+    i = i_u
+    if i > i_max:
+        i = i_max
+    elif i < -i_max:
+        i = -i_max
+    return i_u, i
+
+
+@njit(cache=True)
+def controller_advance(P, Q, R, S, J, x_f, e, N, K_aw, i_max, H, x_new):
+    """Exact update over a step with e held. The signals over the step are
+
+        i_u(t) = P + Q exp(-N t) + J(t),    dJ/dt = R + S exp(-N t) [+ K_aw (i_lim - i_u(t)) if saturated]
+
+    (saturation sampled at the step start). x_new = [J(H), x_f(H)].
+    """
+    i_u = P + Q + J
+    lim = 0.0
+    saturated = False
+    if i_u > i_max:
+        lim = i_max
+        saturated = True
+    elif i_u < -i_max:
+        lim = -i_max
+        saturated = True
+    if saturated:
+        # dJ/dt = alpha + beta exp(-N t) - K_aw J
+        alpha = R + K_aw * (lim - P)
+        beta = S - K_aw * Q
+        J1 = J * math.exp(-K_aw * H) + alpha * H * _phi(K_aw * H) + beta * _convolved_decay(K_aw, N, H)
+    else:
+        J1 = J + R * H + S * H * _phi(N * H)
+    x_new[0] = J1
+    x_new[1] = e + (x_f - e) * math.exp(-N * H)
+
+
+@njit(cache=True)
+def pid_terms(e, x_f, prm):
+    """(P, Q, R, S) of the PID: i_u = P + Q exp(-N t) + J, dJ/dt = R + S exp(-N t)."""
+    return prm[1] * e, prm[3] * prm[4] * (e - x_f), prm[2] * e, 0.0
+
+
+@njit(cache=True)
+def pdpi_terms(e, x_f, prm):
+    """(P, Q, R, S) of the series PD-PI, from the PD stage output w = w_c + w_d exp(-N t)."""
+    w_c = prm[1] * e
+    w_d = prm[2] * prm[5] * (e - x_f)
+    return prm[3] * w_c, prm[3] * w_d, prm[4] * w_c, prm[4] * w_d
+
+
+class _PositionController(Subsystem):
+    """Common part of the PID and the PD-PI: inputs, outputs, states, closed-form stepping."""
+
+    inputs = (
+        Variable("theta_ref", "rad", "motor angle set point"),
+        Variable("theta", "rad", "measured motor angle"),
+    )
+    outputs = (
+        Variable("i", "A", "valve current command (saturated)"),
+        Variable("error", "rad", "scaled angle error e = K_fb (theta_ref - theta)"),
+        Variable("i_unsat", "A", "command before saturation"),
+    )
+    states = (
+        Variable("J", "A", "integral term"),
+        Variable("x_f", "rad", "derivative filter state (filtered error)"),
+    )
+    dependencies = {name: ("theta_ref", "theta") for name in ("i", "error", "i_unsat")}
+    _i_N: int
+    _i_max: int
+    _i_aw: int
+
+    @staticmethod
+    def terms(e, x_f, prm):  # pragma: no cover - replaced by a compiled function
+        raise NotImplementedError
+
+    def error(self) -> float:
+        return self.p[0] * (self.u[0] - self.u[1])
+
+    def compute_outputs(self) -> None:
+        e = self.error()
+        P, Q, _, _ = self.terms(e, self.x[1], self.p)
+        i_u, i = controller_output(P, Q, self.x[0], self.p[self._i_max])
+        self.y[0] = i
+        self.y[1] = e
+        self.y[2] = i_u
+
+    def _advance(self, t: float, H: float) -> None:
+        if H == 0.0:
+            return
+        e = self.error()
+        P, Q, R, S = self.terms(e, self.x[1], self.p)
+        controller_advance(P, Q, R, S, self.x[0], self.x[1], e, self.p[self._i_N], self.p[self._i_aw],
+                           self.p[self._i_max], H, self.x)
+
+
+class PID(_PositionController):
+    """PID position controller with filtered derivative, saturation and back-calculation anti-windup."""
+
+    name = "PID"
+    parameters = PID_PARAMETERS
+    terms = staticmethod(pid_terms)
+    _i_N, _i_max, _i_aw = 4, 5, 6
+
+    def pack(self, values: Mapping[str, float]) -> np.ndarray:
+        return np.array([values["K_fb"], values["Kp"] * MILLI, values["Ki"] * MILLI, values["Kd"] * MILLI,
+                         values["N"], values["i_max"], values["K_aw"]], dtype=np.float64)
+
+
+class PDPI(_PositionController):
+    """Series PD-PI position controller, C(s) = (K_pc + K_dc s/(1 + s/N)) (K_pi + K_ii/s), same limits."""
+
+    name = "PDPI"
+    parameters = PDPI_PARAMETERS
+    terms = staticmethod(pdpi_terms)
+    _i_N, _i_max, _i_aw = 5, 6, 7
+
+    def pack(self, values: Mapping[str, float]) -> np.ndarray:
+        return np.array([values["K_fb"], values["K_pc"], values["K_dc"], values["K_pi"] * MILLI,
+                         values["K_ii"] * MILLI, values["N"], values["i_max"], values["K_aw"]], dtype=np.float64)

@@ -1,0 +1,238 @@
+"""Hydraulic power supply (HPS): gear pump, pilot-operated relief valve and outlet volume; C-type at port P.
+
+Paper section 2.1 (the equations are those of its reference [14], not printed): a fixed-displacement gear pump
+feeds the outlet volume, a pilot-operated relief valve spills the excess to tank. The outlet volume V_hps IS the
+transmission line of port P (tlm.py): Zc = B T_line / V_hps. The internal end of the line is the pump/relief
+node, which holds no volume of its own, so its pressure is algebraic given the incoming wave and the relief
+opening:
+
+    p2 = c2 + Zc (Q_pump(p2) - Q_relief(p2, y)),     c2 = P_p + Zc P_q held over the step
+
+solved by a safeguarded Newton iteration inside the compiled right-hand side (the left side rises and the right
+side falls in p2, so the root is unique). The one state is the relief main-stage opening y.
+
+Equations
+---------
+Pump:      Q_pump = D_p n_p / 60 - G_leak max(p, 0)                     (leakage: volumetric efficiency)
+Relief:    static characteristic Q_rv = K_rv (p - p_cr) for p > p_cr (physics notes, section 1), reached through
+           a first-order main-stage lag on the opening, expressed as the pressure override it passes:
+               tau_rv dy/dt = max(p - p_cr, 0) - y
+           and the flow through that opening is a turbulent orifice to tank (fluid.py regularised law),
+               Q_rv = K_y sgn(p) sqrt(|p|),   K_y = K_rv y / sqrt(p_cr + y),
+           so that at steady state (y = p - p_cr) Q_rv = K_rv (p - p_cr) exactly, while the flow follows the
+           node pressure instantly as a real opening does, and vanishes with the tank pressure.
+Calibration (physics notes, section 1 and defect 12): K_rv and p_cr are derived from the paper's figure 2,
+91.4 bar at A_th = 0 and 90.5 bar at A_th = 1e-6 m2 through a Cd = 0.61 throttle to tank:
+    K_rv = Q_th(90.5 bar) / (91.4 bar - 90.5 bar),   p_cr = 91.4 bar - Q_pump / K_rv.
+
+Relief lag time constant tau_rv = 0.3 ms (chosen): a main-stage corner near 500 Hz. With the outlet volume the
+relief closes a second-order loop tau s^2 + s + B K_rv / V = 0, damping ratio 1 / (2 sqrt(B K_rv tau / V));
+0.3 ms gives about 0.75 for the default V_hps and K_rv, i.e. a pressure rise with a few per cent overshoot of the
+relief override at most, in the spirit of the paper's figure 2.
+
+Below tank pressure: the node can fall below 0 only if the Q-type side draws more than the pump delivers; the
+pump leakage then stops (max(p, 0)) and the open relief passes reverse flow from tank, as a real opening would.
+No cavitation model is added: the HPS is a supply, not a load.
+
+Transmission-line delay: the line represents the capacitance V_hps when T_line equals the communication step H
+(tlm.py: a Q-type side publishes at the end of its step, so the exchange round trip is 2 H in any master order).
+See tests/physics/test_supply.py.
+
+Packed parameters (``p`` array, indices below, also the layout :func:`hps_flows` reads):
+    0 B, 1 rho, 2 nu, 3 Cd, 4 Re_cr, 5 Q_disp = D_p n_p / 60 (m3/s), 6 G_leak (m3/(s.Pa)), 7 K_rv (m3/(s.Pa)),
+    8 p_cr (Pa), 9 tau_rv (s), 10 Zc (Pa.s/m3), 11 V_hps (m3), 12 T_line (s).
+"""
+from __future__ import annotations
+
+import math
+from typing import Mapping
+
+import numpy as np
+from numba import njit
+
+from .component import Subsystem, Variable
+from .fluid import fluid_params, orifice_flow, orifice_flow_dp, transition_pressure
+from .params import ParameterSet, nonnegative, positive
+from .tlm import line_impedance
+
+# --- packed-parameter layout ------------------------------------------------------------------------------------
+I_B, I_RHO, I_NU, I_CD, I_RECR = 0, 1, 2, 3, 4
+I_QDISP, I_GLEAK, I_KRV, I_PCR, I_TAU, I_ZC, I_V, I_TLINE = 5, 6, 7, 8, 9, 10, 11, 12
+N_PACKED = 13
+
+
+def relief_calibration(q_pump: float, p_closed: float, p_open: float, q_open: float) -> tuple[float, float]:
+    """(K_rv, p_cr) of a linear relief characteristic that gives p_closed with no draw and p_open with q_open drawn.
+
+    At steady state q_pump - q_draw = K_rv (p - p_cr) at both operating points.
+    """
+    k_rv = q_open / (p_closed - p_open)
+    return k_rv, p_closed - q_pump / k_rv
+
+
+# Paper figure 2 calibration (physics notes, section 1; defect 12: Cd = 0.61, not the 1.15 the "10 L/min" implies).
+_D_P, _N_P = 5.33e-6, 2900.0
+_P_CLOSED, _P_OPEN, _A_OPEN, _CD_TH, _RHO = 91.4e5, 90.5e5, 1e-6, 0.61, 867.0
+_Q_OPEN = _CD_TH * _A_OPEN * math.sqrt(2.0 * _P_OPEN / _RHO)
+K_RV_CAL, P_CR_CAL = relief_calibration(_D_P * _N_P / 60.0, _P_CLOSED, _P_OPEN, _Q_OPEN)
+
+HPS_PARAMETERS = ParameterSet("HPS", fluid_params((
+    positive("D_p", _D_P, "m3/rev", "pump displacement", "paper",
+             note="the paper's garbled '533/rev' read as 5.33 cm3/rev", hi=1e-2),
+    positive("n_p", _N_P, "rev/min", "pump shaft speed", "chosen", tunable=True, hi=1e5,
+             note="2-pole motor; 15.5 L/min"),
+    nonnegative("G_leak", 0.0, "m3/(s.Pa)", "pump internal leakage conductance (volumetric efficiency)", "chosen",
+                hi=1e-6, note="0 reproduces the paper's figure-2 calibration"),
+    positive("K_rv", K_RV_CAL, "m3/(s.Pa)", "relief valve static gain, Q_rv = K_rv (p - p_cr)", "derived",
+             hi=1e-3, note="91.4 bar at A_th = 0, 90.5 bar at A_th = 1e-6 m2, Cd 0.61"),
+    nonnegative("p_cr", P_CR_CAL, "Pa", "relief valve cracking pressure", "derived", tunable=True, hi=1e9,
+                note="same calibration; the EHSM runs set about 200e5"),
+    positive("tau_rv", 0.3e-3, "s", "relief main-stage opening time constant", "chosen", hi=10.0,
+             note="damping ratio about 0.75 of the pressure/relief mode with the default V_hps"),
+    positive("V_hps", 1e-3, "m3", "pump outlet and hose volume (carried by the TLM line of port P)", "chosen",
+             hi=10.0),
+    positive("T_line", 1e-5, "s", "delay of the TLM line that carries V_hps (= the communication step)",
+             "chosen", hi=1.0),
+)))
+
+
+# --- equations ---------------------------------------------------------------------------------------------------
+@njit(cache=True)
+def pump_flow(p, prm):
+    """Gear pump delivery (m3/s) at outlet pressure p: displacement flow less leakage."""
+    return prm[I_QDISP] - prm[I_GLEAK] * (p if p > 0.0 else 0.0)
+
+
+@njit(cache=True)
+def relief_coefficient(y, prm):
+    """Orifice coefficient K_y (m3/(s.Pa^0.5)) of the relief main stage at opening y (Pa of override)."""
+    if y <= 0.0:
+        return 0.0
+    return prm[I_KRV] * y / math.sqrt(prm[I_PCR] + y)
+
+
+@njit(cache=True)
+def relief_flow_and_slope(p, y, prm):
+    """Relief flow to tank (m3/s) and its derivative with respect to p, at node pressure p and opening y."""
+    K = relief_coefficient(y, prm)
+    if K <= 0.0:
+        return 0.0, 0.0
+    cd, rho = prm[I_CD], prm[I_RHO]
+    area = K / (cd * math.sqrt(2.0 / rho))
+    dp_t = transition_pressure(cd, area, rho, prm[I_NU], prm[I_RECR])
+    return orifice_flow(K, p, dp_t), orifice_flow_dp(K, p, dp_t)
+
+
+@njit(cache=True)
+def relief_lag_rate(p, y, prm):
+    """dy/dt of the relief main stage: first-order lag of the opening towards max(p - p_cr, 0)."""
+    target = p - prm[I_PCR]
+    if target < 0.0:
+        target = 0.0
+    return (target - y) / prm[I_TAU]
+
+
+@njit(cache=True)
+def hps_flows(p, y, prm, out):
+    """Monolithic-model kernel: out[0] = Q_pump, out[1] = Q_relief (m3/s), out[2] = dy/dt (Pa/s).
+
+    ``p`` is the supply-node pressure (Pa), ``y`` the relief state (Pa), ``prm`` the packed parameters of
+    :class:`HydraulicPowerSupply`. A lumped model then integrates (V_hps / B) dp/dt = Q_pump - Q_relief - Q_load.
+    """
+    out[0] = pump_flow(p, prm)
+    out[1] = relief_flow_and_slope(p, y, prm)[0]
+    out[2] = relief_lag_rate(p, y, prm)
+
+
+@njit(cache=True)
+def node_pressure(c2, y, prm):
+    """Internal-node pressure p2 solving p2 = c2 + Zc (Q_pump(p2) - Q_relief(p2, y)).
+
+    g(p) = p - c2 - Zc F(p) rises with slope >= 1 (F falls in p), and the root lies between c2 and
+    c2 + Zc F(c2); safeguarded Newton to round-off.
+    """
+    Zc = prm[I_ZC]
+    f0 = pump_flow(c2, prm) - relief_flow_and_slope(c2, y, prm)[0]
+    if Zc <= 0.0 or f0 == 0.0:
+        return c2
+    b = c2 + Zc * f0
+    lo = c2 if c2 < b else b
+    hi = b if c2 < b else c2
+    p = b
+    for _ in range(80):
+        q_rv, dq_rv = relief_flow_and_slope(p, y, prm)
+        g = p - c2 - Zc * (pump_flow(p, prm) - q_rv)
+        if g > 0.0:
+            hi = p
+        elif g < 0.0:
+            lo = p
+        else:
+            return p
+        leak_slope = prm[I_GLEAK] if p > 0.0 else 0.0
+        p_new = p - g / (1.0 + Zc * (leak_slope + dq_rv))
+        if not (lo < p_new < hi):
+            p_new = 0.5 * (lo + hi)
+        if abs(p_new - p) <= 4e-16 * abs(p) + 1e-12 or p_new == lo or p_new == hi:
+            return p_new
+        p = p_new
+    return p
+
+
+@njit(cache=True)
+def hps_rhs(t, x, u, p, dxdt):
+    """State x = [y]; inputs u = [P_q, P_p]: relief lag driven by the internal-node pressure."""
+    c2 = u[1] + p[I_ZC] * u[0]
+    p2 = node_pressure(c2, x[0], p)
+    dxdt[0] = relief_lag_rate(p2, x[0], p)
+
+
+@njit(cache=True)
+def hps_port(u, x, p, y):
+    """Outputs [P_c, P_Zc, p, Q_pump, Q_relief] from the held inputs and the state."""
+    Zc = p[I_ZC]
+    c2 = u[1] + Zc * u[0]
+    p2 = node_pressure(c2, x[0], p)
+    q_pump = pump_flow(p2, p)
+    q_rv = relief_flow_and_slope(p2, x[0], p)[0]
+    y[0] = p2 + Zc * (q_pump - q_rv)
+    y[1] = Zc
+    y[2] = p2
+    y[3] = q_pump
+    y[4] = q_rv
+
+
+class HydraulicPowerSupply(Subsystem):
+    """Gear pump + pilot-operated relief valve + outlet volume, C-type at port P (see the module docstring)."""
+
+    name = "HPS"
+    parameters = HPS_PARAMETERS
+    inputs = (
+        Variable("P_q", "m3/s", "flow from the Q-type side into the supply node"),
+        Variable("P_p", "Pa", "port pressure the Q-type side used"),
+    )
+    outputs = (
+        Variable("P_c", "Pa", "TLM wave variable published at port P"),
+        Variable("P_Zc", "Pa.s/m3", "TLM characteristic impedance of port P, B T_line / V_hps"),
+        Variable("p", "Pa", "pump/relief node pressure"),
+        Variable("Q_pump", "m3/s", "pump delivery"),
+        Variable("Q_relief", "m3/s", "relief valve flow to tank"),
+    )
+    states = (
+        Variable("y_rv", "Pa", "relief main-stage opening, as the pressure override it passes at steady state",
+                 start=0.0, lo=0.0, atol=1.0),
+    )
+    rhs = staticmethod(hps_rhs)
+
+    def pack(self, values: Mapping[str, float]) -> np.ndarray:
+        prm = np.zeros(N_PACKED)
+        prm[I_B], prm[I_RHO], prm[I_NU] = values["B"], values["rho"], values["nu"]
+        prm[I_CD], prm[I_RECR] = values["Cd"], values["Re_cr"]
+        prm[I_QDISP] = values["D_p"] * values["n_p"] / 60.0
+        prm[I_GLEAK], prm[I_KRV], prm[I_PCR] = values["G_leak"], values["K_rv"], values["p_cr"]
+        prm[I_TAU] = values["tau_rv"]
+        prm[I_ZC] = line_impedance(values["B"], values["T_line"], values["V_hps"])
+        prm[I_V], prm[I_TLINE] = values["V_hps"], values["T_line"]
+        return prm
+
+    def compute_outputs(self) -> None:
+        hps_port(self.u, self.x, self.p, self.y)

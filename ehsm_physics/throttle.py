@@ -1,0 +1,79 @@
+"""Throttle: a variable orifice between two TLM nodes, Q-type at ports A (inlet side) and B.
+
+Used for the paper's HPS test (figure 2: the supply loaded by a throttle of area A_th to tank) and the motor test
+(figure 9). The area is an input so that a scenario can step it.
+
+Equations (resolved form of paper eqs 19-20, physics notes defect 8; fluid.py): with q the flow A -> B and the
+port pressures p_A = c_A - Zc_A q, p_B = c_B + Zc_B q (tlm.py),
+    q = K sgn(dp) sqrt(|dp|) regularised near dp = 0,   dp = p_A - p_B,   K = Cd A_th sqrt(2 / rho),
+solved by :func:`ehsm_physics.fluid.tlm_orifice_flow` (Hopsan's closed form q = K (sqrt(dc + Z^2 K^2 / 4) - Z K / 2)
+for the unregularised law). Cavitation needs no clamp here: p_A and p_B always lie between c_B and c_A, so the
+throttle never drives a port below the lower of the two incoming waves.
+
+Packed parameters: 0 Cd, 1 rho, 2 nu, 3 Re_cr.
+"""
+from __future__ import annotations
+
+import math
+from typing import Mapping
+
+import numpy as np
+from numba import njit
+
+from .component import Subsystem, Variable
+from .fluid import FLUID_PARAMETERS, tlm_orifice_flow, transition_pressure
+from .params import ParameterSet
+
+I_CD, I_RHO, I_NU, I_RECR = 0, 1, 2, 3
+
+THROTTLE_PARAMETERS = ParameterSet("Throttle", tuple(p for p in FLUID_PARAMETERS if p.name != "B"))
+"""The fluid parameters an orifice uses (the bulk modulus plays no part in a volume-free orifice)."""
+
+
+@njit(cache=True)
+def throttle_flow(area, c_a, z_a, c_b, z_b, prm):
+    """Flow A -> B (m3/s) through a throttle of area ``area`` (m2) between TLM nodes (c_a, z_a) and (c_b, z_b)."""
+    if area <= 0.0:
+        return 0.0
+    cd, rho = prm[I_CD], prm[I_RHO]
+    K = cd * area * math.sqrt(2.0 / rho)
+    dp_t = transition_pressure(cd, area, rho, prm[I_NU], prm[I_RECR])
+    return tlm_orifice_flow(K, c_a, z_a, c_b, z_b, dp_t)
+
+
+@njit(cache=True)
+def throttle_ports(u, prm, y):
+    """Outputs [A_q, A_p, B_q, B_p, q] from inputs [A_th, A_c, A_Zc, B_c, B_Zc]."""
+    q = throttle_flow(u[0], u[1], u[2], u[3], u[4], prm)
+    y[0] = -q
+    y[1] = u[1] - u[2] * q
+    y[2] = q
+    y[3] = u[3] + u[4] * q
+    y[4] = q
+
+
+class Throttle(Subsystem):
+    """Orifice of variable area between two C-type nodes; no states, outputs follow the inputs at once."""
+
+    name = "Throttle"
+    parameters = THROTTLE_PARAMETERS
+    inputs = (
+        Variable("A_th", "m2", "throttle opening area", lo=0.0),
+        Variable("A_c", "Pa", "TLM wave variable of the node at port A"),
+        Variable("A_Zc", "Pa.s/m3", "TLM characteristic impedance at port A", lo=0.0),
+        Variable("B_c", "Pa", "TLM wave variable of the node at port B"),
+        Variable("B_Zc", "Pa.s/m3", "TLM characteristic impedance at port B", lo=0.0),
+    )
+    outputs = (
+        Variable("A_q", "m3/s", "flow from the throttle into the node at port A (= -q)"),
+        Variable("A_p", "Pa", "pressure at port A, c_A + Zc_A A_q"),
+        Variable("B_q", "m3/s", "flow from the throttle into the node at port B (= q)"),
+        Variable("B_p", "Pa", "pressure at port B, c_B + Zc_B B_q"),
+        Variable("q", "m3/s", "flow through the throttle from A to B"),
+    )
+
+    def pack(self, values: Mapping[str, float]) -> np.ndarray:
+        return np.array([values["Cd"], values["rho"], values["nu"], values["Re_cr"]], dtype=np.float64)
+
+    def compute_outputs(self) -> None:
+        throttle_ports(self.u, self.p, self.y)
