@@ -1,6 +1,7 @@
 """The ``ehsm`` command: one subcommand per module, imported only when used.
 
-Each subcommand module provides ``add_arguments(parser)`` and ``run(args) -> int`` (the exit status).
+Each subcommand module provides ``add_arguments(parser)`` and ``run(args) -> int`` (the exit status); only the
+module of the chosen subcommand is imported, so one subcommand's dependencies never break another.
 """
 from __future__ import annotations
 
@@ -10,16 +11,21 @@ import sys
 
 COMMANDS = {
     "build": ("ehsm.build", "build the FMUs from fmu_src/ into dist/ and validate them"),
+    "validate": ("ehsm.validate.command", "validate FMI 2.0 FMUs (static and dynamic checks) and scenario files"),
+    "run": ("ehsm.runner", "run a co-simulation scenario (TOML) and write results, manifest and quality report"),
 }
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(prog="ehsm", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    chosen = next((a for a in argv if not a.startswith("-")), None)
     for name, (module, help_text) in COMMANDS.items():
         sub_parser = sub.add_parser(name, help=help_text, description=help_text)
-        sub_parser.set_defaults(_module=module)
-        importlib.import_module(module).add_arguments(sub_parser)
+        if name == chosen:
+            sub_parser.set_defaults(_module=module)
+            importlib.import_module(module).add_arguments(sub_parser)
     args = parser.parse_args(argv)
     if not args.command:
         parser.print_help()

@@ -1,0 +1,218 @@
+"""The algorithm interface, the integer time base and the value exchange shared by every algorithm.
+
+Contract of an :class:`Algorithm` (the execution calls, in this order):
+
+1. ``setup(exchange, slaves, timebase, plan)`` once; the slaves are initialised (out of initialisation mode).
+2. ``initialize(tick)`` once: the exchange at the start time (outputs read, inputs set in dependency order,
+   algebraic loops iterated where the scheme can).
+3. ``do_step(tick, limit) -> int`` repeatedly: advance every slave from ``tick`` by at least one and at most
+   ``limit`` ticks and return the number of ticks advanced. On return, ``exchange.Y`` holds the outputs at the
+   new communication point (a slow slave of a multirate run holds its last value: sample and hold).
+4. ``stats`` (a dict of counters: steps, rollbacks, iterations, ...) is read by the observers at any time.
+
+Time is an integer tick count; ``t = start + tick * dt`` is recomputed, never accumulated.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..slave import DTYPES, VALUE_TYPES, Slave
+
+
+@dataclass(frozen=True)
+class TimeBase:
+    start: float
+    dt: float
+    n_ticks: int
+
+    def time(self, tick: int) -> float:
+        return self.start + tick * self.dt
+
+    def tick_at_or_after(self, t: float) -> int:
+        return max(0, math.ceil((t - self.start) / self.dt - 1e-9))
+
+
+class Exchange:
+    """Preallocated buffers moving values between slaves.
+
+    ``Y[vtype]`` holds every value the master reads (connection sources and observed variables), the values of
+    one slave contiguous. ``push(i, t)`` gathers slave i's connected inputs from ``Y`` (with the declared unit
+    conversion), evaluates the signals driving its other inputs at t and sets them in one call per type;
+    ``pull(i)`` reads slave i's part of ``Y`` in one call per type.
+    """
+
+    def __init__(self, system, slaves: list[Slave], observed=()):
+        names = list(system.components)
+        self.names = names
+        self.slaves = slaves
+        pos = {n: k for k, n in enumerate(names)}
+        reads: list[dict[str, list[str]]] = [{t: [] for t in VALUE_TYPES} for _ in names]
+
+        def want(ref):
+            v = system.variable(ref)
+            lst = reads[pos[ref.component]][v.type]
+            if ref.variable not in lst:
+                lst.append(ref.variable)
+
+        for c in system.connections:
+            want(c.src)
+        for ref in observed:
+            want(ref)
+        self.index: dict = {}
+        sizes = {t: 0 for t in VALUE_TYPES}
+        offsets = []
+        for k, n in enumerate(names):
+            off = {}
+            for t in VALUE_TYPES:
+                off[t] = sizes[t]
+                for j, var in enumerate(reads[k][t]):
+                    self.index[f"{n}.{var}"] = (t, sizes[t] + j)
+                sizes[t] += len(reads[k][t])
+            offsets.append(off)
+        self.Y = {t: np.zeros(sizes[t], dtype=DTYPES[t]) for t in VALUE_TYPES}
+        self._pull = []
+        for k, n in enumerate(names):
+            gets = []
+            for t in VALUE_TYPES:
+                if reads[k][t]:
+                    view = self.Y[t][offsets[k][t]:offsets[k][t] + len(reads[k][t])]
+                    gets.append(slaves[k].bind(t, reads[k][t], view).get)
+            self._pull.append(tuple(gets))
+        conns = {k: [] for k in range(len(names))}
+        for c in system.connections:
+            conns[pos[c.dst.component]].append(c)
+        drives = {k: [] for k in range(len(names))}
+        for inp in system.inputs:
+            drives[pos[inp.target.component]].append(inp)
+        self._push = []
+        self.source_of: dict[str, str] = {}
+        for k in range(len(names)):
+            groups = []
+            for t in VALUE_TYPES:
+                cs = [c for c in conns[k] if c.vtype == t]
+                ds = [d for d in drives[k] if system.variable(d.target).type == t]
+                if not cs and not ds:
+                    continue
+                in_names = [c.dst.variable for c in cs] + [d.target.variable for d in ds]
+                u = np.zeros(len(in_names), dtype=DTYPES[t])
+                nc = len(cs)
+                idx = np.array([self.index[str(c.src)][1] for c in cs], dtype=np.intp)
+                fac = np.array([c.factor for c in cs], dtype=float)
+                off = np.array([c.offset for c in cs], dtype=float)
+                conv = any(c.converts for c in cs)
+                drv = tuple((nc + j, d.signal) for j, d in enumerate(ds))
+                setter = slaves[k].bind(t, in_names, u).set
+                groups.append((self.Y[t], idx if nc else None, u[:nc], fac, off, conv, drv, u, setter))
+                for c in cs:
+                    self.source_of[str(c.dst)] = str(c.src)
+            self._push.append(tuple(groups))
+
+    def push(self, i: int, t: float) -> None:
+        for Y, idx, uc, fac, off, conv, drv, u, setter in self._push[i]:
+            if idx is not None:
+                np.take(Y, idx, out=uc, mode="clip")
+                if conv:
+                    uc *= fac
+                    uc += off
+            for slot, sig in drv:
+                u[slot] = sig(t)
+            setter()
+
+    def pull(self, i: int) -> None:
+        for get in self._pull[i]:
+            get()
+
+    def real_index(self, refs) -> np.ndarray:
+        return np.array([self.index[str(r)][1] for r in refs if self.index[str(r)][0] == "Real"], dtype=np.intp)
+
+
+@dataclass
+class Plan:
+    """What the algorithms need from the system structure: component order, multiples and loops."""
+
+    order: list[int]
+    multiples: list[int]
+    loop_blocks: list[list[int]]
+    coupled_real: np.ndarray
+    loop_sources: dict[int, np.ndarray]
+
+
+def dependency_order(system) -> list[int]:
+    """Gauss-Seidel order: a slave after the slaves whose outputs it reads. A cycle is broken at the slave whose
+    inputs from the rest come least from outputs with direct feedthrough (those are the least smooth); the
+    scenario order breaks ties. ``experiment.options.order`` overrides all of it."""
+    names = list(system.components)
+    explicit = system.experiment.options.get("order")
+    if explicit:
+        return [names.index(n) for n in explicit]
+    edges = {}
+    for c in system.connections:
+        a, b = names.index(c.src.component), names.index(c.dst.component)
+        if a == b:
+            continue
+        strong = bool(system.components[c.src.component].info.feedthrough(c.src.variable))
+        edges[(a, b)] = edges.get((a, b), False) or strong
+    remaining = list(range(len(names)))
+    order = []
+    while remaining:
+        def weight(n):
+            inc = [(s, st) for (s, d), st in edges.items() if d == n and s in remaining]
+            return (len(inc) > 0, sum(st for _, st in inc), len(inc), remaining.index(n))
+        nxt = min(remaining, key=weight)
+        order.append(nxt)
+        remaining.remove(nxt)
+    return order
+
+
+def make_plan(system, exchange: Exchange) -> Plan:
+    names = list(system.components)
+    order = dependency_order(system)
+    blocks: list[set[int]] = []
+    for loop in system.loops:
+        members = {names.index(v.split(".", 1)[0]) for v in loop}
+        merged = [b for b in blocks if b & members]
+        for b in merged:
+            members |= b
+            blocks.remove(b)
+        blocks.append(members)
+    loop_blocks = [sorted(b, key=order.index) for b in blocks]
+    coupled = exchange.real_index([c.src for c in system.connections if c.vtype == "Real"])
+    coupled = np.unique(coupled)
+    sources = {}
+    for k, b in enumerate(loop_blocks):
+        inside = {names[i] for i in b}
+        refs = [c.src for c in system.connections if c.vtype == "Real" and c.src.component in inside
+                and c.dst.component in inside]
+        sources[k] = np.unique(exchange.real_index(refs))
+    return Plan(order, [c.step_multiple for c in system.components.values()], loop_blocks, coupled, sources)
+
+
+class Algorithm:
+    """Base of every co-simulation algorithm; see the module docstring for the contract."""
+
+    name = "algorithm"
+
+    def __init__(self, options: dict | None = None):
+        self.options = dict(options or {})
+        self.stats = {"steps": 0, "rollbacks": 0, "iterations": 0, "max_iterations_in_step": 0}
+        self.notes: list[str] = []
+
+    def setup(self, exchange: Exchange, slaves: list[Slave], timebase: TimeBase, plan: Plan) -> None:
+        self.ex, self.slaves, self.tb, self.plan = exchange, slaves, timebase, plan
+
+    def initialize(self, tick: int) -> None:
+        """Read every output, then set inputs and re-read outputs in dependency order so that chains of
+        direct feedthrough are consistent at the start time."""
+        t = self.tb.time(tick)
+        ex = self.ex
+        for i in range(len(self.slaves)):
+            ex.pull(i)
+        for i in self.plan.order:
+            ex.push(i, t)
+            ex.pull(i)
+
+    def do_step(self, tick: int, limit: int) -> int:
+        raise NotImplementedError

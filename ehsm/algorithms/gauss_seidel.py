@@ -1,0 +1,30 @@
+"""Gauss-Seidel: slaves step one after another in dependency order, each using the outputs its predecessors
+published at the end of the step (derived from the connections and the ModelStructure; see
+:func:`~ehsm.algorithms.base.dependency_order`)."""
+from __future__ import annotations
+
+from .fixed import FixedStep
+
+
+class GaussSeidel(FixedStep):
+    """First order in the communication step like Jacobi, usually with a smaller error constant."""
+
+    name = "gauss-seidel"
+
+    def setup(self, exchange, slaves, timebase, plan):
+        super().setup(exchange, slaves, timebase, plan)
+        self.schedule = [tuple((i, i in self.starts[ph], i in self.ends[ph]) for i in plan.order
+                               if i in self.starts[ph] or i in self.ends[ph]) for ph in range(self.period)]
+
+    def do_step(self, tick, limit):
+        ph = (tick // self.macro) % self.period
+        t = self.tb.time(tick)
+        ex, sl, h = self.ex, self.slaves, self.h
+        for i, start, end in self.schedule[ph]:
+            if start:
+                ex.push(i, t)
+                sl[i].do_step(t, h[i])
+            if end:
+                ex.pull(i)
+        self.stats["steps"] += 1
+        return self.macro

@@ -1,0 +1,126 @@
+"""Iteration over algebraic loops with rollback through fmi2Get/SetFMUstate.
+
+Slaves outside loops step once in Gauss-Seidel order. The slaves of one loop (a strongly connected set of
+direct-feedthrough paths) are stepped together, their loop outputs compared with the values their inputs were
+given, rolled back and stepped again with the new values until the change is within tolerance:
+``max |y_k - y_(k-1)| / (atol + rtol |y_k|) <= 1``. The converged step holds the loop inputs at the values
+consistent with the outputs at the end of the step (an implicit, first-order coupling), which is what solves a
+loop of algebraic slaves exactly. ``relaxation`` (0 < w <= 1) under-relaxes the update for hard loops.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import AlgorithmError
+from .base import Algorithm
+
+
+class Iterative(Algorithm):
+    name = "iterative"
+
+    def __init__(self, options=None):
+        super().__init__(options)
+        o = self.options
+        self.max_iter = int(o.get("max_iterations", 20))
+        self.rtol = float(o.get("rtol", 1e-8))
+        self.atol = float(o.get("atol", 1e-10))
+        self.omega = float(o.get("relaxation", 1.0))
+        self.strict = o.get("on_nonconvergence", "error") == "error"
+        self.stats.update(unconverged_steps=0, largest_residual=0.0)
+
+    def setup(self, exchange, slaves, timebase, plan):
+        super().setup(exchange, slaves, timebase, plan)
+        self.dt = timebase.dt
+        in_loop = {i: b for b, members in enumerate(plan.loop_blocks) for i in members}
+        units, seen = [], set()
+        for i in plan.order:
+            if i in in_loop:
+                b = in_loop[i]
+                if b not in seen:
+                    seen.add(b)
+                    src = plan.loop_sources[b]
+                    units.append((b, tuple(plan.loop_blocks[b]), src, np.zeros(len(src)), np.zeros(len(src)),
+                                  np.zeros(len(src))))
+            else:
+                units.append((None, (i,), None, None, None, None))
+        self.units = units
+
+    def _residual(self, new, prev, work):
+        np.subtract(new, prev, out=work)
+        np.abs(work, out=work)
+        return float(np.max(work / (self.atol + self.rtol * np.abs(new)))) if len(work) else 0.0
+
+    def initialize(self, tick):
+        super().initialize(tick)
+        t = self.tb.time(tick)
+        ex, Y = self.ex, self.ex.Y["Real"]
+        for b, members, src, prev, new, work in self.units:
+            if b is None:
+                continue
+            np.take(Y, src, out=prev)
+            for _ in range(self.max_iter):
+                for i in members:
+                    ex.push(i, t)
+                for i in members:
+                    ex.pull(i)
+                np.take(Y, src, out=new)
+                res = self._residual(new, prev, work)
+                prev[:] = new
+                if res <= 1.0:
+                    break
+            else:
+                self.notes.append(f"t = {t:.9g} s: initial values of the loop through "
+                                  f"{[self.ex.names[i] for i in members]} did not converge (residual {res:.3g})")
+
+    def do_step(self, tick, limit):
+        t = self.tb.time(tick)
+        ex, sl, h, Y = self.ex, self.slaves, self.dt, self.ex.Y["Real"]
+        stats = self.stats
+        for b, members, src, prev, new, work in self.units:
+            if b is None:
+                i = members[0]
+                ex.push(i, t)
+                sl[i].do_step(t, h)
+                ex.pull(i)
+                continue
+            states = [sl[i].get_state() for i in members]
+            np.take(Y, src, out=prev)
+            it = 0
+            try:
+                while True:
+                    it += 1
+                    for i in members:
+                        ex.push(i, t)
+                    for i in members:
+                        sl[i].do_step(t, h)
+                    for i in members:
+                        ex.pull(i)
+                    np.take(Y, src, out=new)
+                    res = self._residual(new, prev, work)
+                    if res <= 1.0:
+                        break
+                    if it >= self.max_iter:
+                        stats["unconverged_steps"] += 1
+                        stats["largest_residual"] = max(stats["largest_residual"], res)
+                        if self.strict:
+                            names = [ex.names[i] for i in members]
+                            raise AlgorithmError(f"the algebraic loop through {names} did not converge in "
+                                                 f"{self.max_iter} iterations (residual {res:.3g} > 1)", t)
+                        break
+                    if self.omega != 1.0:
+                        new -= prev
+                        new *= self.omega
+                        new += prev
+                        Y[src] = new
+                    prev[:] = new
+                    for i, s in zip(members, states):
+                        sl[i].set_state(s)
+                    stats["rollbacks"] += 1
+            finally:
+                for i, s in zip(members, states):
+                    sl[i].free_state(s)
+            stats["iterations"] += it
+            if it > stats["max_iterations_in_step"]:
+                stats["max_iterations_in_step"] = it
+        stats["steps"] += 1
+        return 1

@@ -1,0 +1,152 @@
+"""Variable communication step with a step-doubling error estimate and rollback.
+
+From the state at t, the slaves take one step of h (``big``) and, after a rollback, two steps of h/2
+(``small``), both coupled by Jacobi (or Gauss-Seidel, option ``coupling``). The estimate is
+``err = max |y_small - y_big| / (atol + rtol max(|y_small|, |y_big|))`` over the coupled outputs: with inputs
+held over a step the local error grows as h^2, so the difference is about the error of the small steps. The
+step is accepted (keeping the small-step result) when err <= 1, otherwise rolled back and retried with a smaller
+h; h doubles after a step with err <= 0.2 (4 err <= 0.8). A step that an FMU discards (fmi2Discard) is retried
+smaller. Steps are powers of two of the tick (``min_step``) so that every time is an integer tick.
+
+Rollback needs every slave to have canGetAndSetFMUstate and canHandleVariableCommunicationStepSize; when one does
+not, the scheme falls back to a fixed step of ``experiment.step`` with the chosen coupling and states why in
+``notes``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import SlaveError
+from .base import Algorithm
+from .gauss_seidel import GaussSeidel
+from .jacobi import Jacobi
+
+
+def _pow2_floor(n: int) -> int:
+    return 1 << (max(1, int(n)).bit_length() - 1)
+
+
+class VariableStep(Algorithm):
+    name = "variable"
+
+    def __init__(self, options=None, initial_step: float = 1.0):
+        super().__init__(options)
+        o = self.options
+        self.rtol = float(o.get("rtol", 1e-4))
+        self.atol = float(o.get("atol", 1e-6))
+        self.coupling = o.get("coupling", "jacobi")
+        self.initial_step = initial_step
+        self.max_step = o.get("max_step")
+        self.fallback = None
+        self.stats.update(rejected_steps=0, accepted_at_min_step=0, state_restores=0, smallest_step=None,
+                          largest_step=None)
+
+    def setup(self, exchange, slaves, timebase, plan):
+        super().setup(exchange, slaves, timebase, plan)
+        self.h0 = max(1, round(self.initial_step / timebase.dt))
+        why = [f"'{ex_name}' has canGetAndSetFMUstate = false" for ex_name, s in zip(exchange.names, slaves)
+               if not s.info.can_get_set_state]
+        why += [f"'{ex_name}' has canHandleVariableCommunicationStepSize = false"
+                for ex_name, s in zip(exchange.names, slaves) if not s.info.can_variable_step]
+        if why:
+            cls = GaussSeidel if self.coupling == "gauss-seidel" else Jacobi
+            self.fallback = cls(macro=self.h0)
+            self.fallback.setup(exchange, slaves, timebase, plan)
+            self.stats = self.fallback.stats
+            reason = (f"variable step needs rollback and variable step sizes but {'; '.join(why)}: running a fixed "
+                      f"step of {self.h0 * timebase.dt:.6g} s with {cls.name} coupling instead")
+            self.stats["fallback_reason"] = reason
+            self.notes.append(reason)
+            return
+        self.h = self.h0
+        hmax = self.max_step if self.max_step is not None else 64 * self.initial_step
+        self.hmax = _pow2_floor(max(2, int(round(hmax / timebase.dt))))
+        self.ycouple = plan.coupled_real
+        n = len(self.ycouple)
+        self.big, self.small, self.work = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.Y0 = {t: y.copy() for t, y in exchange.Y.items()}
+
+    def _sub(self, t, h):
+        ex, sl = self.ex, self.slaves
+        if self.coupling == "gauss-seidel":
+            for i in self.plan.order:
+                ex.push(i, t)
+                sl[i].do_step(t, h)
+                ex.pull(i)
+            return
+        n = len(sl)
+        for i in range(n):
+            ex.push(i, t)
+        for i in range(n):
+            sl[i].do_step(t, h)
+        for i in range(n):
+            ex.pull(i)
+
+    def _restore(self, states):
+        for s, st in zip(self.slaves, states):
+            s.set_state(st)
+        for t, y in self.ex.Y.items():
+            np.copyto(y, self.Y0[t])
+        self.stats["state_restores"] += 1
+
+    def initialize(self, tick):
+        if self.fallback is not None:
+            return self.fallback.initialize(tick)
+        return super().initialize(tick)
+
+    def do_step(self, tick, limit):
+        if self.fallback is not None:
+            return self.fallback.do_step(tick, limit)
+        stats, dt = self.stats, self.tb.dt
+        t = self.tb.time(tick)
+        h = min(self.h, _pow2_floor(limit))
+        if h < 2:
+            self._sub(t, h * dt)
+            stats["steps"] += 1
+            return h
+        states = [s.get_state() for s in self.slaves]
+        for k, y in self.ex.Y.items():
+            np.copyto(self.Y0[k], y)
+        Y = self.ex.Y["Real"]
+        idx = self.ycouple
+        rejected = False
+        try:
+            while True:
+                try:
+                    self._sub(t, h * dt)
+                    np.take(Y, idx, out=self.big)
+                    self._restore(states)
+                    half = h // 2
+                    self._sub(t, half * dt)
+                    self._sub(self.tb.time(tick + half), half * dt)
+                    np.take(Y, idx, out=self.small)
+                    scale = self.atol + self.rtol * np.maximum(np.abs(self.small), np.abs(self.big))
+                    np.subtract(self.small, self.big, out=self.work)
+                    err = float(np.max(np.abs(self.work) / scale)) if len(idx) else 0.0
+                except SlaveError as exc:
+                    if exc.status != 2 or h <= 2:
+                        raise
+                    err = np.inf
+                if err <= 1.0 or h <= 2:
+                    if err > 1.0:
+                        stats["accepted_at_min_step"] += 1
+                    break
+                self._restore(states)
+                stats["rejected_steps"] += 1
+                stats["rollbacks"] += 1
+                rejected = True
+                while h > 2 and err > 0.8:
+                    h //= 2
+                    err /= 4.0
+        finally:
+            for s, st in zip(self.slaves, states):
+                s.free_state(st)
+        hs = h * dt
+        stats["smallest_step"] = hs if stats["smallest_step"] is None else min(stats["smallest_step"], hs)
+        stats["largest_step"] = hs if stats["largest_step"] is None else max(stats["largest_step"], hs)
+        stats["steps"] += 1
+        if rejected:
+            self.h = h
+        elif err <= 0.2 and h == self.h:
+            self.h = min(self.hmax, 2 * h)
+        return h

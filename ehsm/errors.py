@@ -1,0 +1,81 @@
+"""Typed errors of the master. Each one carries what a user needs to fix the cause, never a bare traceback."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+
+
+class EhsmError(Exception):
+    """Base class of every error the command line reports as a message and a non-zero exit status."""
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One finding of the scenario validation: where (file, key) and what was expected."""
+
+    file: str
+    key: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.file}: [{self.key}] {self.message}"
+
+
+class ScenarioError(EhsmError):
+    """The scenario file or the system it describes is invalid; lists every problem found at once."""
+
+    def __init__(self, problems: list[Problem], warnings: list[Problem] | None = None):
+        self.problems = list(problems)
+        self.warnings = list(warnings or [])
+        n = len(self.problems)
+        lines = [f"{n} problem{'s' if n != 1 else ''} in the scenario:"] + [f"  {p}" for p in self.problems]
+        super().__init__("\n".join(lines))
+
+
+@dataclass
+class SlaveFailure:
+    """What went wrong inside one slave: the data behind a SlaveError, serialisable for the error report."""
+
+    component: str
+    function: str
+    time: float
+    status: int
+    log: list[str] = field(default_factory=list)
+
+    @property
+    def status_name(self) -> str:
+        return STATUS_NAMES[self.status] if 0 <= self.status < len(STATUS_NAMES) else f"illegal status {self.status}"
+
+    def as_dict(self) -> dict:
+        return {"component": self.component, "function": self.function, "time": self.time,
+                "status": self.status_name, "log": list(self.log)}
+
+
+class SlaveError(EhsmError):
+    """An FMI call (or a mock slave) returned a status other than OK/Warning."""
+
+    def __init__(self, failure: SlaveFailure, detail: str = ""):
+        self.failure = failure
+        msg = (f"component '{failure.component}': {failure.function} returned {failure.status_name} "
+               f"at t = {failure.time:.9g} s")
+        if detail:
+            msg += f" ({detail})"
+        if failure.log:
+            msg += "\n  FMU log:\n" + "\n".join(f"    {line}" for line in failure.log[-20:])
+        super().__init__(msg)
+
+    @property
+    def status(self) -> int:
+        return self.failure.status
+
+
+class AlgorithmError(EhsmError):
+    """The co-simulation algorithm could not complete a step (for example no convergence of an algebraic loop)."""
+
+    def __init__(self, message: str, time: float):
+        self.time = time
+        super().__init__(f"t = {time:.9g} s: {message}")
+
+    def as_dict(self) -> dict:
+        return {"algorithm": str(self), "time": self.time}

@@ -1,0 +1,83 @@
+"""Recorder: selected variables, every ``decimation``-th communication point, to CSV and MAT."""
+from __future__ import annotations
+
+import csv
+import re
+from pathlib import Path
+
+import numpy as np
+
+from . import Observer
+
+
+class Recorder(Observer):
+    """Rows are committed only after a complete step, so a failure mid-step never leaves a partial row.
+    The first row is the start time, the last the final communication point reached."""
+
+    def __init__(self, variables, decimation: int = 1, chunk: int = 4096):
+        self.variables = [str(v) for v in variables]
+        self.decimation = max(1, int(decimation))
+        self.chunk = chunk
+        self.n = 0
+        self._count = 0
+        self._last_t = None
+
+    def start(self, execution):
+        ex = execution.exchange
+        cols: dict[str, tuple[list[int], list[int]]] = {}
+        for k, name in enumerate(self.variables):
+            t, i = ex.index[name]
+            cols.setdefault(t, ([], []))
+            cols[t][0].append(i)
+            cols[t][1].append(k + 1)
+        self.groups = [(ex.Y[t], np.array(i, np.intp), np.array(c, np.intp)) for t, (i, c) in cols.items()]
+        self.buf = np.zeros((self.chunk, len(self.variables) + 1))
+        self.n = 0
+        self._store(execution.timebase.time(0))
+
+    def _store(self, t):
+        if self.n == len(self.buf):
+            self.buf = np.concatenate([self.buf, np.zeros_like(self.buf)])
+        row = self.buf[self.n]
+        row[0] = t
+        for Y, idx, cols in self.groups:
+            row[cols] = Y[idx]
+        self.n += 1
+        self._last_t = t
+
+    def step_complete(self, tick, t):
+        self._count += 1
+        if self._count >= self.decimation:
+            self._count = 0
+            self._store(t)
+
+    def finish(self, execution):
+        t = execution.time
+        if self.n and self._last_t is not None and t > self._last_t and self._count:
+            self._store(t)
+
+    @property
+    def data(self) -> np.ndarray:
+        return self.buf[:self.n]
+
+    def column(self, name: str) -> np.ndarray:
+        return self.data[:, 0] if name == "time" else self.data[:, self.variables.index(name) + 1]
+
+    def write_csv(self, path: Path) -> None:
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["time"] + self.variables)
+            for row in self.data:
+                w.writerow([repr(float(x)) for x in row])
+
+    def write_mat(self, path: Path) -> None:
+        from scipy.io import savemat
+
+        content = {"time": self.data[:, 0], "data": self.data[:, 1:],
+                   "names": np.array(self.variables, dtype=object)}
+        for k, name in enumerate(self.variables):
+            key = re.sub(r"\W", "_", name)[:63]
+            if key[0].isdigit():
+                key = "v_" + key[:60]
+            content.setdefault(key, self.data[:, k + 1])
+        savemat(str(path), content, long_field_names=True)

@@ -1,0 +1,215 @@
+"""``ehsm run SCENARIO [--out DIR] [--plot]`` and :func:`run_scenario`: run a scenario and write everything.
+
+Output folder: ``results.csv`` / ``results.mat`` (recorded variables), ``manifest.json`` (provenance),
+``quality.json`` (coupling quality), ``warnings.txt``, ``error.json`` on failure, ``<plot>.png`` with
+``--plot``. Exit status: 0 completed or stopped by a stop condition, 1 the run failed (the partial results
+are on disk), 2 the scenario is invalid, 130 interrupted (SIGINT; the partial results are on disk).
+"""
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+EXIT = {"completed": 0, "stopped": 0, "failed": 1, "interrupted": 130}
+
+
+@dataclass
+class RunResult:
+    status: str
+    reason: str
+    out_dir: Path
+    files: dict[str, Path] = field(default_factory=dict)
+    recorder: object = None
+    quality: dict = field(default_factory=dict)
+    manifest: dict = field(default_factory=dict)
+    error: dict | None = None
+    message: str = ""
+
+    @property
+    def exit_code(self) -> int:
+        return EXIT.get(self.status, 1)
+
+    def column(self, name: str):
+        return self.recorder.column(name)
+
+
+def _json(path: Path, data) -> Path:
+    path.write_text(json.dumps(data, indent=2, default=str) + "\n")
+    return path
+
+
+def _execute(system, progress: bool, handle_sigint: bool):
+    from .execution import Execution
+    from .observers import BondMonitor, Progress, Recorder
+
+    rec = Recorder(system.recording.variables, system.recording.decimation)
+    bonds = BondMonitor(system.bonds) if system.bonds else None
+    obs = [rec] + ([bonds] if bonds else []) + ([Progress()] if progress else [])
+    ex = Execution(system, obs)
+    old = None
+    if handle_sigint:
+        def on_sigint(signum, frame):
+            ex.interrupted = True
+        try:
+            old = signal.signal(signal.SIGINT, on_sigint)
+        except ValueError:
+            old = None
+    try:
+        result = ex.run()
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+    return ex, result, rec, bonds
+
+
+def _plot(system, rec, out: Path) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    t = rec.column("time")
+    for p in system.plots:
+        fig, ax = plt.subplots(figsize=(8, 4.5))
+        for v in p.variables:
+            unit = system.variable(v).unit
+            ax.plot(t, rec.column(str(v)), label=f"{v}" + (f" [{unit}]" if unit else ""))
+        ax.set_xlabel("time [s]")
+        ax.set_title(p.title)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="small")
+        fig.tight_layout()
+        path = out / p.file
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        files.append(path)
+    return files
+
+
+def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None = None, models=None,
+                 progress: bool | None = None, step_halving: bool | None = None,
+                 handle_sigint: bool = False) -> RunResult:
+    """Validate and run a scenario, write results, manifest, quality report (and plots) into ``out_dir``
+    (default ``results/<scenario name>``). Raises :class:`~ehsm.errors.ScenarioError` for an invalid scenario;
+    a run that fails returns a RunResult with status ``failed`` and everything up to the failure on disk."""
+    from .observers import build_manifest, compare_runs
+    from .system import load_system
+
+    system = load_system(path, overrides, models)
+    out = Path(out_dir) if out_dir is not None else Path("results") / Path(path).stem
+    out.mkdir(parents=True, exist_ok=True)
+    if progress is None:
+        progress = sys.stderr.isatty()
+    ex, result, rec, bonds = _execute(system, progress, handle_sigint)
+    files: dict[str, Path] = {}
+    if "csv" in system.recording.formats:
+        rec.write_csv(out / "results.csv")
+        files["csv"] = out / "results.csv"
+    if "mat" in system.recording.formats:
+        rec.write_mat(out / "results.mat")
+        files["mat"] = out / "results.mat"
+    warnings = [str(w) for w in system.warnings] + list(ex.algorithm.notes)
+    for s in ex.slaves:
+        warnings += [f"{s.name}: {w}" for w in getattr(s, "warnings", [])]
+    quality = {"algorithm": system.experiment.algorithm, "status": result.status,
+               "counters": dict(ex.algorithm.stats), "notes": list(ex.algorithm.notes),
+               "algebraic_loops": system.loops, "bonds": bonds.report() if bonds else []}
+    want_halving = system.quality.get("step_halving", False) if step_halving is None else step_halving
+    if want_halving and result.status in ("completed", "stopped"):
+        quality["step_halving"] = _step_halving(path, system, overrides, models, rec, compare_runs)
+    files["quality"] = _json(out / "quality.json", quality)
+    settings = ex.settings() if ex.exchange is not None else {"algorithm": system.experiment.algorithm}
+    manifest = build_manifest(system, result, settings, overrides)
+    files["manifest"] = _json(out / "manifest.json", manifest)
+    (out / "warnings.txt").write_text("\n".join(warnings) + ("\n" if warnings else ""))
+    files["warnings"] = out / "warnings.txt"
+    if result.error is not None or result.status == "failed":
+        files["error"] = _json(out / "error.json", {"status": result.status, "reason": result.reason,
+                                                     "error": result.error, "message": result.message,
+                                                     "last_good_time": rec.data[-1, 0] if rec.n else None})
+    if plot and system.plots and rec.n:
+        for k, f in enumerate(_plot(system, rec, out)):
+            files[f"plot{k}"] = f
+    return RunResult(result.status, result.reason, out, files, rec, quality, manifest, result.error,
+                     result.message)
+
+
+def _step_halving(path, system, overrides, models, rec, compare_runs) -> dict:
+    """Rerun at H/2 (tolerances / 4 for the variable-step scheme, whose step scales as tol^(1/2)) recording the
+    same variables on the same time points, and compare."""
+    exp = system.experiment
+    ov = dict(overrides or {})
+    ov["experiment.step"] = exp.step / 2
+    if exp.algorithm == "variable":
+        o = exp.options
+        ov["experiment.options.rtol"] = o.get("rtol", 1e-4) / 4
+        ov["experiment.options.atol"] = o.get("atol", 1e-6) / 4
+        ov["experiment.options.min_step"] = o.get("min_step", exp.step / 1024)
+    else:
+        ov["recording.decimation"] = 2 * system.recording.decimation
+    ov["recording.variables"] = [str(v) for v in system.recording.variables]
+    fine_sys = __import__("ehsm.system", fromlist=["load_system"]).load_system(path, ov, models)
+    fine_sys.plots = []
+    _, res, fine, _ = _execute(fine_sys, False, False)
+    out = compare_runs(rec, fine, order=1)
+    out["fine_run_status"] = res.status
+    out["fine_step"] = exp.step / 2
+    return out
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("scenario", help="scenario file (TOML), see scenarios/README.md")
+    parser.add_argument("--out", metavar="DIR", help="output folder (default results/<scenario name>)")
+    parser.add_argument("--plot", action="store_true", help="write PNG plots of the [[plots]] of the scenario")
+    parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                        help="override a scenario key, e.g. --set experiment.stop=0.5 (VALUE is TOML)")
+    parser.add_argument("--step-halving", action="store_true", help="add the step-halving error estimate")
+    parser.add_argument("--progress", action="store_true", help="show a progress line even when not a tty")
+
+
+def _parse_overrides(items) -> dict:
+    import tomllib
+
+    from .errors import Problem, ScenarioError
+    out, problems = {}, []
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            problems.append(Problem("--set", item, "expected KEY=VALUE"))
+            continue
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.strip()] = value
+    if problems:
+        raise ScenarioError(problems)
+    return out
+
+
+def run(args) -> int:
+    from .errors import EhsmError, ScenarioError
+
+    try:
+        overrides = _parse_overrides(args.set)
+        res = run_scenario(args.scenario, args.out, args.plot, overrides,
+                           progress=True if args.progress else None,
+                           step_halving=True if args.step_halving else None, handle_sigint=True)
+    except ScenarioError as exc:
+        print(f"ehsm run: invalid scenario\n{exc}", file=sys.stderr)
+        return 2
+    except EhsmError as exc:
+        print(f"ehsm run: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"ehsm run: {exc}", file=sys.stderr)
+        return 1
+    stream = sys.stdout if res.exit_code == 0 else sys.stderr
+    print(f"{res.status}: {res.reason}", file=stream)
+    if res.message and res.status == "failed":
+        print(res.message, file=sys.stderr)
+    print(f"results in {res.out_dir}", file=stream)
+    return res.exit_code

@@ -1,0 +1,382 @@
+"""Slaves: the one place that calls fmpy.
+
+A slave is one instance of a model. The master talks to every slave through the same small interface
+(:class:`Slave`); :class:`FmuSlave` implements it on fmpy's ``FMU2Slave`` and :mod:`ehsm.mock` in process.
+
+Hot path: a caller binds a list of variables to a preallocated numpy buffer once (:meth:`Slave.bind`) and then
+calls the returned ``set()`` / ``get()`` without arguments; for an FMU that is one ctypes call on cached value
+references and a cached buffer pointer. Every FMI status passes through :meth:`FmuSlave._check`, which turns a
+status worse than Warning into a :class:`~ehsm.errors.SlaveError` naming component, function, time and the FMU's
+log. All FMU instances share one callbacks structure and one logger (a per-instance logger crashes fmpy), which
+routes messages by instance name.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import tempfile
+import zipfile
+from collections import deque
+from ctypes import POINTER, byref, c_double, c_int, c_uint
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .errors import SlaveError, SlaveFailure
+
+VALUE_TYPES = ("Real", "Integer", "Boolean")
+DTYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
+
+
+@dataclass(frozen=True)
+class VariableInfo:
+    """One model variable as the master needs it."""
+
+    name: str
+    vr: int
+    type: str
+    causality: str
+    variability: str
+    unit: str | None = None
+    start: str | None = None
+    description: str = ""
+
+
+@dataclass
+class ModelInfo:
+    """What the master knows of a model before instantiating it (from modelDescription.xml, or from a mock)."""
+
+    name: str
+    guid: str
+    variables: dict[str, VariableInfo]
+    dependencies: dict[str, tuple[str, ...] | None]
+    can_get_set_state: bool = False
+    can_serialize_state: bool = False
+    can_variable_step: bool = False
+    unit_definitions: dict[str, tuple[tuple[int, ...], float, float]] = field(default_factory=dict)
+    generation_tool: str = ""
+    source: str = ""
+    sha256: str = ""
+
+    def inputs(self) -> list[str]:
+        return [v.name for v in self.variables.values() if v.causality == "input"]
+
+    def outputs(self) -> list[str]:
+        return [v.name for v in self.variables.values() if v.causality == "output"]
+
+    def feedthrough(self, output: str) -> tuple[str, ...]:
+        """Inputs the output depends on directly; an output without declared dependencies depends on all of them
+        (FMI 2.0, section 2.2.8)."""
+        deps = self.dependencies.get(output)
+        inputs = self.inputs()
+        if deps is None:
+            return tuple(inputs)
+        return tuple(d for d in deps if d in inputs)
+
+
+def sha256_file(path: str | os.PathLike) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def read_model_info(fmu_path: str | os.PathLike) -> ModelInfo:
+    """Read an FMU's model description (no extraction). Raises whatever fmpy raises on a broken file."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmu_path), validate=False)
+    if md.coSimulation is None:
+        raise ValueError("the FMU has no CoSimulation interface")
+    variables = {}
+    for v in md.modelVariables:
+        unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
+        vtype = "Integer" if v.type == "Enumeration" else v.type
+        variables[v.name] = VariableInfo(v.name, int(v.valueReference), vtype, v.causality or "local",
+                                         v.variability or ("continuous" if vtype == "Real" else "discrete"),
+                                         unit, v.start, v.description or "")
+    deps: dict[str, tuple[str, ...] | None] = {}
+    for u in md.outputs:
+        deps[u.variable.name] = None if u.dependencies is None else tuple(d.name for d in u.dependencies)
+    units = {}
+    for ud in md.unitDefinitions:
+        b = ud.baseUnit
+        if b is not None:
+            units[ud.name] = ((b.kg, b.m, b.s, b.A, b.K, b.mol, b.cd, b.rad), float(b.factor), float(b.offset))
+    cs = md.coSimulation
+    return ModelInfo(md.modelName, md.guid, variables, deps, bool(cs.canGetAndSetFMUstate),
+                     bool(cs.canSerializeFMUstate), bool(cs.canHandleVariableCommunicationStepSize), units,
+                     md.generationTool or "", str(fmu_path), sha256_file(fmu_path))
+
+
+def cache_root() -> Path:
+    """Folder holding extracted FMUs: ``$EHSM_CACHE_DIR`` or ``~/.cache/ehsm/fmus``."""
+    env = os.environ.get("EHSM_CACHE_DIR")
+    return Path(env) if env else Path.home() / ".cache" / "ehsm" / "fmus"
+
+
+def extract_cached(fmu_path: str | os.PathLike, sha256: str | None = None) -> Path:
+    """Extract an FMU once into ``cache_root()/<sha256>`` and reuse it (compiled caches inside persist).
+
+    The archive is unpacked into a temporary sibling folder and renamed into place, so a crash or a parallel
+    run never leaves a half-extracted folder behind.
+    """
+    sha = sha256 or sha256_file(fmu_path)
+    root = cache_root()
+    target = root / sha
+    if (target / "modelDescription.xml").is_file():
+        return target
+    root.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{sha[:12]}-", dir=root))
+    try:
+        with zipfile.ZipFile(fmu_path) as zf:
+            for name in zf.namelist():
+                if name.startswith("/") or ".." in Path(name).parts or "\\" in name:
+                    raise ValueError(f"illegal path '{name}' in {fmu_path}")
+            zf.extractall(tmp)
+        try:
+            os.replace(tmp, target)
+        except OSError:
+            if not (target / "modelDescription.xml").is_file():
+                raise
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return target
+
+
+class Binding:
+    """A list of variables of one type bound to a buffer: ``set()`` writes the buffer to the slave, ``get()``
+    reads the slave into the buffer. Both take no arguments so that the hot path does no per-call work."""
+
+    __slots__ = ("set", "get", "names", "buffer")
+
+    def __init__(self, set_: Callable[[], None], get: Callable[[], None], names: tuple[str, ...],
+                 buffer: np.ndarray):
+        self.set = set_
+        self.get = get
+        self.names = names
+        self.buffer = buffer
+
+
+class Slave:
+    """The interface of a slave. Call order (FMI 2.0 co-simulation):
+
+    1. ``instantiate()``; ``setup_experiment(start, stop, tolerance)``; ``enter_initialization()``;
+       ``set_values(...)`` for parameters and start values; ``exit_initialization()``.
+    2. Repeatedly: bound ``set()`` of inputs, ``do_step(t, h)``, bound ``get()`` of outputs. ``get_state()`` /
+       ``set_state()`` (when ``info.can_get_set_state``) roll a slave back; ``free_state()`` releases a state.
+    3. ``terminate()``; ``free()``.
+
+    Every failure raises :class:`~ehsm.errors.SlaveError`.
+    """
+
+    name: str
+    info: ModelInfo
+    time: float = 0.0
+
+    def instantiate(self) -> None: raise NotImplementedError
+    def setup_experiment(self, start: float, stop: float | None, tolerance: float | None) -> None:
+        raise NotImplementedError
+    def enter_initialization(self) -> None: raise NotImplementedError
+    def exit_initialization(self) -> None: raise NotImplementedError
+    def bind(self, vtype: str, names: list[str], buffer: np.ndarray) -> Binding: raise NotImplementedError
+    def do_step(self, t: float, h: float) -> None: raise NotImplementedError
+    def get_state(self): raise NotImplementedError
+    def set_state(self, state) -> None: raise NotImplementedError
+    def free_state(self, state) -> None: raise NotImplementedError
+    def serialize_state(self, state) -> bytes: raise NotImplementedError
+    def deserialize_state(self, data: bytes): raise NotImplementedError
+    def terminate(self) -> None: raise NotImplementedError
+    def free(self) -> None: raise NotImplementedError
+    def log_messages(self) -> list[str]: return []
+
+    def set_values(self, values: dict[str, object]) -> None:
+        """Set variables by name (not for the hot path): parameters, start values, event assignments."""
+        for vtype in VALUE_TYPES:
+            names = [n for n in values if self.info.variables[n].type == vtype]
+            if names:
+                buf = np.array([values[n] for n in names], dtype=DTYPES[vtype])
+                self.bind(vtype, names, buf).set()
+
+    def get_values(self, names: list[str]) -> dict[str, float]:
+        out = {}
+        for vtype in VALUE_TYPES:
+            sel = [n for n in names if self.info.variables[n].type == vtype]
+            if sel:
+                buf = np.zeros(len(sel), dtype=DTYPES[vtype])
+                self.bind(vtype, sel, buf).get()
+                out.update(zip(sel, buf.tolist()))
+        return out
+
+
+class _LogBook:
+    """The process-wide FMU logger: one callbacks structure for every instance, messages kept per instance."""
+
+    def __init__(self, keep: int = 200):
+        self.keep = keep
+        self.messages: dict[str, deque] = {}
+        self.callbacks = None
+
+    def callbacks_structure(self):
+        if self.callbacks is None:
+            from fmpy import calloc, free
+            from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                                   fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+            from fmpy.logging import addLoggerProxy
+
+            cb = fmi2CallbackFunctions()
+            cb.logger = fmi2CallbackLoggerTYPE(self._log)
+            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            addLoggerProxy(byref(cb))
+            self.callbacks = cb
+        return self.callbacks
+
+    def _log(self, env, instance, status, category, message):
+        name = instance.decode("utf-8", "replace") if instance else "?"
+        text = message.decode("utf-8", "replace") if message else ""
+        cat = category.decode("utf-8", "replace") if category else ""
+        label = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")[status] if 0 <= status < 6 else str(status)
+        self.messages.setdefault(name, deque(maxlen=self.keep)).append(f"[{label}] {cat}: {text}")
+
+    def take(self, name: str) -> list[str]:
+        return list(self.messages.get(name, ()))
+
+    def clear(self, name: str) -> None:
+        self.messages.pop(name, None)
+
+
+LOGBOOK = _LogBook()
+
+
+class FmuSlave(Slave):
+    """One instance of an FMI 2.0 co-simulation FMU on fmpy's FMU2Slave, extracted into the SHA-256 cache."""
+
+    def __init__(self, name: str, fmu_path: str | os.PathLike, info: ModelInfo | None = None,
+                 logging_on: bool = True):
+        self.name = name
+        self.info = info or read_model_info(fmu_path)
+        self.fmu_path = str(fmu_path)
+        self.logging_on = logging_on
+        self.time = 0.0
+        self._fmu = None
+        self._c = None
+        self._fn: dict = {}
+        self.warnings: list[str] = []
+        self._dead = False
+
+    def _check(self, status: int, function: str, detail: str = "") -> None:
+        """The choke point: every FMI status of this slave comes through here."""
+        if status == 0:
+            return
+        log = LOGBOOK.take(self.name)
+        if status == 1:
+            self.warnings.append(f"t = {self.time:.9g} s: {function} returned Warning; " + "; ".join(log[-3:]))
+            return
+        if status >= 4:
+            self._dead = True
+        raise SlaveError(SlaveFailure(self.name, function, self.time, int(status), log), detail)
+
+    def instantiate(self) -> None:
+        from fmpy.fmi2 import FMU2Slave
+
+        from .errors import SlaveFailure as _F
+        directory = extract_cached(self.fmu_path, self.info.sha256 or None)
+        LOGBOOK.clear(self.name)
+        try:
+            from fmpy import read_model_description
+            md = read_model_description(str(directory / "modelDescription.xml"), validate=False)
+            self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(directory),
+                                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+            self._fmu.instantiate(callbacks=LOGBOOK.callbacks_structure(), loggingOn=self.logging_on)
+        except Exception as exc:
+            raise SlaveError(_F(self.name, "fmi2Instantiate", self.time, 3, LOGBOOK.take(self.name)),
+                             str(exc)) from None
+        self._c = self._fmu.component
+        self._fn = self._fmu._functions
+
+    def setup_experiment(self, start, stop, tolerance) -> None:
+        self.time = start
+        self._check(self._fn["fmi2SetupExperiment"](self._c, tolerance is not None, tolerance or 0.0, start,
+                                                    stop is not None, stop or 0.0), "fmi2SetupExperiment")
+
+    def enter_initialization(self) -> None:
+        self._check(self._fn["fmi2EnterInitializationMode"](self._c), "fmi2EnterInitializationMode")
+
+    def exit_initialization(self) -> None:
+        self._check(self._fn["fmi2ExitInitializationMode"](self._c), "fmi2ExitInitializationMode")
+
+    def bind(self, vtype: str, names: list[str], buffer: np.ndarray) -> Binding:
+        n = len(names)
+        vrs = (c_uint * n)(*[self.info.variables[x].vr for x in names])
+        ctype = c_double if vtype == "Real" else c_int
+        if buffer.dtype != DTYPES[vtype] or not buffer.flags.c_contiguous or buffer.shape != (n,):
+            raise TypeError(f"buffer for {n} {vtype} values must be a contiguous {DTYPES[vtype].__name__} array")
+        ptr = buffer.ctypes.data_as(POINTER(ctype))
+        fset, fget = self._fn[f"fmi2Set{vtype}"], self._fn[f"fmi2Get{vtype}"]
+        c, check, sname, gname = self._c, self._check, f"fmi2Set{vtype}", f"fmi2Get{vtype}"
+
+        def set_():
+            st = fset(c, vrs, n, ptr)
+            if st:
+                check(st, sname)
+
+        def get():
+            st = fget(c, vrs, n, ptr)
+            if st:
+                check(st, gname)
+
+        return Binding(set_, get, tuple(names), buffer)
+
+    def do_step(self, t: float, h: float) -> None:
+        self.time = t
+        st = self._fn["fmi2DoStep"](self._c, t, h, 1)
+        if st:
+            self._check(st, "fmi2DoStep", f"step size {h:.6g} s")
+        self.time = t + h
+
+    def get_state(self):
+        from fmpy.fmi2 import fmi2FMUstate
+        state = fmi2FMUstate()
+        self._check(self._fn["fmi2GetFMUstate"](self._c, byref(state)), "fmi2GetFMUstate")
+        return (state, self.time)
+
+    def set_state(self, state) -> None:
+        self._check(self._fn["fmi2SetFMUstate"](self._c, state[0]), "fmi2SetFMUstate")
+        self.time = state[1]
+
+    def free_state(self, state) -> None:
+        self._check(self._fn["fmi2FreeFMUstate"](self._c, byref(state[0])), "fmi2FreeFMUstate")
+
+    def serialize_state(self, state) -> bytes:
+        try:
+            return self._fmu.serializeFMUstate(state[0])
+        except Exception as exc:
+            raise SlaveError(SlaveFailure(self.name, "fmi2SerializeFMUstate", self.time, 3,
+                                          LOGBOOK.take(self.name)), str(exc)) from None
+
+    def deserialize_state(self, data: bytes):
+        try:
+            return (self._fmu.deSerializeFMUstate(data), self.time)
+        except Exception as exc:
+            raise SlaveError(SlaveFailure(self.name, "fmi2DeSerializeFMUstate", self.time, 3,
+                                          LOGBOOK.take(self.name)), str(exc)) from None
+
+    def terminate(self) -> None:
+        if self._c is not None:
+            self._check(self._fn["fmi2Terminate"](self._c), "fmi2Terminate")
+
+    def free(self) -> None:
+        """Release the instance (skipped after fmi2Fatal: FMI 2.0 then forbids every further call)."""
+        if self._c is not None and not self._dead:
+            self._fn["fmi2FreeInstance"](self._c)
+            self._c = None
+            self._fmu = None
+
+    def log_messages(self) -> list[str]:
+        return LOGBOOK.take(self.name)

@@ -1,0 +1,796 @@
+"""The system structure: a scenario file (TOML) read into components, connections, experiment, inputs, events,
+recording, plots and bonds, and validated before anything runs.
+
+:func:`load_system` reports every problem at once in a :class:`~ehsm.errors.ScenarioError` (file, key, what was
+expected): malformed TOML, missing keys, wrong types, unknown FMUs or variables, causality, type and unit
+compatibility, doubly driven inputs, algebraic loops (cycles of direct feedthrough found from the ModelStructure
+dependencies) when the chosen algorithm cannot iterate them. Unconnected inputs and other doubtful points are
+warnings. The scenario format is documented in ``scenarios/README.md``.
+"""
+from __future__ import annotations
+
+import copy
+import hashlib
+import importlib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from . import units as U
+from .errors import Problem, ScenarioError
+from .scenario import Constant, Event, Ramp, Signal, Sine, Step, StopCondition, Table
+from .slave import FmuSlave, ModelInfo, Slave, read_model_info
+
+ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "variable")
+ITERATING = ("iterative",)
+TOP_KEYS = ("title", "description", "experiment", "components", "connections", "inputs", "events", "recording",
+            "plots", "bonds", "quality")
+ALGORITHM_OPTIONS = {
+    "jacobi": {},
+    "gauss-seidel": {"order": list},
+    "iterative": {"max_iterations": int, "rtol": float, "atol": float, "relaxation": float,
+                  "on_nonconvergence": str, "order": list},
+    "variable": {"rtol": float, "atol": float, "min_step": float, "max_step": float, "coupling": str},
+}
+
+
+@dataclass(frozen=True)
+class VarRef:
+    component: str
+    variable: str
+
+    def __str__(self) -> str:
+        return f"{self.component}.{self.variable}"
+
+
+@dataclass
+class Component:
+    name: str
+    info: ModelInfo
+    fmu: Path | None = None
+    factory: Callable[..., Slave] | None = None
+    options: dict = field(default_factory=dict)
+    parameters: dict = field(default_factory=dict)
+    step_multiple: int = 1
+
+    def create_slave(self) -> Slave:
+        if self.factory is not None:
+            return self.factory(self.name, **copy.deepcopy(self.options))
+        return FmuSlave(self.name, self.fmu, self.info)
+
+
+@dataclass
+class Connection:
+    src: VarRef
+    dst: VarRef
+    vtype: str
+    factor: float = 1.0
+    offset: float = 0.0
+    key: str = ""
+
+    @property
+    def converts(self) -> bool:
+        return self.factor != 1.0 or self.offset != 0.0
+
+
+@dataclass
+class Input:
+    target: VarRef
+    signal: Signal
+    key: str = ""
+
+
+@dataclass
+class BondSide:
+    effort: VarRef
+    flow: VarRef
+    sign: float = 1.0
+
+
+@dataclass
+class Bond:
+    name: str
+    kind: str
+    a: BondSide
+    b: BondSide
+
+
+@dataclass
+class Plot:
+    title: str
+    variables: list[VarRef]
+    file: str
+
+
+@dataclass
+class Experiment:
+    start: float
+    stop: float
+    step: float
+    algorithm: str
+    options: dict
+    tolerance: float | None
+    stop_when: list[StopCondition]
+
+
+@dataclass
+class Recording:
+    variables: list[VarRef]
+    decimation: int
+    formats: list[str]
+
+
+@dataclass
+class SystemStructure:
+    """A validated system. ``loops`` lists the algebraic loops (variables involved); ``warnings`` what to check."""
+
+    path: Path
+    sha256: str
+    title: str
+    experiment: Experiment
+    components: dict[str, Component]
+    connections: list[Connection]
+    inputs: list[Input]
+    events: list[Event]
+    recording: Recording
+    plots: list[Plot]
+    bonds: list[Bond]
+    quality: dict
+    loops: list[list[str]]
+    warnings: list[Problem]
+    data_files: dict[str, str] = field(default_factory=dict)
+    raw: dict = field(default_factory=dict)
+
+    def variable(self, ref: VarRef):
+        return self.components[ref.component].info.variables[ref.variable]
+
+
+def _apply_overrides(data: dict, overrides: dict | None, problems: list[Problem], file: str) -> None:
+    for dotted, value in (overrides or {}).items():
+        parts = dotted.split(".")
+        node = data
+        for p in parts[:-1]:
+            nxt = node.setdefault(p, {})
+            if not isinstance(nxt, dict):
+                problems.append(Problem(file, dotted, "override path goes through a value that is not a table"))
+                break
+            node = nxt
+        else:
+            node[parts[-1]] = value
+
+
+class _Reader:
+    """Typed access to TOML tables that records a problem instead of raising."""
+
+    _NAMES = {float: "a number", int: "an integer", str: "a string", bool: "a boolean", list: "an array",
+              dict: "a table"}
+
+    def __init__(self, file: str):
+        self.file = file
+        self.problems: list[Problem] = []
+        self.warnings: list[Problem] = []
+
+    def error(self, key: str, message: str) -> None:
+        self.problems.append(Problem(self.file, key, message))
+
+    def warn(self, key: str, message: str) -> None:
+        self.warnings.append(Problem(self.file, key, message))
+
+    def get(self, table: dict, name: str, typ, where: str, default=..., required: bool = False):
+        key = f"{where}.{name}" if where else name
+        if name not in table:
+            if required or default is ...:
+                self.error(key, f"missing key; expected {self._NAMES[typ]}")
+                return None
+            return default
+        value = table[name]
+        ok = (isinstance(value, (int, float)) and not isinstance(value, bool)) if typ is float else (
+            isinstance(value, int) and not isinstance(value, bool) if typ is int else isinstance(value, typ))
+        if not ok:
+            self.error(key, f"expected {self._NAMES[typ]}, got {type(value).__name__} {value!r}")
+            return None
+        return float(value) if typ is float else value
+
+    def unknown_keys(self, table: dict, allowed, where: str) -> None:
+        for k in table:
+            if k not in allowed:
+                self.error(f"{where}.{k}" if where else k,
+                           f"unknown key; expected one of: {', '.join(sorted(allowed))}")
+
+
+def _hash_file(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def load_system(path: str | Path, overrides: dict | None = None,
+                models: dict[str, Callable[..., Slave]] | None = None) -> SystemStructure:
+    """Read and validate a scenario. ``overrides`` maps dotted keys (``"experiment.stop"``) to values applied
+    before validation; ``models`` maps names usable as ``model = "<name>"`` to in-process slave factories."""
+    path = Path(path)
+    file = str(path)
+    if not path.is_file():
+        raise ScenarioError([Problem(file, "-", "scenario file not found")])
+    text = path.read_bytes()
+    try:
+        data = tomllib.loads(text.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ScenarioError([Problem(file, "-", f"not valid TOML: {exc}")]) from None
+    r = _Reader(file)
+    _apply_overrides(data, overrides, r.problems, file)
+    raw = copy.deepcopy(data)
+    base = path.parent
+    r.unknown_keys(data, TOP_KEYS, "")
+
+    exp = _read_experiment(r, data)
+    components = _read_components(r, data, base, models or {})
+    data_files: dict[str, str] = {}
+
+    def ref(text: Any, key: str, causalities=None, what="variable") -> VarRef | None:
+        if not isinstance(text, str) or "." not in text:
+            r.error(key, f"expected a string 'component.variable', got {text!r}")
+            return None
+        comp, var = text.split(".", 1)
+        if comp not in components:
+            if comp not in data.get("components", {}):
+                r.error(key, f"unknown component '{comp}' (components: {', '.join(components) or 'none'})")
+            return None
+        info = components[comp].info
+        if var not in info.variables:
+            r.error(key, f"component '{comp}' ({info.name}) has no variable '{var}'")
+            return None
+        c = info.variables[var].causality
+        if causalities and c not in causalities:
+            r.error(key, f"'{text}' has causality {c}; expected {' or '.join(causalities)} for {what}")
+            return None
+        return VarRef(comp, var)
+
+    connections = _read_connections(r, data, components, ref)
+    driven: dict[VarRef, str] = {c.dst: c.key for c in connections}
+    inputs = _read_inputs(r, data, base, ref, driven, data_files, components)
+    events = _read_events(r, data, ref, components, driven)
+    stops = []
+    for k, cond_text in enumerate(exp.pop("stop_when_raw", [])):
+        key = f"experiment.stop_when[{k}]"
+        try:
+            cond = StopCondition.parse(cond_text) if isinstance(cond_text, str) else None
+            if cond is None:
+                r.error(key, f"expected a string, got {cond_text!r}")
+                continue
+        except ValueError as exc:
+            r.error(key, f"{exc}: '{cond_text}'")
+            continue
+        if ref(cond.variable, key) is not None:
+            stops.append(cond)
+    recording = _read_recording(r, data, components, ref)
+    plots = _read_plots(r, data, ref, recording)
+    bonds = _read_bonds(r, data, ref)
+    quality = data.get("quality", {})
+    if not isinstance(quality, dict):
+        r.error("quality", "expected a table")
+        quality = {}
+    r.unknown_keys(quality, ("step_halving",), "quality")
+    if not isinstance(quality.get("step_halving", False), bool):
+        r.error("quality.step_halving", "expected a boolean")
+
+    for comp in components.values():
+        for name in comp.info.inputs():
+            vr = VarRef(comp.name, name)
+            if vr not in driven and name not in comp.parameters:
+                r.warn(f"components.{comp.name}", f"input '{name}' is not connected and keeps its start value "
+                       f"({comp.info.variables[name].start})")
+
+    loops = _find_loops(components, connections)
+    experiment = None
+    if exp.get("ok"):
+        experiment = Experiment(exp["start"], exp["stop"], exp["step"], exp["algorithm"], exp["options"],
+                                exp["tolerance"], stops)
+        _check_algorithm(r, experiment, components, loops)
+    if r.problems:
+        raise ScenarioError(r.problems, r.warnings)
+    title = data.get("title", path.stem) if isinstance(data.get("title", ""), str) else path.stem
+    return SystemStructure(path, hashlib.sha256(text).hexdigest(), title, experiment, components, connections,
+                           inputs, events, recording, plots, bonds, quality, loops, r.warnings, data_files, raw)
+
+
+def _read_experiment(r: _Reader, data: dict) -> dict:
+    t = data.get("experiment")
+    if not isinstance(t, dict):
+        r.error("experiment", "missing table [experiment] with start, stop, step, algorithm" if t is None
+                else "expected a table")
+        return {}
+    r.unknown_keys(t, ("start", "stop", "step", "algorithm", "options", "tolerance", "stop_when"), "experiment")
+    start = r.get(t, "start", float, "experiment", 0.0)
+    stop = r.get(t, "stop", float, "experiment", required=True)
+    step = r.get(t, "step", float, "experiment", required=True)
+    alg = r.get(t, "algorithm", str, "experiment", "jacobi")
+    options = r.get(t, "options", dict, "experiment", {})
+    tol = r.get(t, "tolerance", float, "experiment", None)
+    stop_when = r.get(t, "stop_when", list, "experiment", [])
+    ok = None not in (start, stop, step, alg, options) and stop_when is not None
+    if alg is not None and alg not in ALGORITHMS:
+        r.error("experiment.algorithm", f"unknown algorithm '{alg}'; expected one of: {', '.join(ALGORITHMS)}")
+        ok = False
+    if step is not None and not step > 0:
+        r.error("experiment.step", f"expected a positive number, got {step}")
+        ok = False
+    if ok and not stop > start:
+        r.error("experiment.stop", f"must be greater than start ({start}), got {stop}")
+        ok = False
+    if ok:
+        n = (stop - start) / step
+        if abs(n - round(n)) > 1e-6 * max(1.0, n):
+            r.error("experiment.step", f"(stop - start) / step = {n:.9g} must be an integer number of steps")
+            ok = False
+    if ok and options is not None:
+        allowed = ALGORITHM_OPTIONS[alg]
+        for k, v in options.items():
+            if k not in allowed:
+                r.error(f"experiment.options.{k}", f"not an option of '{alg}'; expected one of: "
+                        f"{', '.join(sorted(allowed)) or '(none)'}")
+                ok = False
+            else:
+                r.get(options, k, allowed[k], "experiment.options")
+    return {"ok": ok, "start": start, "stop": stop, "step": step, "algorithm": alg, "options": options or {},
+            "tolerance": tol, "stop_when_raw": stop_when or []}
+
+
+def _resolve_factory(spec: str, models: dict):
+    if spec in models:
+        return models[spec]
+    if ":" not in spec:
+        raise ValueError(f"expected 'package.module:function' or a name given to the Python API, got '{spec}'")
+    mod, _, fn = spec.partition(":")
+    try:
+        return getattr(importlib.import_module(mod), fn)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"cannot import '{spec}': {exc}") from None
+
+
+def _read_components(r: _Reader, data: dict, base: Path, models: dict) -> dict[str, Component]:
+    t = data.get("components")
+    if not isinstance(t, dict) or not t:
+        r.error("components", "missing table [components.<name>] (at least one component with 'fmu' or 'model')")
+        return {}
+    out = {}
+    for name, c in t.items():
+        where = f"components.{name}"
+        if not isinstance(c, dict):
+            r.error(where, "expected a table")
+            continue
+        if "." in name or not name:
+            r.error(where, "component names must be non-empty and contain no '.'")
+            continue
+        r.unknown_keys(c, ("fmu", "model", "options", "parameters", "step_multiple", "dependencies"), where)
+        fmu, model = c.get("fmu"), c.get("model")
+        if (fmu is None) == (model is None):
+            r.error(where, "expected exactly one of 'fmu' (path to an .fmu) or 'model' (in-process factory)")
+            continue
+        params = r.get(c, "parameters", dict, where, {})
+        mult = r.get(c, "step_multiple", int, where, 1)
+        options = r.get(c, "options", dict, where, {})
+        if mult is not None and mult < 1:
+            r.error(f"{where}.step_multiple", f"expected a positive integer, got {mult}")
+        try:
+            if fmu is not None:
+                if not isinstance(fmu, str):
+                    r.error(f"{where}.fmu", "expected a string (path relative to the scenario file)")
+                    continue
+                fpath = (base / fmu).resolve()
+                if not fpath.is_file():
+                    r.error(f"{where}.fmu", f"FMU not found: {fpath}")
+                    continue
+                info = read_model_info(fpath)
+                comp = Component(name, info, fmu=fpath, parameters=params or {}, step_multiple=mult or 1)
+            else:
+                if not isinstance(model, str):
+                    r.error(f"{where}.model", "expected a string")
+                    continue
+                factory = _resolve_factory(model, models)
+                slave = factory(name, **copy.deepcopy(options or {}))
+                comp = Component(name, slave.info, factory=factory, options=options or {}, parameters=params or {},
+                                 step_multiple=mult or 1)
+        except Exception as exc:
+            r.error(f"{where}.{'fmu' if fmu is not None else 'model'}", f"cannot load: {exc}")
+            continue
+        deps = r.get(c, "dependencies", dict, where, {})
+        for out_name, lst in (deps or {}).items():
+            key = f"{where}.dependencies.{out_name}"
+            v = comp.info.variables.get(out_name)
+            if v is None or v.causality != "output":
+                r.error(key, f"'{out_name}' is not an output of {comp.info.name}")
+            elif not isinstance(lst, list) or any(x not in comp.info.inputs() for x in lst):
+                r.error(key, f"expected an array of input names of {comp.info.name} "
+                        f"(inputs: {', '.join(comp.info.inputs())})")
+            else:
+                comp.info.dependencies[out_name] = tuple(lst)
+                r.warn(key, "ModelStructure dependencies overridden by the scenario")
+        for pname, value in (params or {}).items():
+            key = f"{where}.parameters.{pname}"
+            v = comp.info.variables.get(pname)
+            if v is None:
+                r.error(key, f"{comp.info.name} has no variable '{pname}'")
+                continue
+            if v.causality not in ("parameter", "input") or v.variability == "constant":
+                r.error(key, f"'{pname}' has causality {v.causality} and variability {v.variability}; only "
+                        "parameters and inputs can be given values")
+                continue
+            _check_value_type(r, key, v.type, value)
+        out[name] = comp
+    return out
+
+
+def _check_value_type(r: _Reader, key: str, vtype: str, value) -> None:
+    ok = {"Real": isinstance(value, (int, float)) and not isinstance(value, bool),
+          "Integer": isinstance(value, int) and not isinstance(value, bool),
+          "Boolean": isinstance(value, bool)}.get(vtype, False)
+    if not ok:
+        r.error(key, f"variable is {vtype}; got {type(value).__name__} {value!r}")
+
+
+def _dimension(info: ModelInfo, unit: str):
+    if unit in info.unit_definitions:
+        exps, factor, offset = info.unit_definitions[unit]
+        return U.Dimension(tuple(exps), factor, offset)
+    return U.parse_unit(unit)
+
+
+def _read_connections(r: _Reader, data: dict, components, ref) -> list[Connection]:
+    t = data.get("connections", [])
+    if not isinstance(t, list):
+        r.error("connections", "expected an array of tables {from, to} or of strings 'a.x -> b.u'")
+        return []
+    out = []
+    seen: dict[VarRef, str] = {}
+    for k, c in enumerate(t):
+        key = f"connections[{k}]"
+        if isinstance(c, str):
+            if "->" not in c:
+                r.error(key, f"expected 'component.output -> component.input', got '{c}'")
+                continue
+            a, b = (s.strip() for s in c.split("->", 1))
+            c = {"from": a, "to": b}
+        if not isinstance(c, dict):
+            r.error(key, "expected a table {from = ..., to = ...} or a string 'a.x -> b.u'")
+            continue
+        r.unknown_keys(c, ("from", "to", "factor", "offset", "convert"), key)
+        if "from" not in c or "to" not in c:
+            r.error(key, "missing key 'from' or 'to'")
+            continue
+        src = ref(c["from"], f"{key}.from", ("output",), "the source of a connection")
+        dst = ref(c["to"], f"{key}.to", ("input",), "the target of a connection")
+        factor = r.get(c, "factor", float, key, None)
+        offset = r.get(c, "offset", float, key, None)
+        convert = r.get(c, "convert", bool, key, False)
+        if src is None or dst is None:
+            continue
+        if dst in seen:
+            r.error(f"{key}.to", f"input '{dst}' is already driven by {seen[dst]}")
+            continue
+        seen[dst] = key
+        vs, vd = components[src.component].info.variables[src.variable], \
+            components[dst.component].info.variables[dst.variable]
+        if vs.type != vd.type or vs.type not in ("Real", "Integer", "Boolean"):
+            r.error(key, f"type mismatch: '{src}' is {vs.type}, '{dst}' is {vd.type}; expected the same type "
+                    "(Real, Integer or Boolean)")
+            continue
+        f, o = 1.0, 0.0
+        declared = factor is not None or offset is not None
+        if declared:
+            f = 1.0 if factor is None else factor
+            o = 0.0 if offset is None else offset
+            if vs.type != "Real":
+                r.error(key, f"a conversion (factor, offset) is only possible between Real variables")
+        if vs.unit and vd.unit and vs.unit != vd.unit:
+            try:
+                ds = _dimension(components[src.component].info, vs.unit)
+                dd = _dimension(components[dst.component].info, vd.unit)
+            except U.UnitSyntaxError as exc:
+                if not declared:
+                    r.error(key, f"unit mismatch '{vs.unit}' -> '{vd.unit}' ({exc}); declare factor/offset")
+                ds = dd = None
+            if ds is not None:
+                if not ds.same_dimension(dd):
+                    if declared:
+                        r.warn(key, f"units '{vs.unit}' and '{vd.unit}' have different dimensions; "
+                               f"using the declared factor {f} and offset {o}")
+                    else:
+                        r.error(key, f"unit mismatch: '{src}' is in {vs.unit}, '{dst}' in {vd.unit} "
+                                "(different dimensions); declare factor/offset if this is intended")
+                elif not ds.same_scale(dd) and not declared:
+                    if convert:
+                        f, o = U.conversion(ds, dd)
+                    else:
+                        af, ao = U.conversion(ds, dd)
+                        r.error(key, f"unit mismatch: '{src}' is in {vs.unit}, '{dst}' in {vd.unit}; set "
+                                f"convert = true (factor {af:.9g}, offset {ao:.9g}) or declare factor/offset")
+        elif convert and not declared:
+            r.warn(key, "convert = true but no unit conversion is needed")
+        out.append(Connection(src, dst, vs.type, f, o, key))
+    return out
+
+
+def _num(r: _Reader, t: dict, name: str, key: str, default=...):
+    return r.get(t, name, float, key, default)
+
+
+def _read_inputs(r: _Reader, data, base: Path, ref, driven: dict, data_files: dict, components) -> list[Input]:
+    t = data.get("inputs", [])
+    if not isinstance(t, list):
+        r.error("inputs", "expected an array of tables [[inputs]]")
+        return []
+    fields = {"constant": ("value",), "step": ("time", "after", "before"),
+              "ramp": ("start_time", "stop_time", "start", "stop"),
+              "sine": ("amplitude", "frequency", "phase", "offset", "start_time"),
+              "table": ("file", "column", "time_column", "interpolation")}
+    out = []
+    for k, s in enumerate(t):
+        key = f"inputs[{k}]"
+        if not isinstance(s, dict):
+            r.error(key, "expected a table")
+            continue
+        kind = r.get(s, "signal", str, key, required=True)
+        if kind is None:
+            continue
+        if kind not in fields:
+            r.error(f"{key}.signal", f"unknown signal '{kind}'; expected one of: {', '.join(fields)}")
+            continue
+        r.unknown_keys(s, ("to", "signal") + fields[kind], key)
+        target = ref(s.get("to"), f"{key}.to", ("input",), "an input signal")
+        sig = None
+        if kind == "constant":
+            v = _num(r, s, "value", key)
+            sig = None if v is None else Constant(v)
+        elif kind == "step":
+            a = (_num(r, s, "time", key), _num(r, s, "after", key), _num(r, s, "before", key, 0.0))
+            sig = None if None in a else Step(*a)
+        elif kind == "ramp":
+            a = tuple(_num(r, s, n, key) for n in fields["ramp"])
+            if None not in a and not a[1] > a[0]:
+                r.error(f"{key}.stop_time", f"must be greater than start_time ({a[0]})")
+            elif None not in a:
+                sig = Ramp(*a)
+        elif kind == "sine":
+            a = (_num(r, s, "amplitude", key), _num(r, s, "frequency", key), _num(r, s, "phase", key, 0.0),
+                 _num(r, s, "offset", key, 0.0), _num(r, s, "start_time", key, 0.0))
+            sig = None if None in a else Sine(*a)
+        else:
+            f = r.get(s, "file", str, key, required=True)
+            col = r.get(s, "column", str, key, None)
+            tcol = r.get(s, "time_column", str, key, None)
+            interp = r.get(s, "interpolation", str, key, "linear")
+            if interp is not None and interp not in Table.METHODS:
+                r.error(f"{key}.interpolation", f"expected one of: {', '.join(Table.METHODS)}, got '{interp}'")
+            elif f is not None:
+                p = (base / f).resolve()
+                if not p.is_file():
+                    r.error(f"{key}.file", f"table file not found: {p}")
+                else:
+                    try:
+                        sig = Table.from_csv(p, col, tcol, interp)
+                        data_files[str(p)] = _hash_file(p)
+                    except ValueError as exc:
+                        r.error(f"{key}.file", f"{p}: {exc}")
+        if target is None or sig is None:
+            continue
+        vt = components[target.component].info.variables[target.variable].type
+        if vt != "Real":
+            r.error(f"{key}.to", f"signals drive Real inputs; '{target}' is {vt}")
+            continue
+        if target in driven:
+            r.error(f"{key}.to", f"input '{target}' is already driven by {driven[target]}")
+            continue
+        driven[target] = key
+        out.append(Input(target, sig, key))
+    return out
+
+
+def _read_events(r: _Reader, data, ref, components, driven) -> list[Event]:
+    t = data.get("events", [])
+    if not isinstance(t, list):
+        r.error("events", "expected an array of tables [[events]]")
+        return []
+    out = []
+    for k, e in enumerate(t):
+        key = f"events[{k}]"
+        if not isinstance(e, dict):
+            r.error(key, "expected a table")
+            continue
+        r.unknown_keys(e, ("time", "set"), key)
+        time = _num(r, e, "time", key)
+        assignments = r.get(e, "set", dict, key, required=True)
+        if time is None or assignments is None:
+            continue
+        done = {}
+        for name, value in assignments.items():
+            vr = ref(name, f"{key}.set.{name}")
+            if vr is None:
+                continue
+            v = components[vr.component].info.variables[vr.variable]
+            ok_param = v.causality == "parameter" and v.variability == "tunable"
+            ok_input = v.causality == "input" and vr not in driven
+            if not (ok_param or ok_input):
+                why = "an input driven by a connection or signal" if v.causality == "input" else (
+                    f"causality {v.causality}, variability {v.variability}")
+                r.error(f"{key}.set.{name}", f"'{name}' is {why}; during a run only tunable parameters and "
+                        "undriven inputs can be changed (FMI 2.0)")
+                continue
+            _check_value_type(r, f"{key}.set.{name}", v.type, value)
+            done[vr] = value
+        out.append(Event(time, done, key))
+    out.sort(key=lambda ev: ev.time)
+    return out
+
+
+def _read_recording(r: _Reader, data, components, ref) -> Recording:
+    t = data.get("recording", {})
+    if not isinstance(t, dict):
+        r.error("recording", "expected a table")
+        t = {}
+    r.unknown_keys(t, ("variables", "decimation", "formats"), "recording")
+    names = r.get(t, "variables", list, "recording", None)
+    dec = r.get(t, "decimation", int, "recording", 1)
+    formats = r.get(t, "formats", list, "recording", ["csv"])
+    if dec is not None and dec < 1:
+        r.error("recording.decimation", f"expected a positive integer, got {dec}")
+    for f in formats or []:
+        if f not in ("csv", "mat"):
+            r.error("recording.formats", f"unknown format {f!r}; expected 'csv' and/or 'mat'")
+    if names is None:
+        refs = [VarRef(c.name, o) for c in components.values() for o in c.info.outputs()
+                if c.info.variables[o].type in ("Real", "Integer", "Boolean")]
+    else:
+        refs = []
+        for k, n in enumerate(names):
+            vr = ref(n, f"recording.variables[{k}]")
+            if vr is not None and vr not in refs:
+                refs.append(vr)
+    return Recording(refs, dec or 1, list(formats or ["csv"]))
+
+
+def _read_plots(r: _Reader, data, ref, recording: Recording) -> list[Plot]:
+    t = data.get("plots", [])
+    if not isinstance(t, list):
+        r.error("plots", "expected an array of tables [[plots]]")
+        return []
+    out = []
+    for k, p in enumerate(t):
+        key = f"plots[{k}]"
+        if not isinstance(p, dict):
+            r.error(key, "expected a table")
+            continue
+        r.unknown_keys(p, ("title", "variables", "file"), key)
+        names = r.get(p, "variables", list, key, required=True) or []
+        refs = [x for j, n in enumerate(names) if (x := ref(n, f"{key}.variables[{j}]")) is not None]
+        for x in refs:
+            if x not in recording.variables:
+                recording.variables.append(x)
+        title = r.get(p, "title", str, key, ", ".join(map(str, refs)))
+        file = r.get(p, "file", str, key, f"plot{k + 1}.png")
+        out.append(Plot(title or "", refs, file or f"plot{k + 1}.png"))
+    return out
+
+
+def _read_bonds(r: _Reader, data, ref) -> list[Bond]:
+    t = data.get("bonds", [])
+    if not isinstance(t, list):
+        r.error("bonds", "expected an array of tables [[bonds]]")
+        return []
+    out = []
+    for k, b in enumerate(t):
+        key = f"bonds[{k}]"
+        if not isinstance(b, dict):
+            r.error(key, "expected a table")
+            continue
+        r.unknown_keys(b, ("name", "kind", "a", "b"), key)
+        name = r.get(b, "name", str, key, f"bond{k + 1}")
+        kind = r.get(b, "kind", str, key, "generic")
+        sides = []
+        for s in ("a", "b"):
+            side = r.get(b, s, dict, key, required=True)
+            if side is None:
+                continue
+            r.unknown_keys(side, ("effort", "flow", "sign"), f"{key}.{s}")
+            e = ref(side.get("effort"), f"{key}.{s}.effort")
+            f = ref(side.get("flow"), f"{key}.{s}.flow")
+            sign = r.get(side, "sign", float, f"{key}.{s}", 1.0)
+            if e is not None and f is not None and sign is not None:
+                sides.append(BondSide(e, f, sign))
+        if len(sides) == 2:
+            out.append(Bond(name, kind, sides[0], sides[1]))
+    return out
+
+
+def _find_loops(components: dict[str, Component], connections: list[Connection]) -> list[list[str]]:
+    """Cycles of direct feedthrough: strongly connected components (Tarjan) of the graph whose nodes are
+    variables and whose edges are connections (output -> input) and ModelStructure dependencies
+    (input -> output of the same component)."""
+    graph: dict[str, list[str]] = {}
+    for c in connections:
+        graph.setdefault(str(c.src), []).append(str(c.dst))
+    for comp in components.values():
+        for o in comp.info.outputs():
+            for i in comp.info.feedthrough(o):
+                graph.setdefault(f"{comp.name}.{i}", []).append(f"{comp.name}.{o}")
+    index, low, stack, on, loops = {}, {}, [], set(), []
+    counter = [0]
+
+    def strong(v):
+        work = [(v, iter(graph.get(v, ())))]
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        while work:
+            node, it = work[-1]
+            for w in it:
+                if w not in index:
+                    index[w] = low[w] = counter[0]
+                    counter[0] += 1
+                    stack.append(w)
+                    on.add(w)
+                    work.append((w, iter(graph.get(w, ()))))
+                    break
+                if w in on:
+                    low[node] = min(low[node], index[w])
+            else:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[node])
+                if low[node] == index[node]:
+                    scc = []
+                    while True:
+                        w = stack.pop()
+                        on.discard(w)
+                        scc.append(w)
+                        if w == node:
+                            break
+                    if len(scc) > 1:
+                        loops.append(sorted(scc))
+
+    for v in list(graph):
+        if v not in index:
+            strong(v)
+    return loops
+
+
+def _check_algorithm(r: _Reader, exp: Experiment, components: dict[str, Component], loops) -> None:
+    for loop in loops:
+        if exp.algorithm not in ITERATING:
+            r.error("experiment.algorithm", f"algebraic loop (direct feedthrough cycle) through {', '.join(loop)}: "
+                    f"'{exp.algorithm}' cannot solve it; use algorithm = \"iterative\", or break the loop (a "
+                    "component output without direct feedthrough, declared in its ModelStructure or in "
+                    "[components.<name>.dependencies])")
+        else:
+            for comp in sorted({v.split(".", 1)[0] for v in loop}):
+                if comp in components and not components[comp].info.can_get_set_state:
+                    r.error(f"components.{comp}", f"is in an algebraic loop solved by '{exp.algorithm}', which "
+                            "rolls back through fmi2Get/SetFMUstate, but canGetAndSetFMUstate is false")
+    for name, comp in components.items():
+        if comp.step_multiple != 1 and exp.algorithm in ("iterative", "variable"):
+            r.error(f"components.{name}.step_multiple", f"step multiples are supported by 'jacobi' and "
+                    f"'gauss-seidel', not by '{exp.algorithm}'")
+        n = round((exp.stop - exp.start) / exp.step)
+        if comp.step_multiple > 1 and n % comp.step_multiple:
+            r.error(f"components.{name}.step_multiple", f"the run has {n} steps, not a multiple of "
+                    f"{comp.step_multiple}")
+    order = exp.options.get("order")
+    if order is not None and sorted(order) != sorted(components):
+        r.error("experiment.options.order", f"expected a permutation of the components {sorted(components)}")
+    if exp.algorithm == "variable":
+        o = exp.options
+        mn = o.get("min_step", exp.step / 1024)
+        mx = o.get("max_step", exp.step * 64)
+        levels = math.log2(exp.step / mn) if mn > 0 else -1
+        if mn <= 0 or abs(levels - round(levels)) > 1e-9:
+            r.error("experiment.options.min_step", f"step / min_step must be a power of two; got {exp.step}/{mn}")
+        if mx < exp.step:
+            r.error("experiment.options.max_step", f"must be at least the initial step {exp.step}")
+        if o.get("coupling", "jacobi") not in ("jacobi", "gauss-seidel"):
+            r.error("experiment.options.coupling", "expected 'jacobi' or 'gauss-seidel'")
+        ticks = (exp.stop - exp.start) / mn if mn > 0 else 0
+        if mn > 0 and abs(ticks - round(ticks)) > 1e-6 * max(1, ticks):
+            r.error("experiment.options.min_step", "(stop - start) must be a multiple of min_step")
+    if exp.algorithm == "iterative" and exp.options.get("on_nonconvergence", "error") not in ("error", "warn"):
+        r.error("experiment.options.on_nonconvergence", "expected 'error' or 'warn'")

@@ -1,0 +1,54 @@
+"""Failures lose nothing: partial results, manifest and error report on disk, non-zero exit status."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+
+import numpy as np
+
+from ehsm.cli import main
+from ehsm.mock import LinearSlave
+from ehsm.runner import run_scenario
+
+from master_helpers import oscillator
+
+FAILING = oscillator("jacobi", 0.1, stop=1.0).replace('outputs = ["y"] }\n    [components.b]',
+                                                      'outputs = ["y"], fail_at = 0.5 }\n    [components.b]', 1)
+
+
+def test_component_failure_mid_run_leaves_everything_on_disk(scenario, tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["run", str(scenario(FAILING)), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 1 and "Traceback" not in err
+    assert "component 'a'" in err and "fmi2DoStep" in err and "failure injected" in err
+    rows = np.loadtxt(out / "results.csv", delimiter=",", skiprows=1)
+    assert np.allclose(rows[:, 0], np.arange(6) * 0.1)  # 0 ... 0.5: the last good communication point
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["status"] == "failed" and manifest["error"]["component"] == "a"
+    assert manifest["components"]["a"]["model"].startswith("LinearSlave")
+    report = json.loads((out / "error.json").read_text())
+    assert report["error"]["time"] == 0.5 and report["error"]["status"] == "Error"
+    assert report["last_good_time"] == 0.5 and any("failure injected" in m for m in report["error"]["log"])
+    assert (out / "quality.json").is_file()
+
+
+class _Interrupting(LinearSlave):
+    """Sends SIGINT to its own process at t >= 0.3 (what Ctrl-C does), once."""
+
+    def do_step(self, t, h):
+        super().do_step(t, h)
+        if t >= 0.3 - 1e-12 and not getattr(self, "_sent", False):
+            self._sent = True
+            os.kill(os.getpid(), signal.SIGINT)
+
+
+def test_sigint_writes_what_there_is(scenario, tmp_path):
+    text = oscillator("jacobi", 0.1).replace('model = "ehsm.mock:linear"', 'model = "interrupting"', 1)
+    res = run_scenario(scenario(text), tmp_path / "o", models={"interrupting": _Interrupting},
+                       handle_sigint=True)
+    assert res.status == "interrupted" and res.exit_code == 130
+    t = np.loadtxt(tmp_path / "o" / "results.csv", delimiter=",", skiprows=1)[:, 0]
+    assert t[-1] == np.float64(0.4) or abs(t[-1] - 0.4) < 1e-12
+    assert json.loads((tmp_path / "o" / "manifest.json").read_text())["status"] == "interrupted"

@@ -1,0 +1,115 @@
+"""The master on real FMUs it did not build: tiny pythonfmu FMUs made here, independently of ehsm_fmi."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ehsm.runner import run_scenario
+from ehsm.slave import extract_cached, read_model_info
+
+from master_helpers import oscillator
+from master_fmu_factory import build
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    d = tmp_path_factory.mktemp("fmus")
+    return {"int1": build("integrator", d, x0=1.0), "int0": build("integrator", d, x0=0.0),
+            "gain1": build("gain", d), "gain2": build("gain", d), "fail": build("failing", d)}
+
+
+@pytest.fixture(autouse=True)
+def cache(tmp_path_factory, monkeypatch):
+    monkeypatch.setenv("EHSM_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "fmu-cache"))
+
+
+def test_model_info_from_an_independent_fmu(fmus):
+    info = read_model_info(fmus["int1"])
+    assert info.feedthrough("x") == () and info.variables["steps"].type == "Integer"
+    assert read_model_info(fmus["gain1"]).feedthrough("y") == ("u",)  # no dependencies attribute: all inputs
+    assert info.can_get_set_state and len(info.sha256) == 64
+
+
+def test_extraction_is_cached_by_sha256(fmus):
+    a = extract_cached(fmus["int1"])
+    (a / "marker").write_text("kept")
+    b = extract_cached(fmus["int1"])
+    assert a == b and (b / "marker").read_text() == "kept" and a.name == read_model_info(fmus["int1"]).sha256
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_fmu_oscillator_matches_the_mock_run(fmus, scenario, tmp_path, algorithm):
+    """Two integrator FMUs (x += k u dt, exact for a held input) coupled as the mock oscillator: the
+    co-simulations must agree to rounding (1e-12) with the mocks, which integrate exactly too, and the
+    Integer output 'steps' counts the steps."""
+    text = f"""
+    connections = ["a.x -> b.u", "b.x -> a.u"]
+    [experiment]
+    stop = 1.0
+    step = 0.01
+    algorithm = "{algorithm}"
+    [components.a]
+    fmu = "{fmus['int1']}"
+    [components.b]
+    fmu = "{fmus['int0']}"
+    parameters = {{ k = -1.0 }}
+    [recording]
+    variables = ["a.x", "b.x", "a.steps"]
+    formats = ["csv", "mat"]
+    """
+    res = run_scenario(scenario(text), tmp_path / "fmu")
+    mock = run_scenario(scenario(oscillator(algorithm, 0.01), "mock.toml"), tmp_path / "mock")
+    assert res.status == "completed"
+    assert np.allclose(res.column("a.x"), mock.column("a.y"), atol=1e-12)
+    assert np.allclose(res.column("b.x"), mock.column("b.y"), atol=1e-12)
+    assert res.column("a.steps")[-1] == 100
+    manifest = json.loads((tmp_path / "fmu" / "manifest.json").read_text())
+    assert manifest["components"]["a"]["sha256"] == read_model_info(fmus["int1"]).sha256
+    assert manifest["components"]["a"]["guid"] == read_model_info(fmus["int1"]).guid
+    from scipy.io import loadmat
+    mat = loadmat(tmp_path / "fmu" / "results.mat")
+    assert np.allclose(mat["a_x"].ravel(), res.column("a.x"))
+
+
+def test_iterative_with_fmu_rollback(fmus, scenario, tmp_path):
+    """Two gain FMUs in an algebraic loop (y1 = 0.8 u1 + 1, y2 = 0.5 u2 + 2): rolled back through
+    fmi2Get/SetFMUstate until y1 = (0.8 * 2 + 1) / (1 - 0.4) within the loop tolerance (1e-8 relative)."""
+    text = f"""
+    connections = ["g1.y -> g2.u", "g2.y -> g1.u"]
+    [experiment]
+    stop = 0.5
+    step = 0.1
+    algorithm = "iterative"
+    options = {{ rtol = 1e-10, atol = 1e-12, max_iterations = 80 }}
+    [components.g1]
+    fmu = "{fmus['gain1']}"
+    parameters = {{ a = 0.8, b = 1.0 }}
+    [components.g2]
+    fmu = "{fmus['gain2']}"
+    parameters = {{ a = 0.5, b = 2.0 }}
+    """
+    res = run_scenario(scenario(text), tmp_path / "it")
+    assert res.status == "completed", res.message
+    assert np.allclose(res.column("g1.y")[1:], (0.8 * 2 + 1) / 0.6, rtol=1e-8)
+    assert res.quality["counters"]["rollbacks"] > 0
+
+
+def test_fmu_failure_mid_run(fmus, scenario, tmp_path):
+    """An FMU that returns fmi2Discard at t = 0.5: results up to 0.5, the FMU's own log message in the
+    error report, exit status 1."""
+    text = f"""
+    [experiment]
+    stop = 1.0
+    step = 0.1
+    [components.f]
+    fmu = "{fmus['fail']}"
+    """
+    res = run_scenario(scenario(text), tmp_path / "f")
+    assert res.status == "failed" and res.exit_code == 1
+    err = json.loads((tmp_path / "f" / "error.json").read_text())["error"]
+    assert err["component"] == "f" and err["function"] == "fmi2DoStep" and err["status"] == "Discard"
+    assert err["time"] == pytest.approx(0.5) and any("cannot go on at t = 0.500" in m for m in err["log"])
+    t = np.loadtxt(tmp_path / "f" / "results.csv", delimiter=",", skiprows=1)[:, 0]
+    assert t[-1] == pytest.approx(0.5)
