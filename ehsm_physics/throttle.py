@@ -53,7 +53,8 @@ def throttle_ports(u, prm, y):
 
 
 class Throttle(Subsystem):
-    """Orifice of variable area between two C-type nodes; no states, outputs follow the inputs at once."""
+    """Orifice of variable area between two C-type nodes; no states. Like every Q-type port it publishes at the
+    end of a step, from the inputs held over it (tlm.py), so its outputs lag its inputs by one step."""
 
     name = "Throttle"
     parameters = THROTTLE_PARAMETERS

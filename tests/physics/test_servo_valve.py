@@ -1,0 +1,392 @@
+"""Servo valve (EHSV) physics: steady states, dynamics, symmetry, scaling, robustness and the port convention.
+
+References are built here from the equations themselves (the pilot-stage flow balance and the armature/spool
+force balance solved with scipy's brentq on the shared orifice law of ``fluid.py``), never from earlier runs.
+"""
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from ehsm_physics.component import InputError
+from ehsm_physics.fluid import P_VAPOUR_GAUGE, area_orifice_flow
+from ehsm_physics.params import ParameterError
+from ehsm_physics.servo_valve import (PORT_P, PORT_T, S_OMEGA, S_P1, S_P2, S_P3, S_THETA, S_V,
+                                      S_X, ServoValve, ehsv_rhs_core, main_stage_flows, pilot_flows, port_solve)
+
+V = ServoValve.parameters.defaults()
+A_S = math.pi * V["d_s"] ** 2 / 4.0
+A_N = math.pi * V["d_f"] ** 2 / 4.0
+A_0 = math.pi * V["d_0"] ** 2 / 4.0
+A_5 = math.pi * V["d_5"] ** 2 / 4.0
+L_PER_MIN = 1e3 * 60.0
+
+
+# --- independent static reference ------------------------------------------------------------------------------
+def _q(area, dp):
+    """The shared regularised orifice law for a geometric area."""
+    return area_orifice_flow(V["Cd"], area, V["rho"], V["nu"], V["Re_cr"], dp)
+
+
+def pilot_static(x_f, p_s, p_T=0.0):
+    """Steady pilot pressures (P1, P2, P3) at flapper displacement x_f with the spool at rest (eqs 8-12)."""
+    a3 = math.pi * V["d_f"] * (V["x_i"] + x_f)
+    a4 = math.pi * V["d_f"] * (V["x_i"] - x_f)
+
+    def chamber(P3, a):
+        return brentq(lambda P: _q(A_0, p_s - P) - _q(a, P - P3), P3, p_s, xtol=1e-9, rtol=1e-15)
+
+    def balance(P3):
+        return _q(a3, chamber(P3, a3) - P3) + _q(a4, chamber(P3, a4) - P3) - _q(A_5, P3 - p_T)
+
+    P3 = brentq(balance, p_T, p_s, xtol=1e-9, rtol=1e-15)
+    return chamber(P3, a3), chamber(P3, a4), P3
+
+
+@functools.lru_cache(maxsize=None)
+def exact_steady(i, p_s):
+    """Steady (x, theta) from the armature torque balance (eqs 1-6 with defect 1) and the spool force balance
+    (defect 2): K_i i + K_theta theta = K_T theta + A_n dp L_f + A_s dp L_S and K_S (L_S theta + x) = A_s dp."""
+    if i == 0.0:
+        return 0.0, 0.0
+
+    def residual(theta):
+        P1, P2, _ = pilot_static(V["L_f"] * theta, p_s)
+        dp = P2 - P1
+        return (V["K_i"] * i + V["K_theta"] * theta - V["K_T"] * theta - A_N * dp * V["L_f"]
+                - A_S * dp * V["L_S"])
+
+    hi = V["K_i"] * i / (V["K_T"] - V["K_theta"])
+    theta = brentq(residual, min(0.0, hi), max(0.0, hi), xtol=1e-18, rtol=1e-15)
+    P1, P2, _ = pilot_static(V["L_f"] * theta, p_s)
+    return A_S * (P2 - P1) / V["K_S"] - V["L_S"] * theta, theta
+
+
+def tau_first_order(p_s):
+    """Spool time constant of the quasi-static linearised loop: the nozzle flow gain
+    K_qf = Cd pi d_f sqrt(2 (P_n - P_3)/rho) moves the spool, A_s x' = K_qf L_f theta, while the armature balances
+    (K_T - K_theta + K_S L_S^2) theta = K_i i - K_S L_S x:  tau = A_s (K_T - K_theta + K_S L_S^2)/(K_qf L_f K_S L_S)."""
+    P_n, _, P_3 = pilot_static(0.0, p_s)
+    K_qf = V["Cd"] * math.pi * V["d_f"] * math.sqrt(2.0 * (P_n - P_3) / V["rho"])
+    k_arm = V["K_T"] - V["K_theta"] + V["K_S"] * V["L_S"] ** 2
+    return A_S * k_arm / (K_qf * V["L_f"] * V["K_S"] * V["L_S"])
+
+
+# --- helpers ------------------------------------------------------------------------------------------------------
+def valve_at(p_s, i=0.0, p_A=None, p_B=None, Zc=(0.0, 0.0, 0.0, 0.0), **params):
+    """A valve started in its null state at supply p_s (return 0); A and B default to p_s/2."""
+    valve = ServoValve(**params)
+    valve.set_inputs({"P_c": p_s, "T_c": 0.0, "A_c": p_s / 2 if p_A is None else p_A,
+                      "B_c": p_s / 2 if p_B is None else p_B,
+                      "P_Zc": Zc[0], "T_Zc": Zc[1], "A_Zc": Zc[2], "B_Zc": Zc[3]})
+    valve.reset_state()
+    valve.set_input("i", i)
+    return valve
+
+
+def run(valve, duration, H, record=None):
+    n = int(round(duration / H))
+    rows = []
+    for _ in range(n):
+        valve.step(valve.t, H)
+        if record is not None:
+            rows.append([valve.output(name) for name in record])
+    return np.array(rows)
+
+
+@functools.lru_cache(maxsize=None)
+def settled(i, p_s):
+    """Outputs after 16 first-order time constants from the null state (residual e^-16 = 1e-7)."""
+    valve = valve_at(p_s, i)
+    run(valve, 16.0 * tau_first_order(p_s), 1e-4)
+    return valve.output_dict()
+
+
+# --- tests -------------------------------------------------------------------------------------------------------
+def test_null_state_at_zero_current():
+    # Symmetric boundary: A and B at p_s/2 through equal line impedances. Everything that distinguishes side 1
+    # from side 2 is then symmetric, so P1 - P2, theta, x and the port flows are zero up to round-off:
+    # 1e-6 Pa is 1e-13 of P1; 1e-15 rad and 1e-15 m are 1e-9 and 1e-11 of their values at rated current;
+    # 1e-12 m3/s is 1e-8 of the rated flow.
+    Zc = 1.5e9 * 1e-5 / 5e-6
+    valve = valve_at(200e5, 0.0, Zc=(0.0, 0.0, Zc, Zc))
+    # the initial state is the steady null state: pressure rates below 1 Pa/s (bisection to 1e-13 of p_s)
+    assert np.all(np.abs(valve.derivatives()[S_P1:]) < 1.0)
+    run(valve, 0.02, 1e-4)
+    y = valve.output_dict()
+    assert abs(y["P1"] - y["P2"]) <= 1e-6
+    assert abs(y["theta"]) <= 1e-15 and abs(y["x"]) <= 1e-15
+    assert abs(y["A_q"]) <= 1e-12 and abs(y["B_q"]) <= 1e-12
+    assert y["A_p"] == pytest.approx(100e5, abs=1e-3) and y["B_p"] == pytest.approx(100e5, abs=1e-3)
+    # the valve draws the pilot and null-leakage flow from P and returns it to T (mass conservation, 1e-12)
+    assert y["P_q"] < 0.0
+    assert y["T_q"] == pytest.approx(-y["P_q"], rel=1e-9)
+
+
+@pytest.mark.parametrize("i", [2.5e-3, 5e-3, 10e-3])
+def test_steady_stroke_matches_force_balance_and_is_odd(i):
+    x_ss, theta_ss = exact_steady(i, 200e5)
+    # Simulation from the null state for 16 tau: transient residue e^-16 = 1e-7 of the stroke; the fixed point of
+    # SDIRK is the ODE's, up to the Newton tolerance (1e-3 of atol = 1e-13 m). Tolerance 1e-5 of the stroke. The
+    # armature angle starts about 150 times above its final value, so its residue is 150 e^-16 = 2e-5: 1e-4.
+    for sign in (1.0, -1.0):
+        y = settled(sign * i, 200e5)
+        assert y["x"] == pytest.approx(sign * x_ss, rel=1e-5)
+        assert y["theta"] == pytest.approx(sign * theta_ss, rel=1e-4)
+    # odd in i: both signs from the same simulation scheme, symmetric to the tolerance of each (1e-5)
+    assert settled(i, 200e5)["x"] == pytest.approx(-settled(-i, 200e5)["x"], rel=2e-5)
+    # Catalogue figure K_i i/(K_S L_S) (0.206 mm at 10 mA): the model's stroke is short of it by the torque the
+    # armature needs for its own deflection, K_T theta/(K_i i) = 0.35 %, and by the jet torque,
+    # A_n L_f/(A_s L_S) = 0.35 %: tolerance 1 %.
+    nominal = V["K_i"] * i / (V["K_S"] * V["L_S"])
+    assert x_ss == pytest.approx(nominal, rel=1e-2)
+    assert settled(i, 200e5)["x"] == pytest.approx(nominal, rel=1e-2)
+
+
+def test_steady_stroke_is_linear_in_current():
+    # The static pilot gain dp(x_f) is odd with a relative cubic term of order (x_f/x_i)^2 = 4e-7 at 10 mA, so the
+    # stroke per current is constant to that order; with the 1e-5 simulation tolerance: 3e-5.
+    gains = [settled(i, 200e5)["x"] / i for i in (2.5e-3, 5e-3, 10e-3)]
+    assert gains[0] == pytest.approx(gains[2], rel=3e-5)
+    assert gains[1] == pytest.approx(gains[2], rel=3e-5)
+
+
+def test_spool_step_response_is_first_order():
+    # 10 mA step at H = 1e-5 s. The 63 % time equals the quasi-static first-order tau (about 5.2 ms) within 10 %:
+    # the formula neglects the armature lag (2 zeta/omega_n = 0.19 ms, 4 % of tau), the pilot pressure-flow
+    # coefficient (about 1 %) and the chamber compressibility. Shape: 1 - e^-3 = 0.950 at 3 t63 (+-0.02), and
+    # no overshoot beyond 1e-3 of the final stroke.
+    H = 1e-5
+    tau = tau_first_order(200e5)
+    x_ss, _ = exact_steady(10e-3, 200e5)
+    valve = valve_at(200e5, 10e-3)
+    xs = run(valve, 6.0 * tau, H, record=("x",))[:, 0]
+    ts = H * np.arange(1, xs.size + 1)
+    k = int(np.argmax(xs >= (1.0 - math.exp(-1.0)) * x_ss))
+    t63 = ts[k - 1] + (ts[k] - ts[k - 1]) * ((1.0 - math.exp(-1.0)) * x_ss - xs[k - 1]) / (xs[k] - xs[k - 1])
+    assert t63 == pytest.approx(tau, rel=0.10)
+    assert 4e-3 < t63 < 6e-3
+    assert np.interp(3.0 * t63, ts, xs) / x_ss == pytest.approx(1.0 - math.exp(-3.0), abs=0.02)
+    assert xs.max() <= x_ss * (1.0 + 1e-3)
+
+
+def test_rated_flow_at_70_bar_valve_drop():
+    # Supply 70 bar, return 0, A and B at 35 bar: no load, 35 bar across each metering land.
+    y = settled(10e-3, 70e5)
+    dp_land = 35e5
+    x = y["x"]
+    # Analytic orifice formula at the model's own stroke: open land b minus the leak of the closed land a.
+    # The regularisation changes the flow by (dp_t/dp)^2/4 < 1e-6: tolerance 1e-6.
+    k = V["Cd"] * V["w"] * math.sqrt(2.0 * dp_land / V["rho"])
+    q_analytic = k * (math.sqrt(x * x + V["c"] ** 2) - V["c"])
+    assert y["A_q"] == pytest.approx(q_analytic, rel=1e-6)
+    assert y["B_q"] == pytest.approx(-q_analytic, rel=1e-6)
+    # Catalogue: about 9.8 L/min at 10 mA and 70 bar valve drop. Moog specifies rated flow to +-10 %; the model
+    # is below it by the stroke shortfall (about 1.4 % at 70 bar) and the closed-land leak (about 1.5 %): 5 %.
+    assert y["A_q"] * L_PER_MIN == pytest.approx(9.8, rel=0.05)
+
+
+def test_no_load_flow_scales_with_sqrt_supply():
+    flows = {p_s: settled(10e-3, p_s)["A_q"] for p_s in (50e5, 100e5, 200e5)}
+    ref = flows[200e5]
+    for p_s, q in flows.items():
+        ratio = q / (ref * math.sqrt(p_s / 200e5))
+        # catalogue law Q ~ sqrt(p_s): the stroke itself shortens at low supply (finite pilot gain, about 1 % at
+        # 50 bar against 200 bar): tolerance 2 %
+        assert ratio == pytest.approx(1.0, rel=0.02)
+        # exactly: the ratio is that of the open-minus-leak areas at the exact steady strokes (tolerance 2e-5,
+        # twice the stroke tolerance)
+        x_p, _ = exact_steady(10e-3, p_s)
+        x_r, _ = exact_steady(10e-3, 200e5)
+        c = V["c"]
+        expected = (math.hypot(x_p, c) - c) / (math.hypot(x_r, c) - c)
+        assert ratio == pytest.approx(expected, rel=2e-5)
+
+
+@pytest.mark.parametrize("H", [1e-5, 1e-4])
+def test_hard_run_keeps_pressures_areas_and_stroke_physical(H):
+    # Steps of +-10 mA, then +-0.1 A (flapper on its limiter during the transient, spool on its stops), then 0,
+    # with motor lines at 100 bar behind line impedances. Checked at every communication step:
+    # pressures >= vapour pressure, nozzle gaps x_i -+ x_f > 0 (curtain areas positive before any clamping),
+    # |x| <= x_max + 0.5 um (the module's penetration bound, 0.3 um, with margin).
+    Zc = 1.5e9 * H / 5e-6
+    valve = valve_at(200e5, 0.0, Zc=(0.0, 0.0, Zc, Zc))
+    names = ("P1", "P2", "P3", "P_p", "T_p", "A_p", "B_p", "x", "x_f")
+    rows = []
+    for i in (10e-3, -10e-3, 0.1, -0.1, 0.0):
+        valve.set_input("i", i)
+        rows.append(run(valve, 0.012, H, record=names))
+    rows = np.vstack(rows)
+    assert np.all(np.isfinite(rows))
+    assert rows[:, :7].min() >= P_VAPOUR_GAUGE
+    gap = V["x_i"] - np.abs(rows[:, 8])
+    assert gap.min() > 0.0
+    assert np.abs(rows[:, 7]).max() <= V["x_max"] + 0.5e-6
+    # the run is hard: limiter and stops were engaged
+    assert np.abs(rows[:, 8]).max() > V["x_fL"]
+    assert np.abs(rows[:, 7]).max() > V["x_max"]
+
+
+def test_port_solve_with_impedances():
+    # A valve at 10 mA, ports behind different impedances and waves. Newton is converged to 1e-12 of p, so the TLM
+    # relation and the flows must hold to 1e-9 relative; the flows are those of the kernels at the solved pressures.
+    valve = ServoValve()
+    valve.set_input("i", 10e-3)
+    run(valve, 0.01, 1e-4)
+    c = np.array([210e5, 2e5, 150e5, 30e5])
+    Z = np.array([2e10, 5e9, 3e9, 8e9])
+    valve.set_inputs({"P_c": c[0], "P_Zc": Z[0], "T_c": c[1], "T_Zc": Z[1], "A_c": c[2], "A_Zc": Z[2],
+                      "B_c": c[3], "B_Zc": Z[3]})
+    valve.update_outputs()  # publish for the held inputs (no feedthrough, tlm.py)
+    y = valve.output_dict()
+    p = np.array([y["P_p"], y["T_p"], y["A_p"], y["B_p"]])
+    q = np.array([y["P_q"], y["T_q"], y["A_q"], y["B_q"]])
+    np.testing.assert_allclose(p, c + Z * q, rtol=1e-9)
+    Q_A, Q_B, Q_Pm, Q_Tm = main_stage_flows(valve.x[S_X], *p, valve.p)
+    Q1, Q2, Q3, Q4, Q5 = pilot_flows(valve.x, p[PORT_P], p[PORT_T], valve.p)
+    np.testing.assert_allclose(q, [-(Q_Pm + Q1 + Q2), Q_Tm + Q5, Q_A, -Q_B], rtol=1e-9)
+    # the solution does not depend on the starting point (convex potential, global convergence)
+    for guess in ([-1e5] * 4, [9e8] * 4, [0.0, 1e8, -5e4, 3e7]):
+        pp, qq = np.empty(4), np.empty(4)
+        assert port_solve(valve.x, c, Z, valve.p, np.array(guess), pp, qq) >= 0
+        np.testing.assert_allclose(pp, p, rtol=1e-10)
+    # Zc = 0: plain pressures, p = c exactly
+    valve.set_inputs({"P_Zc": 0.0, "T_Zc": 0.0, "A_Zc": 0.0, "B_Zc": 0.0})
+    valve.update_outputs()  # publish for the held inputs (no feedthrough, tlm.py)
+    assert [valve.output(n) for n in ("P_p", "T_p", "A_p", "B_p")] == c.tolist()
+
+
+def test_cavitating_port_is_held_at_vapour_pressure():
+    # Spool open A -> T, line A behind an impedance with a wave below vacuum (c_A = -5 bar, as after a line
+    # rarefaction): the TLM solution would lie below the vapour pressure, so the port is held at it (exactly) and
+    # its flow is the land flow there (tank feeds the line through the open land: q_A > 0), to round-off (1e-12).
+    valve = ServoValve()
+    valve.set_input("i", -10e-3)
+    run(valve, 0.03, 1e-4)
+    valve.set_inputs({"A_c": -5e5, "A_Zc": 1e9})
+    valve.update_outputs()  # publish for the held inputs (no feedthrough, tlm.py)
+    y = valve.output_dict()
+    assert y["A_p"] == P_VAPOUR_GAUGE
+    assert y["A_q"] > 0.0
+    Q_A, *_ = main_stage_flows(valve.x[S_X], y["P_p"], y["T_p"], y["A_p"], y["B_p"], valve.p)
+    assert y["A_q"] == pytest.approx(Q_A, rel=1e-12)
+    # the same wave through a small impedance gives a port above vacuum that satisfies p = c + Zc q (1e-9)
+    valve.set_input("A_Zc", 1e11)
+    valve.update_outputs()  # publish for the held inputs (no feedthrough, tlm.py)
+    y = valve.output_dict()
+    assert y["A_p"] > P_VAPOUR_GAUGE
+    assert y["A_p"] == pytest.approx(-5e5 + 1e11 * y["A_q"], rel=1e-9)
+    # a plain pressure input below vacuum is held at the vapour pressure too
+    valve.set_inputs({"A_c": -5e5, "A_Zc": 0.0})
+    valve.update_outputs()  # publish for the held inputs (no feedthrough, tlm.py)
+    assert valve.output("A_p") == P_VAPOUR_GAUGE
+
+
+def _pilot_jacobian(p_s, paper_sign):
+    """Jacobian of (theta, omega, P1, P2, P3) with the spool blocked at the null point (central differences)."""
+    valve = valve_at(p_s)
+    x0 = valve.x.copy()
+    keep = [S_THETA, S_OMEGA, S_P1, S_P2, S_P3]
+    h = {S_THETA: 1e-9, S_OMEGA: 1e-5, S_P1: 1.0, S_P2: 1.0, S_P3: 1.0}
+    jac = np.empty((5, 5))
+    for col, j in enumerate(keep):
+        fa, fb = np.empty(7), np.empty(7)
+        xa, xb = x0.copy(), x0.copy()
+        xa[j] += h[j]
+        xb[j] -= h[j]
+        ehsv_rhs_core(xa, 0.0, p_s, 0.0, valve.p, fa)
+        ehsv_rhs_core(xb, 0.0, p_s, 0.0, valve.p, fb)
+        jac[:, col] = ((fa - fb) / (2.0 * h[j]))[keep]
+    if paper_sign:           # eq 3 as printed: T_P = -(pi/4) d_f^2 (P2 - P1) L_f
+        jac[1, 2] *= -1.0
+        jac[1, 3] *= -1.0
+    return jac
+
+
+def test_blocked_spool_flapper_is_stable():
+    # Defect 1. Linearised pilot stage with the spool blocked: with the corrected jet-torque sign every eigenvalue
+    # has a real part below -100 1/s at 50-300 bar (margin against the FD error, about 1e-6 relative). With the
+    # sign as printed the jet stiffness (about 10 N m/rad at 200 bar, proportional to p_s) opposes
+    # K_T + K_S L_S^2 = 10.8 N m/rad, and at 250 bar a real eigenvalue is positive (static divergence).
+    for p_s in (50e5, 200e5, 300e5):
+        assert np.linalg.eigvals(_pilot_jacobian(p_s, paper_sign=False)).real.max() < -100.0
+    assert np.linalg.eigvals(_pilot_jacobian(250e5, paper_sign=True)).real.max() > 0.0
+    # Time domain: spool held by a huge mass and damping (drift below A_s dp/F_s = 3e-8 m/s), 10 mA step. The
+    # flapper settles at the static deflection of the torque balance with x = 0,
+    # K_i i + K_theta theta = K_T theta + A_n dp L_f + K_S L_S^2 theta; tolerance 1e-3 (spool drift 1e-5,
+    # transient residue e^-20).
+    valve = valve_at(200e5, 10e-3, M_s=1e6, F_s=1e9)
+    run(valve, 0.03, 1e-4)
+
+    def residual(theta):
+        P1, P2, _ = pilot_static(V["L_f"] * theta, 200e5)
+        return (V["K_i"] * 10e-3 + V["K_theta"] * theta - V["K_T"] * theta - A_N * (P2 - P1) * V["L_f"]
+                - V["K_S"] * V["L_S"] ** 2 * theta)
+
+    theta_ss = brentq(residual, 0.0, V["K_i"] * 10e-3 / V["K_T"], xtol=1e-15)
+    assert valve.output("theta") == pytest.approx(theta_ss, rel=1e-3)
+    assert abs(valve.x[S_OMEGA]) < 1e-3 * theta_ss        # settled: theta drifts by < 0.1 % per second
+    assert abs(valve.x[S_X]) < 1e-8 and abs(valve.x[S_V]) < 1e-7
+
+
+def test_state_round_trip_is_bit_identical():
+    valve = valve_at(200e5, 10e-3, Zc=(1e9, 1e9, 3e9, 3e9))
+    run(valve, 0.002, 1e-5)
+    saved = valve.get_state()
+    first = run(valve, 0.001, 1e-5, record=[v.name for v in ServoValve.outputs])
+    valve.set_state(saved)
+    again = run(valve, 0.001, 1e-5, record=[v.name for v in ServoValve.outputs])
+    other = ServoValve()
+    other.set_state(saved)
+    elsewhere = run(other, 0.001, 1e-5, record=[v.name for v in ServoValve.outputs])
+    assert np.array_equal(first, again)
+    assert np.array_equal(first, elsewhere)
+
+
+def test_port_outputs_are_published_at_the_end_of_the_step():
+    # tlm.py timing rule: a Q-type port has no direct feedthrough; it publishes from the inputs held over a step.
+    assert not ServoValve.dependencies
+    valve = ServoValve()
+    before = valve.output_dict()
+    valve.set_input("i", 10e-3)
+    valve.set_input("A_c", 50e5)
+    assert valve.output_dict() == before
+    valve.step(0.0, 1e-5)
+    assert valve.output("A_p") == 50e5 and valve.output("A_q") != before["A_q"]
+
+
+@pytest.mark.parametrize("name, value, expected", [
+    ("V_0", -1e-6, "(0, 1] m3"),
+    ("B", 0.0, "(0, 1e+11] Pa"),
+    ("K_S", float("nan"), "not finite"),
+    ("c", -1e-6, "[0, 0.0001] m"),
+])
+def test_bad_parameter_is_named(name, value, expected):
+    with pytest.raises(ParameterError) as err:
+        ServoValve(**{name: value})
+    assert name in str(err.value) and expected in str(err.value)
+
+
+def test_inconsistent_parameters_are_named():
+    with pytest.raises(ParameterError, match="x_fL.*x_i"):
+        ServoValve(x_fL=40e-6)
+    with pytest.raises(ParameterError, match="V_0.*d_s, x_max"):
+        ServoValve(V_0=1e-9)
+    with pytest.raises(ParameterError, match="K_theta.*K_T, K_S, L_S"):
+        ServoValve(K_theta=20.0)
+
+
+def test_bad_input_is_named():
+    valve = ServoValve()
+    with pytest.raises(InputError, match="A_c"):
+        valve.set_input("A_c", float("nan"))
+    with pytest.raises(InputError, match="i = "):
+        valve.set_inputs({"i": float("nan")})
+    with pytest.raises(InputError, match="i = 0.2 A"):
+        valve.set_input("i", 0.2)
+    with pytest.raises(InputError, match="B_Zc"):
+        valve.set_input("B_Zc", -1.0)
