@@ -1,0 +1,56 @@
+"""``ehsm validate``: interface validation of any FMI 2.0 Co-Simulation FMU and of scenario files.
+
+:func:`validate_path` returns a :class:`~ehsm.validate.report.Report` of :class:`~ehsm.validate.report.Finding`
+objects (severity, rule = section of the FMI 2.0 standard, variable, line of ``modelDescription.xml``, message):
+static checks of the archive, the model description and the binary's exports (:mod:`.static`), dynamic checks in a
+child process that a crashing or hanging FMU cannot take down (:mod:`.dynamic`), and for a scenario file the master's
+own pre-run validation (:mod:`.system`).
+"""
+from __future__ import annotations
+
+import tempfile
+import zipfile
+from pathlib import Path
+
+from .report import Finding, Report
+
+__all__ = ["Finding", "Report", "validate_fmu", "validate_scenario", "validate_path"]
+
+
+def validate_fmu(path: str | Path, dynamic: bool = True, steps: int = 50, timeout: float = 30.0) -> Report:
+    """Check one FMU: statically, then (if it is a loadable FMI 2.0 Co-Simulation FMU) dynamically."""
+    from .dynamic import check_dynamic
+    from .static import check_fmu
+
+    report = Report(str(path), "fmu")
+    with tempfile.TemporaryDirectory(prefix="ehsm-fmu-") as tmp:
+        findings, model = check_fmu(path, tmp)
+        report.findings += findings
+        if model is None:
+            return report
+        report.summary = model.summary()
+        if dynamic:
+            more, figures = check_dynamic(model, steps=steps, timeout=timeout)
+            report.findings += more
+            report.summary["figures"] = figures
+    return report
+
+
+def validate_scenario(path: str | Path) -> Report:
+    """Check one scenario file with the master's own validation."""
+    from .system import check_scenario
+
+    findings, summary = check_scenario(path)
+    return Report(str(path), "scenario", findings, system=summary)
+
+
+def validate_path(path: str | Path, **options) -> Report:
+    """Dispatch on the kind of file: an FMU (a zip archive, usually ``.fmu``) or a scenario (TOML)."""
+    p = Path(path)
+    if not p.exists():
+        from .report import error
+
+        return Report(str(path), "unknown", [error("input", "no such file", check="input")])
+    if p.suffix.lower() == ".fmu" or (p.is_file() and zipfile.is_zipfile(p)):
+        return validate_fmu(p, **options)
+    return validate_scenario(p)

@@ -1,0 +1,312 @@
+"""The zoo of the validator's tests, built once per session.
+
+Correct FMUs made independently of this project's FMU code: a pythonfmu first-order lag (``VzClean``, whose
+``to_xml`` completes what pythonfmu leaves out: units, ModelStructure dependencies, InitialUnknowns) and, when gcc is
+there, a hand-written C FMU (``vz_fmu.c``). Every broken FMU has exactly one defect: an edit of a copy's
+``modelDescription.xml``, a pythonfmu model that aborts, hangs or returns NaN in ``do_step``, or a C variant that
+leaves out the FMU-state functions or dereferences a null pointer. Script names are unique (pythonfmu FMUs share one
+interpreter's ``sys.modules``).
+"""
+from __future__ import annotations
+
+import platform
+import re
+import shutil
+import subprocess
+import textwrap
+import zipfile
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).parent
+
+CLEAN_SCRIPT = '''
+import math
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
+from pythonfmu.default_experiment import DefaultExperiment
+
+UNITS = {"u": "m", "y": "m", "z": "m", "k": "1", "T": "s", "y0": "m"}
+
+
+class VzClean(Fmi2Slave):
+    """First-order lag y' = (k u - y) / T, exact over each step, y = y0 at initialisation; z = 2 u."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.01)
+        self.u, self.k, self.T, self.y0 = 1.0, 2.0, 0.1, 0.0
+        self.n, self.flag = 3, False
+        self.y, self.z = 0.0, 0.0
+        self._initialized = False
+        self._bad = None
+        C, V, I = Fmi2Causality, Fmi2Variability, Fmi2Initial
+        self.register_variable(Real("u", causality=C.input, variability=V.continuous, setter=self._set_u))
+        for name in ("k", "T", "y0"):
+            self.register_variable(Real(name, causality=C.parameter, variability=V.fixed,
+                                        setter=self._fixed(name)))
+        self.register_variable(Integer("n", causality=C.parameter, variability=V.tunable))
+        self.register_variable(Boolean("flag", causality=C.parameter, variability=V.tunable))
+        self.register_variable(Real("y", causality=C.output, variability=V.continuous, initial=I.calculated))
+        self.register_variable(Real("z", causality=C.output, variability=V.continuous, initial=I.calculated))
+
+    def _set_u(self, value):
+        if not math.isfinite(value):
+            self._bad = f"input u = {value!r} is not finite"
+            self.log(self._bad, Fmi2Status.error)
+            return
+        self._bad = None
+        self.u = value
+
+    def _fixed(self, name):
+        def setter(value):
+            if self._initialized and value != getattr(self, name):
+                self.log(f"{name} is a fixed parameter: it cannot change after initialisation", Fmi2Status.error)
+                return
+            setattr(self, name, value)
+        return setter
+
+    def exit_initialization_mode(self):
+        self._initialized = True
+        self.y, self.z = self.y0, 2.0 * self.u
+
+    def do_step(self, current_time, step_size):
+        if not self._initialized:
+            self.log("doStep before initialisation", Fmi2Status.error)
+            return False
+        if self._bad:
+            self.log(self._bad, Fmi2Status.error)
+            return False
+        target = self.k * self.u
+        y = target + (self.y - target) * math.exp(-step_size / self.T)
+        z = 2.0 * self.u
+        if not (math.isfinite(y) and math.isfinite(z)):
+            self.log("the outputs would not be finite", Fmi2Status.error)
+            return False
+        self.y, self.z = y, z
+        return True
+
+    def to_xml(self, model_options=dict()):
+        root = super().to_xml(model_options)
+        variables = root.find("ModelVariables")
+        index = {sv.get("name"): k for k, sv in enumerate(variables, start=1)}
+        for sv in variables:
+            real = sv.find("Real")
+            if real is not None:
+                real.set("unit", UNITS[sv.get("name")])
+                if sv.get("name") == "T":
+                    real.set("min", "1e-9")
+        units = Element("UnitDefinitions")
+        for name, base in (("m", {"m": "1"}), ("s", {"s": "1"}), ("1", {})):
+            SubElement(SubElement(units, "Unit", name=name), "BaseUnit", **base)
+        children = list(root)
+        root.insert(children.index(root.find("CoSimulation")) + 1, units)
+        structure = root.find("ModelStructure")
+        for child in list(structure):
+            structure.remove(child)
+        outputs = SubElement(structure, "Outputs")
+        SubElement(outputs, "Unknown", index=str(index["y"]), dependencies="")
+        SubElement(outputs, "Unknown", index=str(index["z"]), dependencies=str(index["u"]))
+        initial = SubElement(structure, "InitialUnknowns")
+        SubElement(initial, "Unknown", index=str(index["y"]), dependencies=str(index["y0"]))
+        SubElement(initial, "Unknown", index=str(index["z"]), dependencies=str(index["u"]))
+        return root
+'''
+
+BEHAVIOUR_SCRIPT = '''
+import math
+import os
+import time
+from xml.etree.ElementTree import SubElement
+
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
+
+
+class {name}(Fmi2Slave):
+    """y = u, with one defect in do_step (the zoo entry's name says which)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.u, self.y = 1.0, 0.0
+        self._initialized = False
+        self.register_variable(Real("u", causality=Fmi2Causality.input, variability=Fmi2Variability.continuous))
+        self.register_variable(Real("y", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                                    initial=Fmi2Initial.calculated))
+
+    def exit_initialization_mode(self):
+        self._initialized = True
+        self.y = self.u
+
+    def do_step(self, current_time, step_size):
+        if not self._initialized or not math.isfinite(self.u):
+            return False
+{body}
+        return True
+
+    def to_xml(self, model_options=dict()):
+        root = super().to_xml(model_options)
+        structure = root.find("ModelStructure")
+        structure.find("Outputs/Unknown").set("dependencies", "1")
+        SubElement(SubElement(structure, "InitialUnknowns"), "Unknown", index="2", dependencies="1")
+        return root
+'''
+
+BEHAVIOURS = {
+    "VzAbort": "        os.abort()",
+    "VzNan": "        self.y = math.nan",
+    "VzHang": "        while True:\n            time.sleep(0.01)",
+}
+
+C_XML = '''<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="{ident}" guid="{{8c4e810f-3df3-4a00-8276-176fa3c9f000}}"
+    generationTool="hand-written (ehsm validator tests)" variableNamingConvention="flat">
+  <CoSimulation modelIdentifier="{ident}" canHandleVariableCommunicationStepSize="true"
+      canGetAndSetFMUstate="true" canSerializeFMUstate="true"/>
+  <UnitDefinitions>
+    <Unit name="m"><BaseUnit m="1"/></Unit>
+    <Unit name="s"><BaseUnit s="1"/></Unit>
+    <Unit name="1"/>
+  </UnitDefinitions>
+  <DefaultExperiment startTime="0" stopTime="1" stepSize="0.01"/>
+  <ModelVariables>
+    <ScalarVariable name="u" valueReference="0" causality="input" variability="continuous">
+      <Real unit="m" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="y" valueReference="1" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="k" valueReference="2" causality="parameter" variability="fixed">
+      <Real unit="1" start="2"/>
+    </ScalarVariable>
+    <ScalarVariable name="T" valueReference="3" causality="parameter" variability="fixed">
+      <Real unit="s" start="0.1" min="1e-9"/>
+    </ScalarVariable>
+    <ScalarVariable name="y0" valueReference="4" causality="parameter" variability="fixed">
+      <Real unit="m" start="0"/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs><Unknown index="2" dependencies=""/></Outputs>
+    <InitialUnknowns><Unknown index="2" dependencies="5"/></InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
+'''
+
+VERSION_XML = {
+    "3.0": '''<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="Vz3" instantiationToken="{x}">
+  <CoSimulation modelIdentifier="Vz3"/>
+  <ModelVariables><Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
+  </ModelVariables>
+  <ModelStructure/>
+</fmiModelDescription>
+''',
+    "1.0": '''<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="1.0" modelName="Vz1" modelIdentifier="Vz1" guid="{x}" numberOfContinuousStates="0"
+    numberOfEventIndicators="0">
+  <ModelVariables><ScalarVariable name="u" valueReference="0" causality="input"><Real start="0"/></ScalarVariable>
+  </ModelVariables>
+  <Implementation><CoSimulation_StandAlone><Capabilities/></CoSimulation_StandAlone></Implementation>
+</fmiModelDescription>
+''',
+}
+
+
+def _build_pythonfmu(script_text: str, name: str, folder: Path, **options) -> Path:
+    from pythonfmu.builder import FmuBuilder
+
+    src = folder / "src"
+    src.mkdir(parents=True, exist_ok=True)
+    script = src / f"{name}.py"
+    script.write_text(textwrap.dedent(script_text), encoding="utf-8")
+    return Path(FmuBuilder.build_FMU(script, dest=folder, needsExecutionTool="false", **options))
+
+
+def edit_xml(src: Path, dst: Path, edit) -> Path:
+    """Copy an FMU, replacing its modelDescription.xml by ``edit(text)`` (which must change it)."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                text = data.decode("utf-8")
+                new = edit(text)
+                assert new != text, f"the edit for {dst.name} changed nothing"
+                data = new.encode("utf-8")
+            zout.writestr(item, data)
+    return dst
+
+
+def _sub(pattern: str, repl: str, count: int = 1):
+    return lambda text: re.sub(pattern, repl, text, count=count, flags=re.S)
+
+
+def _drop_initial_unknown_z(text: str) -> str:
+    head, tail = text.split("<InitialUnknowns>", 1)
+    body, rest = tail.split("</InitialUnknowns>", 1)
+    body = "\n".join(line for line in body.splitlines() if 'index="8"' not in line)
+    return head + "<InitialUnknowns>" + body + "</InitialUnknowns>" + rest
+
+
+def _c_fmu(folder: Path, ident: str, defines: list[str]) -> Path:
+    work = folder / ident
+    lib = work / "binaries" / "linux64" / f"{ident}.so"
+    lib.parent.mkdir(parents=True)
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-fvisibility=hidden", "-o", str(lib),
+                    str(HERE / "vz_fmu.c"), "-lm", *[f"-D{d}" for d in defines]], check=True, capture_output=True)
+    (work / "modelDescription.xml").write_text(C_XML.format(ident=ident), encoding="utf-8")
+    fmu = folder / f"{ident}.fmu"
+    with zipfile.ZipFile(fmu, "w") as zf:
+        for p in sorted(work.rglob("*")):
+            if p.is_file():
+                zf.write(p, p.relative_to(work).as_posix())
+    return fmu
+
+
+HAVE_GCC = shutil.which("gcc") is not None and platform.system() == "Linux"
+
+
+@pytest.fixture(scope="session")
+def zoo(tmp_path_factory) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("zoo")
+    fmus: dict[str, Path] = {}
+    clean = _build_pythonfmu(CLEAN_SCRIPT, "VzClean", folder, canGetAndSetFMUstate="true",
+                             canSerializeFMUstate="true")
+    fmus["clean"] = clean
+    # Indices in VzClean: 1 u, 2 k, 3 T, 4 y0, 5 n, 6 flag, 7 y, 8 z.
+    edits = {
+        "continuous_integer": _sub(r'(name="n"[^>]*variability=")tunable"', r'\1continuous"'),
+        "missing_initial_unknown": _drop_initial_unknown_z,
+        "undefined_unit": _sub(r'(name="T".*?<Real[^>]*unit=")s"', r'\1furlong"'),
+        "start_on_calculated_output": _sub(r'(name="z".*?<Real)', r'\1 start="0"'),
+        "dependency_on_parameter": _sub(r'(<Outputs>.*?index="8" dependencies=")1"', r'\g<1>1 2"'),
+        "start_above_max": _sub(r'(name="T".*?<Real[^>]*min="1e-9")', r'\1 max="0.05"'),
+        "duplicate_name": _sub(r'name="y0"', 'name="k"'),
+        "misnamed_binary": _sub(r'modelIdentifier="VzClean"', 'modelIdentifier="VzOther"'),
+        "schema": _sub(r"<ModelVariables>", "<ModelVariables bogus=\"1\">"),
+        "warning_only": _sub(r'name="flag"', 'name="the flag"'),
+    }
+    for name, edit in edits.items():
+        fmus[name] = edit_xml(clean, folder / f"{name}.fmu", edit)
+    for name, body in BEHAVIOURS.items():
+        fmus[name] = _build_pythonfmu(BEHAVIOUR_SCRIPT.format(name=name, body=body), name, folder)
+    for version, xml in VERSION_XML.items():
+        path = folder / f"version_{version}.fmu"
+        with zipfile.ZipFile(path, "w") as zf:
+            zf.writestr("modelDescription.xml", xml)
+        fmus[f"version_{version}"] = path
+    if HAVE_GCC:
+        fmus["c_clean"] = _c_fmu(folder, "VzC", [])
+        fmus["c_no_state"] = _c_fmu(folder, "VzCNoState", ["NO_STATE"])
+        fmus["c_crash"] = _c_fmu(folder, "VzCCrash", ["CRASH"])
+    return fmus
+
+
+@pytest.fixture(scope="session")
+def reports(zoo) -> dict:
+    """Every zoo FMU validated once (static and dynamic; 3 s per scenario is plenty for these models)."""
+    from ehsm.validate import validate_fmu
+
+    return {name: validate_fmu(path, steps=20, timeout=3.0) for name, path in zoo.items()}

@@ -1,0 +1,109 @@
+"""The validator against its zoo: clean FMUs give no error and no warning; each broken FMU is caught with its rule.
+
+The zoo is built once per session (``conftest.py``); each FMU is validated once, static and dynamic checks, with
+20 steps and a 3 s timeout per dynamic scenario (the zoo's models take microseconds per step; only the hanging one
+reaches the timeout).
+"""
+from __future__ import annotations
+
+import json
+import platform
+import shutil
+
+import pytest
+
+from ehsm.cli import main
+
+HAVE_GCC = shutil.which("gcc") is not None and platform.system() == "Linux"
+
+needs_gcc = pytest.mark.skipif(not HAVE_GCC, reason="gcc on Linux is needed to compile the C FMUs of the zoo")
+
+# zoo entry -> (rule, variable or None, words the message must contain); every error of the entry has this rule.
+DEFECTS = {
+    "continuous_integer": ("FMI2 2.2.7", "n", "only Real variables may be continuous"),
+    "missing_initial_unknown": ("FMI2 2.2.8", "z", "InitialUnknowns does not list z"),
+    "undefined_unit": ("FMI2 2.2.2", "T", '"furlong" is not defined'),
+    "start_on_calculated_output": ("FMI2 2.2.7", "z", 'not allowed with initial="calculated"'),
+    "dependency_on_parameter": ("FMI2 2.2.8", "z", "depends on k"),
+    "start_above_max": ("FMI2 2.2.7", "T", "above max"),
+    "duplicate_name": ("FMI2 2.2.7", "k", "not unique"),
+    "misnamed_binary": ("FMI2 2.3", None, "named after the modelIdentifier"),
+    "schema": ("FMI2 2.2", None, "bogus"),
+    "VzAbort": ("FMI2 4.2.2", None, "SIGABRT"),
+    "VzNan": ("FMI2 2.1.3", "y", "nan"),
+    "VzHang": ("FMI2 4.2.2", None, "no answer within"),
+    "version_3.0": ("FMI2 2.2.1", None, "FMI 3.0 FMUs are not supported"),
+    "version_1.0": ("FMI2 2.2.1", None, "FMI 1.0 FMUs are not supported"),
+}
+C_DEFECTS = {
+    "c_no_state": ("FMI2 4.3.1", None, 'canGetAndSetFMUstate="true" but'),
+    "c_crash": ("FMI2 4.2.2", None, "SIGSEGV"),
+}
+
+
+def _show(report) -> str:
+    return "\n".join(f"{f.severity} {f.rule} {f.variable} line {f.line} [{f.check}] {f.message}"
+                     for f in report.findings)
+
+
+@pytest.mark.parametrize("name", ["clean", pytest.param("c_clean", marks=needs_gcc)])
+def test_independent_clean_fmus_pass_without_false_alarms(reports, name):
+    report = reports[name]
+    assert report.count("error") == 0 and report.count("warning") == 0, _show(report)
+    checks = {f.check for f in report.findings}
+    assert "dynamic:lifecycle" in checks, "the dynamic checks must have run (the timing info comes from them)"
+
+
+@pytest.mark.parametrize("name", list(DEFECTS) + [pytest.param(n, marks=needs_gcc) for n in C_DEFECTS])
+def test_each_defect_is_caught_with_its_rule(reports, name):
+    rule, variable, words = {**DEFECTS, **C_DEFECTS}[name]
+    report = reports[name]
+    hits = [f for f in report.errors if f.rule == rule and words in f.message
+            and (variable is None or f.variable == variable)]
+    assert hits, f"{name}: no error with rule {rule} on {variable} saying {words!r}:\n{_show(report)}"
+    assert {f.rule for f in report.errors} == {rule}, f"{name} has exactly one defect:\n{_show(report)}"
+
+
+def test_static_findings_name_the_line_of_the_model_description(reports):
+    for name in ("continuous_integer", "undefined_unit", "start_on_calculated_output", "duplicate_name"):
+        f = next(f for f in reports[name].errors)
+        assert isinstance(f.line, int) and f.line > 1, f"{name}: {f}"
+
+
+def test_crash_is_reported_with_its_signal_and_the_call(reports):
+    f = next(f for f in reports["VzAbort"].errors if "SIGABRT" in f.message)
+    assert "fmi2DoStep" in f.message and f.check == "dynamic:lifecycle"
+
+
+def test_warning_only_fmu_fails_only_in_strict_mode(zoo, capsys):
+    assert main(["validate", "--static-only", str(zoo["warning_only"])]) == 0
+    assert main(["validate", "--static-only", "--strict", str(zoo["warning_only"])]) == 1
+    out = capsys.readouterr().out
+    assert "FMI2 2.2.9" in out
+
+
+def test_a_crashing_fmu_does_not_stop_the_validator(zoo, capsys):
+    status = main(["validate", "--json", "--steps", "10", "--timeout", "5", str(zoo["VzAbort"]), str(zoo["clean"])])
+    result = json.loads(capsys.readouterr().out)
+    assert status == 1
+    crashed, clean = result["reports"]
+    assert crashed["counts"]["error"] >= 1 and clean["counts"] == {"error": 0, "warning": 0,
+                                                                   "info": clean["counts"]["info"]}
+    f = crashed["findings"][0]
+    assert set(f) == {"severity", "rule", "message", "variable", "line", "check"}
+
+
+def test_table_output_has_interface_summary_and_exit_status(zoo, capsys):
+    assert main(["validate", "--steps", "5", str(zoo["clean"])]) == 0
+    out = capsys.readouterr().out
+    for text in ("ports:", "input", "output", "parameter", "canGetAndSetFMUstate", "median doStep time"):
+        assert text in out
+    assert main(["validate", "--static-only", str(zoo["undefined_unit"])]) == 1
+    assert "FMI2 2.2.2" in capsys.readouterr().out
+
+
+def test_json_summary_lists_ports_with_units_and_causality(reports):
+    ports = {p["name"]: p for p in reports["clean"].summary["ports"]}
+    assert ports["u"]["causality"] == "input" and ports["u"]["unit"] == "m"
+    assert ports["T"]["causality"] == "parameter" and ports["T"]["unit"] == "s"
+    assert reports["clean"].summary["capabilities"]["canSerializeFMUstate"] is True
