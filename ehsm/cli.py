@@ -11,6 +11,7 @@ import sys
 
 COMMANDS = {
     "build": ("ehsm.build", "build the FMUs from fmu_src/ into dist/ and validate them"),
+    "host-env": ("ehsm.host_env", "print LD_PRELOAD / PYTHONPATH a C or C++ host needs to load the FMUs"),
     "validate": ("ehsm.validate.command", "validate FMI 2.0 FMUs (static and dynamic checks) and scenario files"),
     "run": ("ehsm.runner", "run a co-simulation scenario (TOML) and write results, manifest and quality report"),
 }

@@ -1,0 +1,228 @@
+"""``ehsm build``: build the FMUs of ``fmu_src/`` into ``dist/`` and validate each one.
+
+Every FMU is built with pythonfmu's ``FmuBuilder.build_FMU`` from its script, with the packages ``ehsm_physics``
+and ``ehsm_fmi`` bundled as top-level packages in ``resources/`` (caches left out) and a ``documentation/index.html``
+generated from the subsystem's declarations. Each FMU is then checked:
+
+1. ``fmpy.validation.validate_fmu`` must report no problem;
+2. a smoke run in a fresh Python process (so that the FMU imports its own bundled packages, not the source tree):
+   instantiate, initialise, read every output (finite at t = 0), a few ``doStep`` at the default step size, read
+   them again, terminate.
+
+Any failure is printed naming the FMU and the problem, and the command exits with status 1.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+FMU_SRC = ROOT / "fmu_src"
+BUNDLED_PACKAGES = ("ehsm_physics", "ehsm_fmi")
+FMU_NAMES = ("HPS", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
+BUILD_OPTIONS = dict(
+    canGetAndSetFMUstate=True,
+    canSerializeFMUstate=True,
+    needsExecutionTool=False,
+    canHandleVariableCommunicationStepSize=False,
+    canInterpolateInputs=False,
+    canBeInstantiatedOnlyOncePerProcess=False,
+)
+SMOKE_STEPS = 5
+
+
+class BuildError(RuntimeError):
+    """An FMU could not be built or failed its validation."""
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--out", default="dist", help="output folder (default: dist/)")
+    parser.add_argument("--only", action="append", metavar="NAME", choices=FMU_NAMES,
+                        help="build only this FMU (repeatable)")
+    parser.add_argument("--no-smoke", action="store_true", help="skip the smoke run (model-description checks only)")
+
+
+def run(args) -> int:
+    names = args.only or list(FMU_NAMES)
+    try:
+        paths = build_all(Path(args.out), names, extra_files={}, smoke=not args.no_smoke)
+    except BuildError as exc:
+        print(f"ehsm build: FAILED\n{exc}", file=sys.stderr)
+        return 1
+    for path in paths:
+        print(f"built and validated {path}")
+    return 0
+
+
+def build_all(out: Path, names, extra_files: dict[str, list[Path]] | None = None, smoke: bool = True,
+              src: Path = FMU_SRC) -> list[Path]:
+    """Build and validate the named FMUs; raise BuildError listing every failure (FMU name and problem)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    failures: list[str] = []
+    built: list[Path] = []
+    for name in names:
+        try:
+            path = build_fmu(src / f"{name}.py", out, (extra_files or {}).get(name, ()))
+        except Exception as exc:  # noqa: BLE001 - report every FMU, then fail
+            failures.append(f"{name}: build failed: {type(exc).__name__}: {exc}")
+            continue
+        problems = check_model_description(path)
+        if problems:
+            failures.extend(f"{name}: {p}" for p in problems)
+            continue
+        built.append(path)
+    if smoke and built:
+        for name, problems in smoke_run(built).items():
+            failures.extend(f"{name}: smoke run: {p}" for p in problems)
+    if failures:
+        raise BuildError("\n".join(failures))
+    return built
+
+
+def build_fmu(script: Path, out: Path, extra_files=()) -> Path:
+    """Build one FMU from its pythonfmu script, bundling the packages, extra files and its documentation."""
+    import shutil
+
+    from pythonfmu.builder import FmuBuilder, get_model_class
+
+    script = Path(script)
+    if not script.exists():
+        raise BuildError(f"no script {script}")
+    with tempfile.TemporaryDirectory(prefix="ehsm_build_") as tmp:
+        tmp = Path(tmp)
+        staged = []
+        for pkg in BUNDLED_PACKAGES:
+            dest = tmp / "bundle" / pkg
+            shutil.copytree(ROOT / pkg, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi",
+                                                                             "*.nbc"))
+            staged.append(dest)
+        for extra in extra_files:
+            staged.append(Path(extra))
+        for extra in extra_files:
+            if Path(extra).suffix == ".py" and str(Path(extra).parent) not in sys.path:
+                sys.path.insert(0, str(Path(extra).parent))
+        if str(script.parent) not in sys.path:
+            sys.path.insert(0, str(script.parent))
+        model_class = get_model_class(script)
+        doc_dir = tmp / "documentation"
+        doc_dir.mkdir()
+        from ehsm_fmi.docs import index_html
+
+        (doc_dir / "index.html").write_text(index_html(model_class), encoding="utf-8")
+        return Path(FmuBuilder.build_FMU(script, dest=out, project_files=staged, documentation_folder=doc_dir,
+                                         **BUILD_OPTIONS))
+
+
+def check_model_description(path: Path) -> list[str]:
+    """Problems found by fmpy's validator plus the checks fmpy does not make (units on every Real)."""
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    problems = [f"fmpy validate: {p}" for p in validate_fmu(str(path))]
+    if problems:
+        return problems
+    md = read_model_description(str(path))
+    for v in md.modelVariables:
+        if v.type == "Real" and not v.unit:
+            problems.append(f"variable {v.name} has no unit")
+        if v.causality == "output" and v.initial not in ("calculated", None):
+            problems.append(f"output {v.name} has initial={v.initial}")
+    if md.coSimulation is None or not md.coSimulation.canGetAndSetFMUstate or \
+            not md.coSimulation.canSerializeFMUstate:
+        problems.append("canGetAndSetFMUstate / canSerializeFMUstate not set")
+    if md.defaultExperiment is None or md.defaultExperiment.stepSize is None:
+        problems.append("no DefaultExperiment stepSize")
+    return problems
+
+
+def smoke_run(paths, timeout: float = 300.0) -> dict[str, list[str]]:
+    """Run every FMU in one fresh Python process (bundled packages, all FMUs loaded together)."""
+    env = dict(os.environ)
+    env.pop("PYTHONPATH", None)
+    with tempfile.TemporaryDirectory(prefix="ehsm_smoke_") as tmp:
+        cmd = [sys.executable, "-c", "import ehsm.build as b, sys; b._smoke_main(sys.argv[1:])",
+               *[str(Path(p).resolve()) for p in paths]]
+        proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=timeout)
+    names = [Path(p).stem for p in paths]
+    report = None
+    for line in proc.stdout.splitlines():
+        if line.startswith("SMOKE "):
+            report = json.loads(line[6:])
+    if report is None:
+        tail = (proc.stderr or proc.stdout).strip().splitlines()[-15:]
+        return {name: [f"the smoke process died (exit {proc.returncode}): " + " | ".join(tail)] for name in names}
+    return {name: report.get(name, ["no result (process stopped before this FMU)"]) for name in names
+            if report.get(name, ["missing"])}
+
+
+def _smoke_main(paths: list[str]) -> None:
+    """Child process of :func:`smoke_run`; prints one ``SMOKE {json}`` line: FMU name -> problems."""
+    import math
+    import shutil
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    results: dict[str, list[str]] = {}
+    slaves = []
+    dirs = []
+    try:
+        for path in paths:
+            name = Path(path).stem
+            problems = results.setdefault(name, [])
+            md = read_model_description(path)
+            unzip = extract(path)
+            dirs.append(unzip)
+            fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                            instanceName=f"smoke_{name}")
+            try:
+                fmu.instantiate(loggingOn=False)
+            except Exception as exc:  # noqa: BLE001
+                problems.append(f"instantiate failed: {exc}")
+                continue
+            slaves.append(fmu)
+            h = float(md.defaultExperiment.stepSize)
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            fmu.exitInitializationMode()
+            outputs = [v for v in md.modelVariables if v.causality == "output"]
+            vrs = [v.valueReference for v in outputs]
+            for when in ("at t = 0", f"after {SMOKE_STEPS} steps"):
+                values = fmu.getReal(vrs) if vrs else []
+                bad = [f"{v.name} = {y!r}" for v, y in zip(outputs, values) if not math.isfinite(y)]
+                if bad:
+                    problems.append(f"outputs not finite {when}: {', '.join(bad)}")
+                if when.startswith("after"):
+                    break
+                t = 0.0
+                for _ in range(SMOKE_STEPS):
+                    try:
+                        fmu.doStep(t, h)
+                    except Exception as exc:  # noqa: BLE001 - fmpy raises on a non-OK status
+                        problems.append(f"doStep at t = {t:g} s failed: {exc}")
+                        break
+                    t += h
+            import ehsm_physics
+            origin = Path(ehsm_physics.__file__).resolve()
+            if not any(str(origin).startswith(str(Path(d).resolve())) for d in dirs):
+                problems.append(f"ehsm_physics was imported from {origin}, not from the FMU resources")
+        for fmu in slaves:
+            fmu.terminate()
+            fmu.freeInstance()
+    finally:
+        print("SMOKE " + json.dumps(results), flush=True)
+        for d in dirs:
+            shutil.rmtree(d, ignore_errors=True)
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="build_fmus.py", description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    return run(parser.parse_args(argv))

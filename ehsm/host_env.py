@@ -1,0 +1,49 @@
+"""``ehsm host-env``: what a C or C++ host needs to load the EHSM FMUs (Python FMUs built with pythonfmu).
+
+The FMU binary does not link libpython: a Python host (fmpy, libcosimpy, a container run from Python) provides the
+interpreter, but a host program written in C or C++ must preload it, and the interpreter then takes its
+``sys.path`` from that libpython's prefix, so ``PYTHONPATH`` must name an environment with numpy, scipy and numba.
+This prints the two variables for the current interpreter, as shell ``export`` lines (``--format env`` for
+``KEY=VALUE`` lines, ``--run CMD ...`` to run a host with them).
+"""
+from __future__ import annotations
+
+import os
+import shlex
+import subprocess
+import sys
+
+
+def host_environment() -> dict[str, str]:
+    """LD_PRELOAD and PYTHONPATH for a C host, from the running interpreter."""
+    import sysconfig
+    from pathlib import Path
+
+    libdir = Path(sysconfig.get_config_var("LIBDIR") or "")
+    name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY") or ""
+    lib = libdir / name
+    if not lib.exists():
+        raise FileNotFoundError(f"no shared libpython at {lib}: this interpreter was built without "
+                                f"--enable-shared, so C hosts cannot load Python FMUs with it")
+    paths = [p for p in sys.path if p and Path(p).is_dir() and "site-packages" in p]
+    paths += [sysconfig.get_paths()["stdlib"], sysconfig.get_paths()["platstdlib"]]
+    seen = []
+    for p in paths:
+        if p not in seen:
+            seen.append(p)
+    preload = " ".join(x for x in (os.environ.get("LD_PRELOAD", ""), str(lib)) if x)
+    return {"LD_PRELOAD": preload, "PYTHONPATH": os.pathsep.join(seen), "PYTHONHOME": sys.base_prefix}
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--format", choices=("sh", "env"), default="sh", help="export lines (sh) or KEY=VALUE")
+    parser.add_argument("--run", nargs="...", metavar="CMD", help="run CMD with the environment set")
+
+
+def run(args) -> int:
+    env = host_environment()
+    if args.run:
+        return subprocess.call(args.run, env={**os.environ, **env})
+    for key, value in env.items():
+        print(f"export {key}={shlex.quote(value)}" if args.format == "sh" else f"{key}={value}")
+    return 0

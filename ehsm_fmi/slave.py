@@ -1,0 +1,301 @@
+"""``SubsystemSlave``: one pythonfmu co-simulation slave for any :class:`ehsm_physics.component.Subsystem`.
+
+A concrete FMU is one line: ``class EHSV(ehsm_fmi.SubsystemSlave): subsystem = ServoValve``. The base class
+
+- registers every parameter (causality parameter, fixed or tunable), input (continuous, with start), output
+  (initial calculated) and state (local) of the subsystem, with getters and setters that read and write the
+  subsystem's own arrays;
+- applies parameter values set before initialisation at ``fmi2ExitInitializationMode`` by re-creating the
+  subsystem, so outputs are valid at t = 0;
+- marks the outputs stale when an input is set and recomputes the feedthrough outputs once, at the next get;
+- never lets an exception reach pythonfmu (which turns it into fmi2Fatal): see "Status policy";
+- saves and restores the full internal state through ``_get_fmu_state`` / ``_set_fmu_state`` (JSON-safe);
+- completes the model description pythonfmu writes (:mod:`ehsm_fmi.description`).
+
+Status policy. pythonfmu 0.7.0 can report only three outcomes from Python: OK, ``fmi2Discard`` (``do_step``
+returns False) and ``fmi2Fatal`` (any exception). ``fmi2Error`` is not reachable from Python. The slave therefore
+
+- logs every rejected value (not finite, outside its range, a parameter the subsystem refuses) at once with status
+  fmi2Error, naming the variable and the value, and keeps the previous valid value;
+- refuses every ``doStep`` with fmi2Discard, logging the reason again, while any rejected value is outstanding (a
+  valid value set later for the same variable clears it);
+- returns fmi2Discard, with the subsystem's message logged, when the subsystem cannot advance (its state is then
+  unchanged, so a master may retry with other inputs or restore a saved FMU state).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+from pythonfmu import Fmi2Slave, Real
+from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
+
+from ehsm_physics.component import PhysicsError, Subsystem
+from ehsm_physics.params import ParameterError
+
+from . import __version__
+
+STATE_FORMAT = 1
+
+
+class SubsystemSlave(Fmi2Slave):
+    """FMI 2.0 co-simulation slave wrapping one Subsystem class (set ``subsystem`` in the subclass)."""
+
+    subsystem: ClassVar[type[Subsystem]]
+    step_size: ClassVar[float] = 1e-5
+    """DefaultExperiment stepSize: the TLM line delay the hydraulic subsystems are sized for."""
+    expose_states: ClassVar[bool] = True
+    """Register the subsystem's states as local variables ``state.<name>`` (read only)."""
+
+    author = "EHSM project"
+    license = "MIT"
+    version = __version__
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        cls = self.subsystem
+        self.description = _first_paragraph(cls.__doc__) or cls.name
+        self.model: Subsystem = cls()
+        self._overrides: dict[str, float] = {}
+        self._problems: dict[str, str] = {}
+        self._initialized = False
+        self._dirty = False
+        self._warned_step = False
+        self._getters: dict[int, Any] = {}
+        self._setters: dict[int, Any] = {}
+        self._register_all()
+
+    # --- registration ---------------------------------------------------------------------------------
+    def _add(self, var: Real, getter, setter=None) -> None:
+        var.getter, var.setter = getter, setter
+        self.register_variable(var)
+        self._getters[var.value_reference] = getter
+        if setter is not None:
+            self._setters[var.value_reference] = setter
+
+    def _register_all(self) -> None:
+        cls = self.subsystem
+        self.variable_meta: dict[str, dict[str, Any]] = {}
+        for p in cls.parameters:
+            variability = Fmi2Variability.tunable if p.tunable else Fmi2Variability.fixed
+            desc = f"{p.description} [{p.provenance}]" + (f" ({p.note})" if p.note else "")
+            self._add(Real(p.name, causality=Fmi2Causality.parameter, variability=variability, description=desc),
+                      self._param_getter(p.name), self._param_setter(p))
+            self.variable_meta[p.name] = dict(unit=p.unit, lo=p.lo, hi=p.hi, kind="parameter")
+        for i, v in enumerate(cls.inputs):
+            self._add(Real(v.name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                           description=v.description),
+                      self._input_getter(i), self._input_setter(i, v))
+            self.variable_meta[v.name] = dict(unit=v.unit, lo=v.lo, hi=v.hi, kind="input")
+        for i, v in enumerate(cls.outputs):
+            self._add(Real(v.name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                           initial=Fmi2Initial.calculated, description=v.description),
+                      self._output_getter(i))
+            self.variable_meta[v.name] = dict(unit=v.unit, lo=-math.inf, hi=math.inf, kind="output")
+        if self.expose_states:
+            for i, v in enumerate(cls.states):
+                name = f"state.{v.name}"
+                self._add(Real(name, causality=Fmi2Causality.local, variability=Fmi2Variability.continuous,
+                               initial=Fmi2Initial.calculated, description=f"state: {v.description}"),
+                          self._state_getter(i))
+                self.variable_meta[name] = dict(unit=v.unit, lo=-math.inf, hi=math.inf, kind="state")
+
+    def _param_getter(self, name: str):
+        return lambda: self._overrides.get(name, self.model.values[name]) if not self._initialized \
+            else self.model.values[name]
+
+    def _param_setter(self, p):
+        def setter(value: float) -> None:
+            value = float(value)
+            if self._initialized:
+                if not p.tunable:
+                    if value != self.model.values[p.name]:
+                        self._reject(p.name, f"{self.subsystem.name}: parameter {p.name} is fixed; it can only be "
+                                             f"set before initialisation ends (value {value!r} ignored)",
+                                     pending=False)
+                    return
+                try:
+                    self.model.set_parameter(p.name, value)
+                except (ParameterError, PhysicsError) as exc:
+                    self._reject(p.name, str(exc))
+                    return
+                except Exception as exc:  # noqa: BLE001 - nothing may reach pythonfmu
+                    self._reject(p.name, f"{self.subsystem.name}: setting {p.name} = {value!r} failed: "
+                                         f"{type(exc).__name__}: {exc}")
+                    return
+                self._problems.pop(p.name, None)
+                return
+            problem = p.check(value)
+            if problem:
+                self._reject(p.name, f"{self.subsystem.name}: parameter {problem}")
+                return
+            self._problems.pop(p.name, None)
+            self._overrides[p.name] = value
+        return setter
+
+    def _input_getter(self, i: int):
+        return lambda: self.model.u[i]
+
+    def _input_setter(self, i: int, var):
+        def setter(value: float) -> None:
+            value = float(value)
+            problem = var.check(value)
+            if problem:
+                self._reject(var.name, f"{self.subsystem.name}: input {problem}")
+                return
+            self._problems.pop(var.name, None)
+            self.model.u[i] = value
+            self._dirty = True
+        return setter
+
+    def _output_getter(self, i: int):
+        return lambda: self.model.y[i]
+
+    def _state_getter(self, i: int):
+        return lambda: self.model.x[i]
+
+    def _reject(self, name: str, message: str, pending: bool = True) -> None:
+        if pending:
+            self._problems[name] = message
+        self.log(message, Fmi2Status.error)
+
+    # --- outputs ----------------------------------------------------------------------------------------
+    def _refresh(self) -> None:
+        """Recompute the feedthrough outputs after inputs changed (once, at the first get)."""
+        self._dirty = False
+        if not self.subsystem.dependencies:
+            return
+        try:
+            self.model.update_outputs()
+        except Exception as exc:  # noqa: BLE001
+            self._problems["outputs"] = f"{self.subsystem.name}: outputs cannot be computed: {exc}"
+            self.log(self._problems["outputs"], Fmi2Status.error)
+        else:
+            self._problems.pop("outputs", None)
+
+    def get_real(self, vrs):
+        if self._dirty:
+            self._refresh()
+        getters = self._getters
+        try:
+            return [float(getters[vr]()) for vr in vrs]
+        except Exception as exc:  # noqa: BLE001 - an unknown value reference from the host
+            self.log(f"{self.subsystem.name}: fmi2GetReal: {type(exc).__name__}: {exc}", Fmi2Status.error)
+            return [float(getters[vr]()) if vr in getters else math.nan for vr in vrs]
+
+    def set_real(self, vrs, values):
+        setters = self._setters
+        for vr, value in zip(vrs, values):
+            setter = setters.get(vr)
+            if setter is None:
+                var = self.vars.get(vr)
+                what = f"{var.name} ({var.causality.name})" if var is not None else f"value reference {vr}"
+                self.log(f"{self.subsystem.name}: fmi2SetReal: {what} cannot be set", Fmi2Status.error)
+                continue
+            try:
+                setter(value)
+            except Exception as exc:  # noqa: BLE001
+                self._reject(self.vars[vr].name, f"{self.subsystem.name}: setting {self.vars[vr].name} = "
+                                                 f"{value!r} failed: {type(exc).__name__}: {exc}")
+
+    # --- FMI calls ------------------------------------------------------------------------------------------
+    def exit_initialization_mode(self):
+        try:
+            self._rebuild(dict(self._overrides))
+        except (ParameterError, PhysicsError) as exc:
+            self._problems["parameters"] = str(exc)
+            self.log(str(exc), Fmi2Status.error)
+        except Exception as exc:  # noqa: BLE001
+            self._problems["parameters"] = f"{self.subsystem.name}: initialisation failed: " \
+                                           f"{type(exc).__name__}: {exc}"
+            self.log(self._problems["parameters"], Fmi2Status.error)
+        else:
+            self._problems.pop("parameters", None)
+        self._initialized = True
+
+    def _rebuild(self, values: dict[str, float]) -> None:
+        """Re-create the subsystem with the given parameter values, keep the inputs set during initialisation and
+        recompute the initial state from them (a subsystem's ``initial_state`` may depend on its inputs, as the
+        servo valve's pilot pressures do on the supply pressure)."""
+        u = self.model.u.copy()
+        model = self.subsystem(**values) if values else self.model
+        model.u[:] = u
+        model.x[:] = model.initial_state()
+        model.update_outputs()
+        self.model = model
+        self._dirty = False
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._problems:
+            self.log(f"{self.subsystem.name}: doStep at t = {current_time:.9g} s refused: "
+                     + "; ".join(self._problems.values()), Fmi2Status.discard)
+            return False
+        try:
+            self._check_step(step_size)
+            self.model.step(current_time, step_size)
+            self._dirty = False
+            return True
+        except (PhysicsError, ParameterError) as exc:
+            self.log(f"{exc} (doStep at t = {current_time:.9g} s, H = {step_size:g} s)", Fmi2Status.discard)
+        except Exception as exc:  # noqa: BLE001
+            self.log(f"{self.subsystem.name}: doStep at t = {current_time:.9g} s, H = {step_size:g} s failed: "
+                     f"{type(exc).__name__}: {exc}", Fmi2Status.discard)
+        return False
+
+    def _check_step(self, step_size: float) -> None:
+        if self._warned_step or "T_line" not in self.model.values:
+            return
+        t_line = self.model.values["T_line"]
+        if abs(step_size - t_line) > 1e-9 * t_line:
+            self._warned_step = True
+            self.log(f"{self.subsystem.name}: communication step {step_size:g} s differs from the line delay "
+                     f"T_line = {t_line:g} s; the line capacitance is V = B T_line / Zc, so set T_line to the "
+                     f"communication step", Fmi2Status.warning)
+
+    # --- FMU state ----------------------------------------------------------------------------------------------
+    def _get_fmu_state(self) -> dict[str, Any]:
+        try:
+            return {
+                "format": STATE_FORMAT,
+                "subsystem": self.subsystem.name,
+                "state": self.model.get_state(),
+                "values": dict(self.model.values),
+                "overrides": dict(self._overrides),
+                "problems": dict(self._problems),
+                "initialized": self._initialized,
+                "dirty": self._dirty,
+            }
+        except Exception as exc:  # noqa: BLE001
+            self.log(f"{self.subsystem.name}: fmi2GetFMUstate failed: {type(exc).__name__}: {exc}",
+                     Fmi2Status.error)
+            return {"format": STATE_FORMAT, "subsystem": self.subsystem.name, "invalid": str(exc)}
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        try:
+            if state.get("format") != STATE_FORMAT or state.get("subsystem") != self.subsystem.name \
+                    or "invalid" in state:
+                raise PhysicsError(f"not a state of this FMU version ({state.get('subsystem')!r}, "
+                                   f"format {state.get('format')!r}{', ' + state['invalid'] if 'invalid' in state else ''})")
+            values = {k: float(v) for k, v in state["values"].items()}
+            if values != dict(self.model.values):
+                self.model = self.subsystem(**values)
+            self.model.set_state(state["state"])
+            self._overrides = {k: float(v) for k, v in state["overrides"].items()}
+            self._problems = dict(state["problems"])
+            self._initialized = bool(state["initialized"])
+            self._dirty = bool(state["dirty"])
+        except Exception as exc:  # noqa: BLE001
+            self._problems["state"] = f"{self.subsystem.name}: fmi2SetFMUstate failed: {type(exc).__name__}: {exc}"
+            self.log(self._problems["state"], Fmi2Status.error)
+
+    # --- model description ----------------------------------------------------------------------------------------
+    def to_xml(self, model_options: dict[str, str] = dict()):  # noqa: B006 - signature of Fmi2Slave.to_xml
+        from .description import complete_model_description
+
+        return complete_model_description(self, super().to_xml(model_options))
+
+
+def _first_paragraph(doc: str | None) -> str:
+    if not doc:
+        return ""
+    return " ".join(doc.strip().split("\n\n")[0].split())

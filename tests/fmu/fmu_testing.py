@@ -1,0 +1,141 @@
+"""Helpers of the FMU tests: fmpy instances with one shared logger, and the physics counterpart of every FMU.
+
+fmpy's native logger proxy is process-wide: every instance in the process uses the one callbacks structure of
+``ehsm.slave.LOGBOOK`` (fmi-notes), which keeps the messages per instance name.
+"""
+from __future__ import annotations
+
+import importlib
+import math
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+
+FMU_SUBSYSTEMS = {
+    "HPS": ("ehsm_physics.supply", "HydraulicPowerSupply"),
+    "Throttle": ("ehsm_physics.throttle", "Throttle"),
+    "EHSV": ("ehsm_physics.servo_valve", "ServoValve"),
+    "BentAxisMotor": ("ehsm_physics.motor", "BentAxisMotor"),
+    "PID": ("ehsm_physics.controllers", "PID"),
+    "PDPI": ("ehsm_physics.controllers", "PDPI"),
+}
+
+# Simple boundary conditions per FMU: constant inputs and one parameter override (applied at initialisation).
+BOUNDARY = {
+    "HPS": dict(inputs={"P_q": -1e-4, "P_p": 95e5}, params={"p_cr": 80e5}),  # relief open: its lag moves
+    "Throttle": dict(inputs={"A_th": 1e-6, "A_c": 90e5, "A_Zc": 1.5e9, "B_c": 0.0, "B_Zc": 0.0},
+                     params={}),
+    "EHSV": dict(inputs={"i": 5e-3, "P_c": 200e5, "T_c": 0.0, "A_c": 80e5, "B_c": 60e5}, params={}),
+    "BentAxisMotor": dict(inputs={"A_q": 1e-4, "A_p": 100e5, "B_q": -1e-4, "B_p": 5e5, "T_load": 1.0},
+                          params={}),
+    "PID": dict(inputs={"theta_ref": 1.0, "theta": 0.2}, params={"Kp": 10.0}),
+    "PDPI": dict(inputs={"theta_ref": 1.0, "theta": 0.2}, params={"K_dc": 0.01}),
+}
+
+def callbacks():
+    """The process-wide callbacks structure of the master's slave layer (one for every instance in the process)."""
+    from ehsm.slave import LOGBOOK
+
+    return LOGBOOK.callbacks_structure()
+
+
+def messages(instance: str) -> list[str]:
+    """Messages the FMU logged for one instance, as ``[STATUS] category: text``."""
+    from ehsm.slave import LOGBOOK
+
+    return LOGBOOK.take(instance)
+
+
+def subsystem_class(name: str):
+    module, cls = FMU_SUBSYSTEMS[name]
+    return getattr(importlib.import_module(module), cls)
+
+
+def fmi_status(exc: FMICallException) -> int:
+    """The FMI status of a failed fmpy call (fmpy puts the label in the message)."""
+    text = str(exc)
+    for code, label in enumerate(("ok", "warning", "discard", "error", "fatal")):
+        if f"({label})" in text:
+            return code
+    raise AssertionError(f"no status in {text!r}")
+
+
+_COUNTER = [0]
+
+
+@dataclass
+class Instance:
+    """One FMU instance driven through fmpy's FMU2Slave."""
+
+    path: Path
+    name: str = ""
+    md: object = None
+    fmu: FMU2Slave = None
+    unzip: str = ""
+    vr: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        _COUNTER[0] += 1
+        self.name = self.name or f"{Path(self.path).stem}_{_COUNTER[0]}"
+        self.md = read_model_description(str(self.path))
+        self.unzip = extract(str(self.path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        self.fmu.instantiate(callbacks=callbacks(), loggingOn=True)
+        self.h = float(self.md.defaultExperiment.stepSize)
+        self.t = 0.0
+
+    @property
+    def outputs(self) -> list[str]:
+        return [v.name for v in self.md.modelVariables if v.causality == "output"]
+
+    def set(self, values: dict) -> None:
+        if values:
+            self.fmu.setReal([self.vr[k] for k in values], [float(v) for v in values.values()])
+
+    def get(self, names) -> list[float]:
+        return self.fmu.getReal([self.vr[k] for k in names])
+
+    def init(self, params=None, inputs=None) -> None:
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.set(params or {})
+        self.set(inputs or {})
+        self.fmu.exitInitializationMode()
+
+    def step(self, n: int = 1) -> None:
+        for _ in range(n):
+            self.fmu.doStep(self.t, self.h)
+            self.t += self.h
+
+    def close(self) -> None:
+        try:
+            self.fmu.terminate()
+        finally:
+            self.fmu.freeInstance()
+            shutil.rmtree(self.unzip, ignore_errors=True)
+
+
+def physics_run(name: str, n: int, h: float, params: dict, inputs: dict):
+    """The physics package stepped directly the way the FMU does: outputs at t = 0 and after each step."""
+    cls = subsystem_class(name)
+    model = cls(**params)
+    model.u[:] = [inputs.get(v.name, v.start) for v in cls.inputs]
+    model.x[:] = model.initial_state()
+    model.update_outputs()
+    rows = [model.y.tolist()]
+    t = 0.0
+    for _ in range(n):
+        model.step(t, h)
+        t += h
+        rows.append(model.y.tolist())
+    return rows
+
+
+def finite(values) -> bool:
+    return all(math.isfinite(v) for v in values)

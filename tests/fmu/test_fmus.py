@@ -1,0 +1,198 @@
+"""The six EHSM FMUs: model descriptions, behaviour against the physics package, state, bad input."""
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
+
+from fmu_testing import BOUNDARY, Instance, fmi_status, messages, physics_run, subsystem_class
+
+N_STEPS = 20
+
+
+def test_fmpy_validate_reports_nothing(fmu):
+    name, path = fmu
+    assert validate_fmu(str(path)) == []
+
+
+def test_fmutool_check_compliant(fmu):
+    name, path = fmu
+    fmutool = Path(sys.executable).with_name("fmutool")
+    proc = subprocess.run([str(fmutool), "-input", str(path), "-check"], capture_output=True, text=True, timeout=120)
+    out = proc.stdout + proc.stderr
+    assert "compliant with FMI-2.0" in out, out
+    assert "No semantic error" in out, out
+    assert "ERROR" not in out, out
+
+
+def test_model_description_is_complete(fmu):
+    name, path = fmu
+    cls = subsystem_class(name)
+    md = read_model_description(str(path))
+    units = {u.name for u in md.unitDefinitions}
+    by_name = {v.name: v for v in md.modelVariables}
+    for v in md.modelVariables:
+        assert v.unit and v.unit in units, v.name
+        assert v.description, v.name
+    for p in cls.parameters:
+        v = by_name[p.name]
+        assert v.causality == "parameter" and v.variability == ("tunable" if p.tunable else "fixed")
+        assert float(v.start) == p.value and v.unit == p.unit and f"[{p.provenance}]" in v.description
+    for var in cls.inputs:
+        v = by_name[var.name]
+        assert (v.causality, v.variability, float(v.start), v.unit) == ("input", "continuous", var.start, var.unit)
+    index = {v.name: i for i, v in enumerate(md.modelVariables, start=1)}
+    deps = {u.variable.name: sorted(d.name for d in u.dependencies) for u in md.outputs}
+    assert list(deps) == [v.name for v in cls.outputs]
+    for var in cls.outputs:
+        assert deps[var.name] == sorted(cls.dependencies.get(var.name, ())), var.name
+    assert [u.variable.name for u in md.initialUnknowns] == [v.name for v in cls.outputs]
+    assert md.author and md.version and md.license and "ehsm_fmi" in md.generationTool
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    assert float(md.defaultExperiment.startTime) == 0.0 and float(md.defaultExperiment.stepSize) == 1e-5
+    assert index  # every variable indexed
+
+
+def test_documentation_lists_ports_and_parameters(fmu):
+    name, path = fmu
+    cls = subsystem_class(name)
+    with zipfile.ZipFile(path) as z:
+        text = z.read("documentation/index.html").decode()
+    for v in (*cls.inputs, *cls.outputs):
+        assert f"<td>{v.name}</td>" in text
+    for p in cls.parameters:
+        assert f"<td>{p.name}</td>" in text and p.provenance in text
+
+
+def test_standalone_run_equals_the_physics_package(fmu):
+    # Same compiled code, same inputs, same sequence of calls: the FMU must reproduce the direct run to the bit
+    # (the only conversions are float64 -> C double -> float64, which are exact). Compared with rel 1e-14 to
+    # leave room for nothing but round-off.
+    name, path = fmu
+    bc = BOUNDARY[name]
+    inst = Instance(path)
+    try:
+        inst.init(params=bc["params"], inputs=bc["inputs"])
+        rows = [inst.get(inst.outputs)]
+        for _ in range(N_STEPS):
+            inst.step()
+            rows.append(inst.get(inst.outputs))
+    finally:
+        inst.close()
+    ref = physics_run(name, N_STEPS, inst.h, bc["params"], bc["inputs"])
+    assert len(rows) == len(ref)
+    for k, (a, b) in enumerate(zip(rows, ref)):
+        assert a == pytest.approx(b, rel=1e-14, abs=0.0), f"step {k}"
+    assert all(math.isfinite(v) for v in rows[-1])
+    assert rows[-1] != rows[0] or name == "Throttle"  # something moves (the throttle is algebraic)
+
+
+def test_state_round_trip(fmu):
+    # get the state at t1, run to t2, set it back, run to t2 again: identical results (integrator substep included).
+    name, path = fmu
+    bc = BOUNDARY[name]
+    inst = Instance(path)
+    try:
+        inst.init(params=bc["params"], inputs=bc["inputs"])
+        inst.step(5)
+        state = inst.fmu.getFMUstate()
+        blob = inst.fmu.serializeFMUstate(state)
+        t1 = inst.t
+
+        def run():
+            inst.t = t1
+            out = []
+            for _ in range(8):
+                inst.step()
+                out.append(inst.get(inst.outputs))
+            return out
+
+        first = run()
+        inst.fmu.setFMUstate(state)
+        assert run() == first
+        inst.fmu.setFMUstate(inst.fmu.deSerializeFMUstate(blob))
+        assert run() == first
+        inst.fmu.freeFMUstate(state)
+    finally:
+        inst.close()
+
+
+def _first_bounded_input(cls):
+    return next((v for v in cls.inputs if math.isfinite(v.lo) or math.isfinite(v.hi)), None)
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf, "out of range"])
+def test_bad_input_discards_with_message_and_recovers(fmu, bad):
+    name, path = fmu
+    cls = subsystem_class(name)
+    var = cls.inputs[0] if bad != "out of range" else _first_bounded_input(cls)
+    if var is None:
+        pytest.skip(f"{name} has no bounded input")
+    value = bad if bad != "out of range" else (var.hi * 2 + 1.0 if math.isfinite(var.hi) else var.lo * 2 - 1.0)
+    inst = Instance(path)
+    try:
+        inst.init(inputs=BOUNDARY[name]["inputs"])
+        good = inst.get([var.name])[0]
+        inst.set({var.name: value})
+        assert inst.get([var.name]) == [good]
+        with pytest.raises(FMICallException) as exc:
+            inst.step()
+        assert fmi_status(exc.value) == 2  # fmi2Discard, never Fatal
+        text = "\n".join(messages(inst.name))
+        assert f"{var.name} = " in text and "[ERROR]" in text, text
+        inst.set({var.name: good})
+        inst.step()  # the host survives and the FMU continues once the value is corrected
+        assert all(math.isfinite(v) for v in inst.get(inst.outputs))
+    finally:
+        inst.close()
+
+
+def test_bad_parameter_discards_with_message(fmu):
+    name, path = fmu
+    cls = subsystem_class(name)
+    p = next(p for p in cls.parameters if math.isfinite(p.lo))
+    inst = Instance(path)
+    try:
+        inst.init(params={p.name: p.lo - 1.0})
+        with pytest.raises(FMICallException) as exc:
+            inst.step()
+        assert fmi_status(exc.value) == 2
+        assert any(f"{p.name} = {p.lo - 1.0:g}" in m for m in messages(inst.name))
+    finally:
+        inst.close()
+    inst = Instance(path)
+    try:
+        inst.init(params={p.name: math.nan})
+        assert any(f"{p.name} = nan" in m for m in messages(inst.name))
+        with pytest.raises(FMICallException):
+            inst.step()
+    finally:
+        inst.close()
+
+
+def test_two_fmus_and_two_instances_in_one_process(built):
+    names = [n for n in ("EHSV", "PID") if not isinstance(built[n], str)]
+    if len(names) < 2:
+        pytest.skip("needs EHSV and PID")
+    a1, a2, b = Instance(built["EHSV"]), Instance(built["EHSV"]), Instance(built["PID"])
+    try:
+        a1.init(inputs={"i": 5e-3})
+        a2.init(inputs={"i": -5e-3})
+        b.init(inputs={"theta_ref": 1.0})
+        for _ in range(30):
+            a1.step(), a2.step(), b.step()
+        x1, x2 = a1.get(["x"])[0], a2.get(["x"])[0]
+        # The valve is odd in the current (physics notes, section 4): opposite currents, opposite spool strokes
+        # (the same computation with mirrored signs; rel 1e-9 allows the asymmetric rounding of the solver).
+        assert x1 > 0 and x2 == pytest.approx(-x1, rel=1e-9)
+        assert b.get(["i"])[0] > 0
+    finally:
+        for inst in (a1, a2, b):
+            inst.close()
