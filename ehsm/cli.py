@@ -14,6 +14,7 @@ COMMANDS = {
     "host-env": ("ehsm.host_env", "print LD_PRELOAD / PYTHONPATH a C or C++ host needs to load the FMUs"),
     "validate": ("ehsm.validate.command", "validate FMI 2.0 FMUs (static and dynamic checks) and scenario files"),
     "run": ("ehsm.runner", "run a co-simulation scenario (TOML) and write results, manifest and quality report"),
+    "sweep": ("ehsm.sweep.command", "run the [sweep] of a scenario on Dask: one co-simulation per variant, a table, plots"),
 }
 
 

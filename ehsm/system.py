@@ -26,7 +26,7 @@ from .slave import FmuSlave, ModelInfo, Slave, read_model_info
 ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "variable")
 ITERATING = ("iterative",)
 TOP_KEYS = ("title", "description", "experiment", "components", "connections", "inputs", "events", "recording",
-            "plots", "bonds", "quality")
+            "plots", "bonds", "quality", "sweep")  # [sweep] is read by ehsm.sweep; a single run ignores it
 ALGORITHM_OPTIONS = {
     "jacobi": {},
     "gauss-seidel": {"order": list},

@@ -226,6 +226,11 @@ class SubsystemSlave(Fmi2Slave):
         self._dirty = False
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if not self._initialized:
+            self.log(f"{self.subsystem.name}: doStep at t = {current_time:.9g} s refused: the FMU is not "
+                     f"initialised (call fmi2EnterInitializationMode / fmi2ExitInitializationMode first, "
+                     f"FMI 2.0 section 4.2.4)", Fmi2Status.error)
+            return False
         if self._problems:
             self.log(f"{self.subsystem.name}: doStep at t = {current_time:.9g} s refused: "
                      + "; ".join(self._problems.values()), Fmi2Status.discard)

@@ -309,4 +309,6 @@ def reports(zoo) -> dict:
     """Every zoo FMU validated once (static and dynamic; 3 s per scenario is plenty for these models)."""
     from ehsm.validate import validate_fmu
 
-    return {name: validate_fmu(path, steps=20, timeout=3.0) for name, path in zoo.items()}
+    # Loading a Python FMU starts numpy inside the child: seconds on a loaded 2-core machine. Only the hanging FMU
+    # is meant to reach its timeout, so it gets a short one and the others a generous one.
+    return {name: validate_fmu(path, steps=20, timeout=5.0 if name == "VzHang" else 60.0) for name, path in zoo.items()}

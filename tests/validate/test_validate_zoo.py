@@ -1,8 +1,8 @@
 """The validator against its zoo: clean FMUs give no error and no warning; each broken FMU is caught with its rule.
 
 The zoo is built once per session (``conftest.py``); each FMU is validated once, static and dynamic checks, with
-20 steps and a 3 s timeout per dynamic scenario (the zoo's models take microseconds per step; only the hanging one
-reaches the timeout).
+20 steps and a 60 s timeout per dynamic scenario (the zoo's models take microseconds per step; only the hanging one,
+given 5 s, reaches its timeout).
 """
 from __future__ import annotations
 
@@ -83,7 +83,7 @@ def test_warning_only_fmu_fails_only_in_strict_mode(zoo, capsys):
 
 
 def test_a_crashing_fmu_does_not_stop_the_validator(zoo, capsys):
-    status = main(["validate", "--json", "--steps", "10", "--timeout", "5", str(zoo["VzAbort"]), str(zoo["clean"])])
+    status = main(["validate", "--json", "--steps", "10", "--timeout", "30", str(zoo["VzAbort"]), str(zoo["clean"])])
     result = json.loads(capsys.readouterr().out)
     assert status == 1
     crashed, clean = result["reports"]

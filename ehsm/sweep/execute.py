@@ -1,0 +1,196 @@
+"""Run a sweep on Dask: an embedded LocalCluster (one single-threaded worker process per run slot) or an
+existing scheduler; resume from the status files on disk; gather the table and draw the plots.
+
+Output folder::
+
+    sweep.json            the spec, the variants (run id -> values) and the scenario fingerprint
+    summary.csv           one row per variant: run id, status, factor values, metrics, error (summary.parquet
+                          too when pyarrow is installed)
+    runs/<run id>/        that run's results.csv, manifest.json, quality.json, warnings.txt, error.json, status.json
+    plots/*.png           metrics against the swept factors
+"""
+from __future__ import annotations
+
+import datetime
+import hashlib
+import json
+import logging
+import os
+import uuid
+from contextlib import contextmanager, nullcontext
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import EhsmError, Problem, ScenarioError
+from .spec import SweepSpec, load_sweep
+from .worker import FINAL, read_status, run_variant, write_status
+
+
+class SweepError(EhsmError):
+    """The sweep could not be run (no scheduler at the address, output folder unusable)."""
+
+
+@dataclass
+class SweepResult:
+    spec: SweepSpec
+    out_dir: Path
+    rows: list[dict]
+    columns: list[str]
+    ran: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+    files: dict[str, Path] = field(default_factory=dict)
+
+    def counts(self) -> dict[str, int]:
+        out: dict[str, int] = {}
+        for r in self.rows:
+            out[r["status"]] = out.get(r["status"], 0) + 1
+        return out
+
+    @property
+    def ok(self) -> bool:
+        return all(r["status"] in ("completed", "stopped") for r in self.rows)
+
+
+@contextmanager
+def dask_client(workers: int | None = None, scheduler: str | None = None):
+    """A Dask client: on the scheduler at ``scheduler`` (workers should be started with ``--nthreads 1``), or
+    on an embedded LocalCluster of ``workers`` processes (default: the CPU count) with one thread each."""
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="15s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SweepError(f"cannot connect to the Dask scheduler at {scheduler}: {exc}") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    n = workers or os.cpu_count() or 1
+    if n < 1:
+        raise SweepError(f"--workers must be at least 1, got {n}")
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        yield client
+
+
+def _fingerprint(system) -> str:
+    """What a finished run's results depend on besides the override values: the scenario text, the FMUs and
+    the data files. A run finished under another fingerprint is rerun."""
+    parts = [system.sha256] + sorted(f"{n}:{c.info.sha256}" for n, c in system.components.items())
+    parts += sorted(f"{k}:{v}" for k, v in system.data_files.items())
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()
+
+
+def _prepare(spec: SweepSpec) -> tuple[str, dict]:
+    """Validate the base scenario with the first variant's values; make sure every metric's variable is
+    recorded. Returns the fingerprint and the overrides added to every variant."""
+    from ..system import load_system
+
+    first = spec.variants[0]
+    try:
+        system = load_system(spec.path, first.overrides)
+    except ScenarioError as exc:
+        raise ScenarioError(exc.problems + [Problem(str(spec.path), "sweep", f"(with the values of the first "
+                                                    f"variant: {json.dumps(first.values)})")]) from None
+    recorded = [str(v) for v in system.recording.variables]
+    missing, problems = [], []
+    for k, m in enumerate(spec.metrics):
+        comp, _, var = m.variable.partition(".")
+        if comp not in system.components or var not in system.components[comp].info.variables:
+            problems.append(Problem(str(spec.path), f"sweep.metrics[{k}].variable",
+                                    f"no variable '{m.variable}' in the system"))
+        elif m.variable not in recorded and m.variable not in missing:
+            missing.append(m.variable)
+    if problems:
+        raise ScenarioError(problems)
+    extra = {"recording.variables": recorded + missing} if missing else {}
+    return _fingerprint(system), extra
+
+
+def _task(spec, v, runs: Path, extra: dict, fingerprint: str) -> dict:
+    return {"scenario": str(spec.path), "folder": str(runs / v.run_id), "run_id": v.run_id, "values": v.values,
+            "overrides": {**v.overrides, **extra}, "metrics": spec.metrics, "fingerprint": fingerprint}
+
+
+def _lost(task: dict, exc: BaseException) -> dict:
+    return {"run_id": task["run_id"], "values": task["values"], "overrides": task["overrides"],
+            "fingerprint": task["fingerprint"], "status": "lost", "reason": type(exc).__name__,
+            "message": f"the worker running this variant was lost: {type(exc).__name__}: {exc}", "error": None,
+            "metrics": {}}
+
+
+def run_sweep(scenario, out_dir=None, *, workers: int | None = None, scheduler: str | None = None,
+              client=None, progress: bool = False, retry_failed: bool = False, plots: bool = True) -> SweepResult:
+    """Run every variant of the scenario's ``[sweep]`` not finished yet in ``out_dir`` (default
+    ``results/<sweep name>_sweep``), then gather ``summary.csv`` and plot. ``client``: an existing Dask client
+    (else one is made from ``workers`` / ``scheduler``). ``retry_failed`` reruns failed and invalid variants too.
+    Raises ScenarioError for an invalid scenario or sweep section."""
+    from .gather import gather, write_table
+
+    spec = load_sweep(scenario)
+    spec.path = Path(scenario).resolve()
+    fingerprint, extra = _prepare(spec)
+    out = Path(out_dir) if out_dir is not None else Path("results") / f"{spec.name}_sweep"
+    runs = out.resolve() / "runs"
+    try:
+        runs.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SweepError(f"cannot create the output folder {out}: {exc}") from None
+    todo, skipped = [], []
+    for v in spec.variants:
+        st = read_status(runs / v.run_id)
+        final = st is not None and st["status"] in FINAL and st.get("fingerprint") == fingerprint
+        if final and not (retry_failed and st["status"] in ("failed", "invalid")):
+            skipped.append(v.run_id)
+        else:
+            todo.append(v)
+    (out / "sweep.json").write_text(json.dumps({
+        "scenario": str(spec.path), "fingerprint": fingerprint, "name": spec.name, "method": spec.method,
+        "samples": spec.samples, "seed": spec.seed, "sweep": spec.raw,
+        "updated": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "variants": [{"run_id": v.run_id, "values": v.values} for v in spec.variants]}, indent=2, default=str) + "\n")
+    ran = []
+    if todo:
+        with (nullcontext(client) if client is not None else dask_client(workers, scheduler)) as c:
+            ran = _execute(c, spec, todo, runs, extra, fingerprint, progress, len(skipped))
+    rows, columns = gather(spec, runs)
+    files = write_table(rows, columns, out)
+    if plots:
+        from .plots import plot_sweep
+        files.update(plot_sweep(spec, rows, out / "plots"))
+    return SweepResult(spec, out, rows, columns, ran, skipped, files)
+
+
+def _execute(client, spec, todo, runs, extra, fingerprint, progress, n_skipped) -> list[str]:
+    from distributed import as_completed
+
+    from .progress import ProgressBar
+
+    token = uuid.uuid4().hex[:8]
+    tasks = {}
+    for v in todo:
+        task = _task(spec, v, runs, extra, fingerprint)
+        fut = client.submit(run_variant, task, key=f"ehsm-run-{v.run_id}-{token}", pure=False, retries=0)
+        tasks[fut] = task
+    bar = ProgressBar(len(todo), n_skipped) if progress else None
+    ran = []
+    try:
+        for fut in as_completed(list(tasks)):
+            task = tasks[fut]
+            try:
+                st = fut.result()
+            except Exception as exc:  # the worker process died or the task was lost: record it, rerun later
+                st = _lost(task, exc)
+                write_status(Path(task["folder"]), st)
+            ran.append(task["run_id"])
+            if bar:
+                bar.update(st["status"])
+    except BaseException:
+        client.cancel(list(tasks))
+        raise
+    finally:
+        if bar:
+            bar.close()
+    return ran

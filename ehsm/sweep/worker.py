@@ -1,0 +1,96 @@
+"""What a Dask worker runs: one whole co-simulation of one variant, written into the variant's own folder.
+
+The run's status lives on disk: ``status.json`` is written last and atomically (temporary file, then rename),
+so a folder without it is an interrupted attempt and is rerun; a folder with it is a finished run, whatever
+happened to the sweep afterwards. Python FMUs share one interpreter per process, so a process-wide lock makes
+sure that two runs never overlap in threads of one worker process (a Dask worker started with several
+threads still runs one co-simulation at a time).
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import socket
+import threading
+import time
+import traceback
+from pathlib import Path
+
+STATUS_FILE = "status.json"
+FINAL = ("completed", "stopped", "failed", "invalid")  # finished: skipped by a rerun
+RETRIED = ("error", "lost")  # the run did not finish for a reason outside the scenario: a rerun retries it
+
+_PROCESS_LOCK = threading.Lock()
+
+
+def _clean(value):
+    """JSON-safe copy: NaN / inf become None (strict JSON), numpy scalars become Python numbers."""
+    if isinstance(value, dict):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def write_status(folder: Path, status: dict) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / STATUS_FILE
+    tmp = folder / f".{STATUS_FILE}.{os.getpid()}.tmp"
+    tmp.write_text(json.dumps(_clean(status), indent=2, default=str) + "\n")
+    os.replace(tmp, path)
+    return path
+
+
+def read_status(folder: Path) -> dict | None:
+    """The status of a run folder, or None when the run has not finished (no or unreadable status file)."""
+    try:
+        st = json.loads((folder / STATUS_FILE).read_text())
+    except (OSError, ValueError):
+        return None
+    return st if isinstance(st, dict) and "status" in st else None
+
+
+def run_variant(task: dict) -> dict:
+    """Run one variant (``task``: scenario, folder, run_id, values, overrides, metrics, fingerprint) and return
+    its status; never raises for a problem of the run itself (it is recorded in the status)."""
+    with _PROCESS_LOCK:
+        return _run(task)
+
+
+def _run(task: dict) -> dict:
+    from ..errors import ScenarioError
+    from ..runner import run_scenario
+    from .metrics import summary
+
+    folder = Path(task["folder"])
+    if folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    status = {"run_id": task["run_id"], "values": task["values"], "overrides": task["overrides"],
+              "fingerprint": task["fingerprint"], "status": "error", "reason": "", "message": "", "error": None,
+              "metrics": {}, "final_time": None, "host": socket.gethostname(), "pid": os.getpid()}
+    t0, c0 = time.perf_counter(), time.process_time()
+    try:
+        res = run_scenario(task["scenario"], folder, overrides=task["overrides"], progress=False,
+                           handle_sigint=False)
+        status.update(status=res.status, reason=res.reason, message=res.message, error=res.error)
+        rec = res.recorder
+        if rec is not None and rec.n:
+            status["final_time"] = float(rec.data[-1, 0])
+            if res.status in ("completed", "stopped"):
+                status["metrics"] = summary(rec.data, rec.variables, task["metrics"])
+    except ScenarioError as exc:
+        status.update(status="invalid", reason="invalid scenario for these values", message=str(exc))
+    except Exception as exc:  # isolate the run: anything else is recorded, the sweep goes on
+        status.update(status="error", reason=type(exc).__name__, message=f"{type(exc).__name__}: {exc}",
+                      error={"traceback": traceback.format_exc()})
+    status["wall_time_s"] = time.perf_counter() - t0
+    status["cpu_time_s"] = time.process_time() - c0
+    write_status(folder, status)
+    return _clean(status)

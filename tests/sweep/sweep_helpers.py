@@ -1,0 +1,31 @@
+"""Scenario texts shared by the sweep tests (mock linear slaves: exact solutions, fast)."""
+from __future__ import annotations
+
+import textwrap
+
+LAG = """
+title = "first-order lag y' = (K u - y) / tau driven by a step, coupled to an integrator z' = y"
+connections = ["lag.y -> acc.u"]
+[experiment]
+stop = {stop}
+step = 0.001
+algorithm = "{algorithm}"
+[components.lag]
+model = "ehsm.mock:linear"
+options = {{ A = [[-10.0]], B = [[10.0]], C = [[1.0]], x0 = [0.0], inputs = ["u"], outputs = ["y"] {lag_extra} }}
+[components.acc]
+model = "ehsm.mock:linear"
+options = {{ A = [[0.0]], B = [[1.0]], C = [[1.0]], x0 = [0.0], inputs = ["u"], outputs = ["z"] }}
+[[inputs]]
+signal = "step"
+time = 0.05
+after = 1.0
+to = "lag.u"
+[recording]
+variables = ["lag.y", "acc.z"]
+"""
+
+
+def lag(sweep: str, stop: float = 0.5, algorithm: str = "jacobi", lag_extra: str = "") -> str:
+    """The lag scenario (see LAG) with a [sweep] section appended."""
+    return textwrap.dedent(LAG.format(stop=stop, algorithm=algorithm, lag_extra=lag_extra)) + textwrap.dedent(sweep)
