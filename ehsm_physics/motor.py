@@ -1,0 +1,467 @@
+"""Nine-piston bent-axis hydraulic motor, C-type at its ports A and B (paper eqs 19-29; physics notes defects 8-10).
+
+Equations (i = 1..z, z = 9):
+
+- piston angle (defect 10): theta_i = theta_m + 2 pi (i - 1) / z; the cylinder block turns with the shaft;
+- stroke, eq 26 corrected (defect 9): X_i = (d_7 / 2)(1 - cos theta_i) sin(alpha), 0 <= X_i <= d_7 sin(alpha);
+  chamber volume V_i = V_ci + A_S X_i (eqs 24-25: A_S = pi d_p^2 / 4, V_ci = A_S L_C), so
+  dV_i/dtheta = A_S (d_7 / 2) sin(alpha) sin(theta_i): the chambers grow over 0 < theta_i < pi;
+- kidney ports: the A-kidney serves 0 < theta_i < pi (growing chambers, so flow into A turns the shaft forward),
+  the B-kidney pi < theta_i < 2 pi; full area A_port with linear ramps of theta_ramp at both ends of each kidney;
+  areas are never negative, and at theta_i = 0 and pi a chamber is connected to neither;
+- port flows, eqs 19-20 in the form of defect 8 (reversible, regularised orifice of :mod:`ehsm_physics.fluid`,
+  pressures cavitation-clamped): Q_in,i = f(A_A,i, p_A - P_ci), Q_dr,i = f(A_B,i, P_ci - p_B);
+- leakage to the case (tank, 0 Pa): P_ci / R_i;
+- chamber continuity, eq 23: ((V_ci + A_S X_i) / B_eff) dP_ci/dt = Q_in,i - Q_dr,i - A_S dX_i/dt - P_ci / R_i,
+  with the cavitation bulk modulus and vapour barrier of :func:`ehsm_physics.lines.volume_pressure_rate`;
+- torque, eqs 27-28: T_m = sum_i (d_7 / 2) P_ci A_S sin(alpha) sin(theta_i) = sum_i P_ci dV_i/dtheta
+  (virtual work: the shaft power T_m omega equals the power sum_i P_ci dV_i/dt the oil delivers);
+- shaft, eq 29 (defect 10): J_m domega/dt = T_m - f_m omega - T_load.
+
+Ports (:mod:`ehsm_physics.tlm`): the line volumes V_A, V_B are the TLM lines, Zc = B T_line / V. Over a step the
+internal node pressure p_A2 solves p_A2 = c_A2 + Zc q_A2 with c_A2 = A_p + Zc A_q held and q_A2 = -sum_i Q_in,i:
+a scalar monotone equation, solved inside the right-hand side (:func:`node_pressure`). B likewise with
+q_B2 = +sum_i Q_dr,i. At the end of the step the motor publishes A_c = p_A2 + Zc q_A2 and A_Zc (and B), with q_A2
+the mean over the step (two accumulator states integrate the port flows): the chambers settle on the new c within
+a microsecond, and the end-of-step flow would miss the volume they took, which the line must account for. With
+T_line = 0 the ports are plain pressure inputs (p_A2 = A_p). Outputs depend on the state and the inputs held
+over the step just taken, never on inputs set afterwards: no direct feedthrough.
+
+Kernels for reuse (the monolithic reference keeps lumped line pressures as states, see :mod:`ehsm_physics.lines`):
+:func:`motor_core` gives chamber derivatives, summed port flows, torque and shaft acceleration for given line
+pressures. Packed parameter layout: the ``P_*`` constants; state layout ``S_*``; input ``U_*``; output ``Y_*``;
+``motor_core`` results ``C_*``.
+"""
+from __future__ import annotations
+
+import math
+from typing import Mapping
+
+import numpy as np
+from numba import njit
+
+from .component import Subsystem, Variable
+from .fluid import P_ATM, P_VAPOUR_GAUGE, cavitation_clamp, fluid_params
+from .lines import LINE_PARAMETERS, line_impedance, volume_pressure_rate
+from .params import Param, ParameterSet, nonnegative, positive
+
+__all__ = ["BentAxisMotor", "MOTOR_PARAMETERS", "motor_core", "motor_tlm_rhs", "motor_tlm_outputs",
+           "node_pressure", "kidney_areas", "piston_stroke", "displacement", "Z"]
+
+Z = 9
+"""Number of pistons (paper); fixes the number of chamber states."""
+PITCH = 2.0 * math.pi / Z
+TWO_PI = 2.0 * math.pi
+
+# --- packed parameter layout (BentAxisMotor.pack) ----------------------------------------------------------------
+P_B = 0        # bulk modulus, Pa
+P_RHO = 1      # density, kg/m3
+P_NU = 2       # kinematic viscosity, m2/s
+P_CD = 3       # discharge coefficient
+P_RECR = 4     # critical Reynolds number of the orifice law
+P_AS = 5       # piston area A_S, m2 (eq 24)
+P_VC = 6       # dead volume per chamber V_ci = A_S L_C, m3 (eq 25)
+P_XR = 7       # stroke half-amplitude r = (d_7 / 2) sin(alpha), m (eq 26, defect 9)
+P_RI = 8       # leakage resistance per chamber, Pa.s/m3
+P_APORT = 9    # full kidney area, m2
+P_RAMP = 10    # kidney ramp angle, rad
+P_J = 11       # shaft + load inertia, kg.m2
+P_F = 12       # viscous friction, N.m.s/rad
+P_ZCA = 13     # line A impedance B T_line / V_A, Pa.s/m3
+P_ZCB = 14     # line B impedance B T_line / V_B, Pa.s/m3
+P_DM = 15      # displacement D_m = z A_S d_7 sin(alpha), m3/rev
+P_KC = 16      # Cd sqrt(2 / rho): orifice coefficient per unit area, m/(s.Pa^0.5)
+P_CT = 17      # (rho / 2)(Re_cr nu / Cd)^2 pi / 4: transition pressure times area, Pa.m2 (dp_t = P_CT / A)
+N_PACKED = 18
+
+# --- state, input, output layouts --------------------------------------------------------------------------------
+S_THETA = Z    # chamber pressures are x[0:Z]
+S_OMEGA = Z + 1
+S_VA = Z + 2   # volume taken from line A since the start of the current communication step, m3
+S_VB = Z + 3   # volume returned to line B since the start of the current communication step, m3
+N_STATES = Z + 4
+U_AQ, U_AP, U_BQ, U_BP, U_TLOAD = 0, 1, 2, 3, 4
+(Y_AC, Y_AZC, Y_BC, Y_BZC, Y_THETA, Y_OMEGA, Y_TORQUE, Y_PA, Y_PB, Y_QA, Y_QB, Y_QLEAK, Y_PCMIN) = range(13)
+
+# --- motor_core results ------------------------------------------------------------------------------------------
+C_QIN = 0      # sum_i Q_in,i: flow taken from line A, m3/s
+C_QDR = 1      # sum_i Q_dr,i: flow returned to line B, m3/s
+C_TORQUE = 2   # T_m, N.m (eq 28)
+C_DOMEGA = 3   # shaft acceleration, rad/s2 (eq 29)
+C_QLEAK = 4    # sum_i P_ci / R_i: internal leakage to the case, m3/s
+N_CORE = 5
+
+MOTOR_PARAMETERS = (
+    Param("z", float(Z), "1", "number of pistons", "paper", lo=Z, hi=Z,
+          note="structural: fixes the nine chamber states"),
+    positive("d_p", 6e-3, "m", "piston diameter (d_g of eq 24)", "chosen", hi=0.2),
+    positive("d_7", 28e-3, "m", "drive-flange pitch diameter", "chosen", hi=1.0),
+    Param("alpha", math.radians(25.0), "rad", "bent-axis angle", "chosen", lo=0.0, lo_open=True,
+          hi=math.radians(45.0), note="25 deg, a typical fixed-angle unit"),
+    positive("L_C", 5e-3, "m", "dead length per chamber (eq 25: V_ci = A_S L_C)", "chosen", hi=1.0),
+    positive("R_i", 1.8e13, "Pa.s/m3", "internal leakage resistance per chamber, to the case", "chosen", hi=1e25,
+             note="about 3 % volumetric loss at 200 bar"),
+    positive("A_port", 2e-5, "m2", "full kidney port area seen by one chamber", "chosen", hi=1e-2),
+    Param("theta_ramp", math.radians(10.0), "rad", "angle of the linear opening and closing ramps of a kidney",
+          "chosen", lo=0.0, lo_open=True, hi=math.pi / 2, note="10 deg"),
+    positive("J_m", 5e-4, "kg.m2", "shaft + load inertia", "chosen", hi=1e3),
+    nonnegative("f_m", 1e-3, "N.m.s/rad", "viscous friction of the shaft", "chosen", hi=1e3),
+    *LINE_PARAMETERS,
+    nonnegative("T_line", 1e-5, "s", "TLM delay of lines A and B (Zc = B T_line / V)", "chosen", hi=1.0,
+                note="equal to the communication step; 0 makes the ports plain pressure inputs"),
+    Param("theta_0", 0.0, "rad", "initial shaft angle", "chosen", lo=-1e6, hi=1e6),
+    Param("omega_0", 0.0, "rad/s", "initial shaft speed", "chosen", lo=-1e4, hi=1e4),
+    Param("p_c0", 0.0, "Pa", "initial pressure of every chamber", "chosen", lo=-P_ATM, hi=1e9),
+)
+"""The motor's own parameters (physics notes, motor table); the fluid parameters come first in the full set."""
+
+
+def displacement(values: Mapping[str, float]) -> float:
+    """D_m = z A_S d_7 sin(alpha), m3/rev (derived)."""
+    return Z * math.pi / 4.0 * values["d_p"] ** 2 * values["d_7"] * math.sin(values["alpha"])
+
+
+# --- geometry ------------------------------------------------------------------------------------------------------
+@njit(cache=True)
+def _kidneys(phi, A_port, ramp):
+    """kidney_areas for phi already in [0, 2 pi)."""
+    if phi < math.pi:
+        s = min(phi, math.pi - phi) / ramp
+        return A_port * max(0.0, min(s, 1.0)), 0.0
+    s = min(phi - math.pi, TWO_PI - phi) / ramp
+    return 0.0, A_port * max(0.0, min(s, 1.0))
+
+
+@njit(cache=True)
+def kidney_areas(theta_i, A_port, ramp):
+    """(A-kidney, B-kidney) areas in m2 seen by a chamber at angle theta_i (any real value, rad).
+
+    A: 0 < phi < pi, B: pi < phi < 2 pi (phi = theta_i mod 2 pi), each the full A_port except linear ramps of
+    ``ramp`` rad at its two ends. Never negative; both zero at phi = 0 and pi.
+    """
+    return _kidneys(theta_i % TWO_PI, A_port, ramp)
+
+
+@njit(cache=True)
+def piston_stroke(theta_i, r):
+    """Eq 26 corrected (defect 9): X_i = r (1 - cos theta_i), r = (d_7 / 2) sin(alpha); m."""
+    return r * (1.0 - math.cos(theta_i))
+
+
+@njit(cache=True)
+def _orifice(K, dp, dp_t):
+    """fluid.orifice_flow and its dp-derivative in one evaluation (same law, K > 0): (q m3/s, dq/dp m3/(s.Pa))."""
+    s = dp * dp + dp_t * dp_t
+    r = 1.0 / math.sqrt(math.sqrt(s))
+    return K * dp * r, K * (0.5 * dp * dp + dp_t * dp_t) * r / s
+
+
+_SIN_OFFSET = np.array([math.sin(i * PITCH) for i in range(Z)])
+_COS_OFFSET = np.array([math.cos(i * PITCH) for i in range(Z)])
+
+
+W_KA, W_DPTA, W_KB, W_DPTB, W_SIN, W_COS = 0, 1, 2, 3, 4, 5
+N_WORK = 6
+
+
+@njit(cache=True)
+def port_coefficients(theta, p, w):
+    """Fill the work array w[N_WORK, z] for shaft angle theta: per chamber the orifice coefficients K
+    (m3/(s.Pa^0.5); 0 marks a closed kidney) and transition pressures dp_t (Pa) of both kidneys (rows ``W_*``),
+    and sin, cos of the piston angles theta + 2 pi (i - 1) / z (defect 10).
+
+    K = Cd A sqrt(2 / rho) and dp_t = P_CT / A are :func:`ehsm_physics.fluid.transition_pressure`'s law for the
+    kidney area A, written with the constant factored out of the loop.
+    """
+    s0 = math.sin(theta)
+    c0 = math.cos(theta)
+    phi0 = theta % TWO_PI
+    kc = p[P_KC]
+    ct = p[P_CT]
+    for i in range(Z):
+        phi = phi0 + i * PITCH
+        if phi >= TWO_PI:
+            phi -= TWO_PI
+        aA, aB = _kidneys(phi, p[P_APORT], p[P_RAMP])
+        w[W_KA, i] = kc * aA
+        w[W_KB, i] = kc * aB
+        w[W_DPTA, i] = ct / aA if aA > 0.0 else 1.0
+        w[W_DPTB, i] = ct / aB if aB > 0.0 else 1.0
+        w[W_SIN, i] = s0 * _COS_OFFSET[i] + c0 * _SIN_OFFSET[i]
+        w[W_COS, i] = c0 * _COS_OFFSET[i] - s0 * _SIN_OFFSET[i]
+
+
+@njit(cache=True)
+def node_pressure(c, Zc, Pc, K, dp_t):
+    """Internal TLM node pressure p (Pa) solving p = c - Zc sum_i f_i(p - P_ci), f_i the orifice from the node
+    into chamber i (K[i] = 0: closed), pressures cavitation-clamped. The residual rises strictly in p and the root
+    lies between c and the open chambers' pressures. First guess: Hopsan's closed form for one orifice of the
+    summed coefficient to the K-weighted mean chamber pressure; then Newton, with a bisection whenever Newton
+    leaves the bracket or fails to halve the residual. Zc = 0 returns c.
+    """
+    if Zc <= 0.0:
+        return c
+    lo = c
+    hi = c
+    k_sum = 0.0
+    kp_sum = 0.0
+    for i in range(Z):
+        if K[i] > 0.0:
+            pc = cavitation_clamp(Pc[i])
+            lo = min(lo, pc)
+            hi = max(hi, pc)
+            k_sum += K[i]
+            kp_sum += K[i] * pc
+    if k_sum == 0.0:
+        return c
+    d = c - kp_sum / k_sum
+    zk = 0.5 * Zc * k_sum
+    q = k_sum * (math.sqrt(abs(d) + zk * zk) - zk)
+    p = c - Zc * q if d > 0.0 else c + Zc * q
+    p = min(max(p, lo), hi)
+    tol = 1e-10 * (abs(c) + abs(hi - lo) + P_ATM)   # Newton is quadratic there: its next step is at rounding level
+    g_prev = math.inf
+    for _ in range(200):
+        p_cl = cavitation_clamp(p)
+        g = p - c
+        dg = 1.0
+        for i in range(Z):
+            if K[i] > 0.0:
+                qi, dqi = _orifice(K[i], p_cl - cavitation_clamp(Pc[i]), dp_t[i])
+                g += Zc * qi
+                dg += Zc * dqi
+        if p < P_VAPOUR_GAUGE:
+            dg = 1.0
+        if g == 0.0:
+            return p
+        if g > 0.0:
+            hi = p
+        else:
+            lo = p
+        step = g / dg
+        p_new = p - step
+        if abs(step) <= tol:
+            return p_new if lo <= p_new <= hi else p
+        if not (lo < p_new < hi) or abs(g) > 0.5 * g_prev:
+            p_new = 0.5 * (lo + hi)     # Newton left the bracket or stalls (it can cycle across the laminar knee)
+        g_prev = abs(g)
+        p = p_new
+    return p
+
+
+# --- the motor equations -----------------------------------------------------------------------------------------
+@njit(cache=True)
+def _core(omega, Pc, p_A, p_B, T_load, p, w, dPc, out):
+    As = p[P_AS]
+    Vc = p[P_VC]
+    r = p[P_XR]
+    B = p[P_B]
+    inv_R = 1.0 / p[P_RI]
+    pA = cavitation_clamp(p_A)
+    pB = cavitation_clamp(p_B)
+    q_in_sum = 0.0
+    q_dr_sum = 0.0
+    q_leak = 0.0
+    torque = 0.0
+    for i in range(Z):
+        P = Pc[i]
+        Pcl = cavitation_clamp(P)
+        q_in = 0.0
+        if w[W_KA, i] > 0.0:
+            q_in = _orifice(w[W_KA, i], pA - Pcl, w[W_DPTA, i])[0]     # eq 19 (defect 8)
+        q_dr = 0.0
+        if w[W_KB, i] > 0.0:
+            q_dr = _orifice(w[W_KB, i], Pcl - pB, w[W_DPTB, i])[0]     # eq 20 (defect 8)
+        sin_t = w[W_SIN, i]
+        X = r * (1.0 - w[W_COS, i])                                     # eq 26 (defect 9)
+        dXdt = r * sin_t * omega
+        ql = Pcl * inv_R
+        net = q_in - q_dr - As * dXdt - ql                              # eq 23
+        dPc[i] = volume_pressure_rate(B, Vc + As * X, P, net)
+        torque += r * As * P * sin_t                                    # eq 27
+        q_in_sum += q_in                                                # eq 21
+        q_dr_sum += q_dr                                                # eq 22
+        q_leak += ql
+    out[C_QIN] = q_in_sum
+    out[C_QDR] = q_dr_sum
+    out[C_TORQUE] = torque                                              # eq 28
+    out[C_DOMEGA] = (torque - p[P_F] * omega - T_load) / p[P_J]         # eq 29
+    out[C_QLEAK] = q_leak
+
+
+@njit(cache=True)
+def motor_core(theta, omega, Pc, p_A, p_B, T_load, p, dPc, out):
+    """The motor for given pressures p_A, p_B (Pa) at its kidney ports.
+
+    theta (rad), omega (rad/s): shaft; Pc: the z chamber pressures (Pa); T_load (N.m); p: packed parameters
+    (``P_*``). Writes dP_ci/dt (Pa/s) into dPc[0:z] and into out[0:N_CORE]: C_QIN (m3/s taken from line A),
+    C_QDR (m3/s returned to line B), C_TORQUE (N.m), C_DOMEGA (rad/s2), C_QLEAK (m3/s to the case).
+    dtheta/dt = omega is left to the caller.
+    """
+    w = np.empty((N_WORK, Z))
+    port_coefficients(theta, p, w)
+    _core(omega, Pc, p_A, p_B, T_load, p, w, dPc, out)
+
+
+@njit(cache=True)
+def _tlm_eval(x, u, p, dPc, out):
+    """Solve both internal TLM nodes for state x and held inputs u, evaluate the motor; returns (p_A2, p_B2)."""
+    w = np.empty((N_WORK, Z))
+    port_coefficients(x[S_THETA], p, w)
+    Pc = x[0:Z]
+    c_A = u[U_AP] + p[P_ZCA] * u[U_AQ]          # c2 = p1 + Zc q1 (tlm.py)
+    c_B = u[U_BP] + p[P_ZCB] * u[U_BQ]
+    # node A: q_A2 = -sum Q_in(p_A2); node B: q_B2 = +sum Q_dr(p_B2) = -sum f(p_B2 - P_ci): the same equation.
+    p_A = node_pressure(c_A, p[P_ZCA], Pc, w[W_KA], w[W_DPTA])
+    p_B = node_pressure(c_B, p[P_ZCB], Pc, w[W_KB], w[W_DPTB])
+    _core(x[S_OMEGA], Pc, p_A, p_B, u[U_TLOAD], p, w, dPc, out)
+    return p_A, p_B
+
+
+@njit(cache=True)
+def motor_tlm_rhs(t, x, u, p, dxdt):
+    """Right-hand side of the C-type motor (integrator contract): states ``S_*``, inputs ``U_*``."""
+    out = np.empty(N_CORE)
+    _tlm_eval(x, u, p, dxdt[0:Z], out)
+    dxdt[S_THETA] = x[S_OMEGA]
+    dxdt[S_OMEGA] = out[C_DOMEGA]
+    dxdt[S_VA] = out[C_QIN]
+    dxdt[S_VB] = out[C_QDR]
+
+
+@njit(cache=True)
+def motor_tlm_outputs(x, u, p, h, y):
+    """Outputs ``Y_*`` from state x at the end of a step of length h (s) over which the inputs u were held.
+
+    The port quantities are means over the step: Q_A = x[S_VA] / h, p_A = c_A2 - Zc Q_A, A_c = c_A2 - 2 Zc Q_A
+    (c1 = p2 + Zc q2 with the step-mean q2), so that the volume the chambers took within the step, in however
+    many substeps, is exactly the volume the line delivered. With h = 0 (before the first step) the values at
+    the current instant are used. Torque, leakage and p_c_min are instantaneous.
+    """
+    out = np.empty(N_CORE)
+    dPc = np.empty(Z)
+    p_A, p_B = _tlm_eval(x, u, p, dPc, out)
+    q_A = out[C_QIN]
+    q_B = out[C_QDR]
+    if h > 0.0:
+        q_A = x[S_VA] / h
+        q_B = x[S_VB] / h
+        p_A = u[U_AP] + p[P_ZCA] * u[U_AQ] - p[P_ZCA] * q_A
+        p_B = u[U_BP] + p[P_ZCB] * u[U_BQ] + p[P_ZCB] * q_B
+    y[Y_AC] = p_A - p[P_ZCA] * q_A              # c1 = p2 + Zc q2, q_A2 = -sum Q_in
+    y[Y_AZC] = p[P_ZCA]
+    y[Y_BC] = p_B + p[P_ZCB] * q_B              # q_B2 = +sum Q_dr
+    y[Y_BZC] = p[P_ZCB]
+    y[Y_THETA] = x[S_THETA]
+    y[Y_OMEGA] = x[S_OMEGA]
+    y[Y_TORQUE] = out[C_TORQUE]
+    y[Y_PA] = p_A
+    y[Y_PB] = p_B
+    y[Y_QA] = q_A
+    y[Y_QB] = q_B
+    y[Y_QLEAK] = out[C_QLEAK]
+    pmin = x[0]
+    for i in range(1, Z):
+        pmin = min(pmin, x[i])
+    y[Y_PCMIN] = pmin
+
+
+# --- the subsystem -------------------------------------------------------------------------------------------------
+_P_RANGE = dict(lo=-1e7, hi=1e10)
+_Q_RANGE = dict(lo=-1.0, hi=1.0)
+
+
+class BentAxisMotor(Subsystem):
+    """Nine-piston bent-axis motor with its lines A and B as TLM lines (C-type at A and B); input load torque."""
+
+    name = "motor"
+    parameters = ParameterSet("motor", fluid_params(MOTOR_PARAMETERS))
+    inputs = (
+        Variable("A_q", "m3/s", "flow from the Q-type side into port A", **_Q_RANGE),
+        Variable("A_p", "Pa", "pressure the Q-type side used at port A", **_P_RANGE),
+        Variable("B_q", "m3/s", "flow from the Q-type side into port B", **_Q_RANGE),
+        Variable("B_p", "Pa", "pressure the Q-type side used at port B", **_P_RANGE),
+        Variable("T_load", "N.m", "load torque opposing the shaft", lo=-1e5, hi=1e5),
+    )
+    outputs = (
+        Variable("A_c", "Pa", "TLM wave variable published at port A"),
+        Variable("A_Zc", "Pa.s/m3", "characteristic impedance of line A"),
+        Variable("B_c", "Pa", "TLM wave variable published at port B"),
+        Variable("B_Zc", "Pa.s/m3", "characteristic impedance of line B"),
+        Variable("theta", "rad", "shaft angle (not wrapped)"),
+        Variable("omega", "rad/s", "shaft speed"),
+        Variable("torque", "N.m", "hydraulic torque T_m (eq 28)"),
+        Variable("p_A", "Pa", "pressure at the motor end of line A (mean over the last step)"),
+        Variable("p_B", "Pa", "pressure at the motor end of line B (mean over the last step)"),
+        Variable("Q_A", "m3/s", "flow taken from line A by the chambers (mean over the last step)"),
+        Variable("Q_B", "m3/s", "flow returned to line B by the chambers (mean over the last step)"),
+        Variable("Q_leak", "m3/s", "internal leakage of all chambers to the case"),
+        Variable("p_c_min", "Pa", "lowest chamber pressure"),
+    )
+    states = tuple(
+        Variable(f"p_c{i + 1}", "Pa", f"pressure in piston chamber {i + 1}", lo=-P_ATM, atol=1e3) for i in range(Z)
+    ) + (
+        Variable("theta_m", "rad", "shaft angle", atol=1e-6),
+        Variable("omega_m", "rad/s", "shaft speed", atol=1e-4),
+        Variable("V_A_step", "m3", "volume taken from line A since the start of the step", atol=1e-13),
+        Variable("V_B_step", "m3", "volume returned to line B since the start of the step", atol=1e-13),
+    )
+    rhs = staticmethod(motor_tlm_rhs)
+    rtol = 1e-4
+    """With chamber-pressure atol 1e3 Pa: at 3000 rpm, H = 1e-5 s, speed error about 1e-5 relative and line pressure
+    error about 2e-4 relative against rtol 1e-9, at a third of the cost of rtol 1e-6 (bench/integrators_motor.py)."""
+
+    def pack(self, values: Mapping[str, float]) -> np.ndarray:
+        p = np.zeros(N_PACKED)
+        p[P_B] = values["B"]
+        p[P_RHO] = values["rho"]
+        p[P_NU] = values["nu"]
+        p[P_CD] = values["Cd"]
+        p[P_RECR] = values["Re_cr"]
+        A_S = math.pi / 4.0 * values["d_p"] ** 2                                   # eq 24
+        p[P_AS] = A_S
+        p[P_VC] = A_S * values["L_C"]                                              # eq 25
+        p[P_XR] = 0.5 * values["d_7"] * math.sin(values["alpha"])                  # eq 26 (defect 9)
+        p[P_RI] = values["R_i"]
+        p[P_APORT] = values["A_port"]
+        p[P_RAMP] = values["theta_ramp"]
+        p[P_J] = values["J_m"]
+        p[P_F] = values["f_m"]
+        p[P_ZCA] = line_impedance(values["B"], values["T_line"], values["V_A"])
+        p[P_ZCB] = line_impedance(values["B"], values["T_line"], values["V_B"])
+        p[P_DM] = displacement(values)
+        p[P_KC] = values["Cd"] * math.sqrt(2.0 / values["rho"])
+        p[P_CT] = 0.5 * values["rho"] * (values["Re_cr"] * values["nu"] / values["Cd"]) ** 2 * math.pi / 4.0
+        return p
+
+    def __init__(self, **overrides: float):
+        self._h_last = 0.0
+        super().__init__(**overrides)
+
+    def initial_state(self) -> np.ndarray:
+        x = np.full(N_STATES, self.values["p_c0"])
+        x[S_THETA] = self.values["theta_0"]
+        x[S_OMEGA] = self.values["omega_0"]
+        x[S_VA] = x[S_VB] = 0.0
+        return x
+
+    def _advance(self, t: float, H: float) -> None:
+        self.x[S_VA] = self.x[S_VB] = 0.0       # the step-volume accumulators start each step at zero
+        super()._advance(t, H)
+        self._h_last = H
+
+    def compute_outputs(self) -> None:
+        motor_tlm_outputs(self.x, self.u, self.p, self._h_last, self.y)
+
+    def extra_state(self) -> list[float]:
+        return [self._h_last]
+
+    def set_extra_state(self, extra: list[float]) -> None:
+        if len(extra) != 1:
+            super().set_extra_state(extra)
+        self._h_last = float(extra[0])
+
+    @property
+    def displacement(self) -> float:
+        """D_m, m3/rev."""
+        return float(self.p[P_DM])
