@@ -179,7 +179,7 @@ class ReferenceModel:
         self.atol = np.concatenate([
             np.array([v.atol for v in self.valve.states]),
             np.full(2, 1.0),
-            np.array([v.atol for v in self.motor.states]),
+            np.array([v.atol for v in self.motor.states[:mot.Z + 2]]),   # chambers and shaft (no step means)
             np.array([1.0, 1.0]),
             np.array([1e-9, 1e-9]),
         ])
