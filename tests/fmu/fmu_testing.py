@@ -15,14 +15,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
-FMU_SUBSYSTEMS = {
-    "HPS": ("ehsm_physics.supply", "HydraulicPowerSupply"),
-    "Throttle": ("ehsm_physics.throttle", "Throttle"),
-    "EHSV": ("ehsm_physics.servo_valve", "ServoValve"),
-    "BentAxisMotor": ("ehsm_physics.motor", "BentAxisMotor"),
-    "PID": ("ehsm_physics.controllers", "PID"),
-    "PDPI": ("ehsm_physics.controllers", "PDPI"),
-}
+from ehsm_physics.catalog import SUBSYSTEMS as FMU_SUBSYSTEMS
 
 # Simple boundary conditions per FMU: constant inputs and one parameter override (applied at initialisation).
 BOUNDARY = {
