@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import Callable, ClassVar, Mapping, Sequence
 
 import numpy as np
+from numba import njit
 
 from . import integrator
 from .params import ParameterError, ParameterSet
@@ -74,6 +75,12 @@ class Subsystem:
     """Direct feedthrough: output name -> the input names it depends on at the same instant. An output not
     listed depends on the state only. A subsystem with any feedthrough recomputes its outputs on every input set."""
     stepper: ClassVar[Callable] = staticmethod(integrator.advance_sdirk2)
+    kernel: ClassVar[Callable | None] = None
+    """Optional ``stepper`` specialised on ``rhs``: an ``@njit`` function
+    ``kernel(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork) -> code`` that calls
+    :func:`~ehsm_physics.integrator.advance_sdirk2_work` with ``rhs`` as a global. Same result as ``stepper``
+    (bit for bit), but a call from Python does not type a dispatcher argument (about 9 us per call, measured) and
+    allocates nothing (the work arrays are the subsystem's). Used while ``stepper`` is the default."""
 
     def __init__(self, **overrides: float):
         self.values: Mapping[str, float] = self.parameters.resolve(overrides)
@@ -86,6 +93,9 @@ class Subsystem:
         self.atol = np.array([v.atol for v in self.states], dtype=np.float64)
         self.hwork = np.zeros(1)
         self.stats = np.zeros(4, dtype=np.int64)
+        self.work, self.iwork = integrator.workspace(self.x.size)
+        self._saved_x = self.x.copy()
+        self._saved_y = self.y.copy()
         self._in_index = {v.name: i for i, v in enumerate(self.inputs)}
         self._out_index = {v.name: i for i, v in enumerate(self.outputs)}
         self.update_outputs()
@@ -112,9 +122,10 @@ class Subsystem:
     # --- common behaviour ---------------------------------------------------------------------------
     def update_outputs(self) -> None:
         self.compute_outputs()
-        for var, val in zip(self.outputs, self.y):
-            if not math.isfinite(val):
-                raise StepError(f"{self.name}: output {var.name} is {val!r} at t = {self.t:g} s")
+        k = _first_nonfinite(self.y)
+        if k >= 0:
+            raise StepError(f"{self.name}: output {self.outputs[k].name} is {float(self.y[k])!r} at t = "
+                            f"{self.t:g} s")
 
     def input_index(self, name: str) -> int:
         try:
@@ -171,19 +182,35 @@ class Subsystem:
         t, H = float(t), float(H)
         if not (math.isfinite(t) and math.isfinite(H)) or H < 0.0:
             raise StepError(f"{self.name}: illegal step from t = {t!r} with H = {H!r}")
-        saved = self.get_state()
+        # what a step may change (t, hwork, x, y, extra state; never u), saved without allocating for x and y
+        t_old, h_old, extra = self.t, self.hwork[0], self.extra_state()
+        self._saved_x[:] = self.x
+        self._saved_y[:] = self.y
         try:
             self._advance(t, H)
             self.t = t + H
             self.update_outputs()
         except StepError:
-            self.set_state(saved)
+            self.t, self.hwork[0] = t_old, h_old
+            self.x[:] = self._saved_x
+            self.y[:] = self._saved_y
+            self.set_extra_state(extra)
             raise
 
     def _advance(self, t: float, H: float) -> None:
         if self.x.size == 0 or H == 0.0:
             return
-        code = self.stepper(self.rhs, self.x, t, H, self.u, self.p, self.atol, self.rtol, self.hwork, self.stats)
+        self._integrate(t, H, self.u)
+
+    def _integrate(self, t: float, H: float, u: np.ndarray) -> None:
+        """Advance the continuous state over [t, t + H] with the inputs ``u`` of the ODE held; StepError on failure
+        (x unchanged). The specialised ``kernel`` when there is one and ``stepper`` is the default."""
+        kernel = self.kernel
+        if kernel is not None and self.stepper is integrator.advance_sdirk2:
+            code = kernel(self.x, t, H, u, self.p, self.atol, self.rtol, self.hwork, self.stats, self.work,
+                          self.iwork)
+        else:
+            code = self.stepper(self.rhs, self.x, t, H, u, self.p, self.atol, self.rtol, self.hwork, self.stats)
         if code != integrator.OK:
             raise StepError(f"{self.name}: step from t = {t:.9g} s over H = {H:g} s failed: "
                             f"{integrator.FAILURE_TEXT.get(code, code)}")
@@ -218,3 +245,12 @@ class Subsystem:
     def set_extra_state(self, extra: list[float]) -> None:
         if extra:
             raise PhysicsError(f"{self.name}: unexpected extra state of length {len(extra)}")
+
+
+@njit(cache=True)
+def _first_nonfinite(y):
+    """Index of the first non-finite entry of y, or -1."""
+    for k in range(y.shape[0]):
+        if not math.isfinite(y[k]):
+            return k
+    return -1

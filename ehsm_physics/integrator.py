@@ -18,6 +18,11 @@ square-root orifice makes plain Newton overshoot) on a finite-difference Jacobia
 an LU factorisation reused over the iterations. :func:`advance_euler` (backward Euler, same machinery, error
 estimated by comparing one step with two half steps) is kept for the integrator comparison in ``bench/``.
 
+A subsystem calls :func:`advance_sdirk2_work` (same arithmetic, on work arrays it owns: nothing allocated per
+call) through its ``kernel``, an ``@njit`` wrapper with the rhs as a global, so that a call from Python does not
+type a dispatcher argument (about 9 us per call). Such a wrapper is not cacheable either: numba lowers the global
+dispatcher passed on as an argument as a process address ("dynamic globals").
+
 The suggested next substep is kept in ``hwork[0]``: it is part of the subsystem state so that a restored state
 continues bit for bit. ``stats`` accumulates [substeps, rejected substeps, Newton iterations, Jacobians].
 
@@ -45,6 +50,8 @@ GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
 MAX_SUBSTEPS = 200000
 NEWTON_MAX_ITER = 12
 H_MIN_FRACTION = 1e-12
+N_WORK_ROWS = 11
+"""Vectors of length n in the work array of :func:`advance_sdirk2_work` (then the Jacobian and its LU)."""
 
 
 @njit(cache=True)
@@ -169,26 +176,50 @@ def _solve_stage(rhs, t, base, hg, z, u, p, atol, rtol, lu, piv, f, r, dz, zt, s
     return False
 
 
+def workspace(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Work arrays of :func:`advance_sdirk2_work` for n states: float64 of length N_WORK_ROWS n + 2 n^2, int64 n."""
+    return np.zeros(N_WORK_ROWS * n + 2 * n * n), np.zeros(n, dtype=np.int64)
+
+
 @njit  # not cached: specialised on its rhs argument (see the module docstring)
 def advance_sdirk2(rhs, x, t0, H, u, p, atol, rtol, hwork, stats):
-    """Advance x from t0 to t0 + H with inputs u held (see module docstring)."""
+    """Advance x from t0 to t0 + H with inputs u held (see module docstring); allocates its work arrays."""
     n = x.shape[0]
     if H <= 0.0:
         return OK
-    x0 = x.copy()
-    f0 = np.empty(n)
-    f1 = np.empty(n)
-    f2 = np.empty(n)
-    z1 = np.empty(n)
-    z2 = np.empty(n)
-    base = np.empty(n)
-    r = np.empty(n)
-    dz = np.empty(n)
-    zt = np.empty(n)
-    err = np.empty(n)
-    jac = np.empty((n, n))
-    lu = np.empty((n, n))
-    piv = np.empty(n, dtype=np.int64)
+    work = np.empty(N_WORK_ROWS * n + 2 * n * n)
+    iwork = np.empty(n, dtype=np.int64)
+    return advance_sdirk2_work(rhs, x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork)
+
+
+@njit  # not cached: specialised on its rhs argument (see the module docstring)
+def advance_sdirk2_work(rhs, x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork):
+    """:func:`advance_sdirk2` on caller-owned work arrays (:func:`workspace`): nothing is allocated per call.
+
+    Same arithmetic, so the same result bit for bit. A subsystem keeps one workspace and calls this through a
+    stepper specialised on its rhs (:func:`ehsm_physics.component.Subsystem.kernel`), which numba can cache
+    across processes because its own arguments are plain arrays and floats.
+    """
+    n = x.shape[0]
+    if H <= 0.0:
+        return OK
+    x0 = work[0:n]
+    for i in range(n):
+        x0[i] = x[i]
+    f0 = work[n:2 * n]
+    f1 = work[2 * n:3 * n]
+    f2 = work[3 * n:4 * n]
+    z1 = work[4 * n:5 * n]
+    z2 = work[5 * n:6 * n]
+    base = work[6 * n:7 * n]
+    r = work[7 * n:8 * n]
+    dz = work[8 * n:9 * n]
+    zt = work[9 * n:10 * n]
+    err = work[10 * n:11 * n]
+    o = N_WORK_ROWS * n
+    jac = work[o:o + n * n].reshape((n, n))
+    lu = work[o + n * n:o + 2 * n * n].reshape((n, n))
+    piv = iwork[:n]
     t = t0
     t_end = t0 + H
     h = hwork[0]

@@ -40,6 +40,7 @@ from typing import Mapping
 import numpy as np
 from numba import njit
 
+from . import integrator
 from .component import Subsystem, Variable
 from .fluid import P_ATM, P_VAPOUR_GAUGE, cavitation_clamp, fluid_params
 from .lines import LINE_PARAMETERS, line_impedance, volume_pressure_rate
@@ -329,6 +330,13 @@ def motor_tlm_rhs(t, x, u, p, dxdt):
     dxdt[S_VB] = out[C_QDR]
 
 
+
+@njit  # not cached: it passes a dispatcher (integrator module docstring)
+def motor_advance(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork):
+    """SDIRK2 specialised on :func:`motor_tlm_rhs` (the subsystem's ``kernel``: no per-call typing)."""
+    return integrator.advance_sdirk2_work(motor_tlm_rhs, x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork)
+
+
 @njit(cache=True)
 def motor_tlm_outputs(x, u, p, h, y):
     """Outputs ``Y_*`` from state x at the end of a step of length h (s) over which the inputs u were held.
@@ -407,6 +415,7 @@ class BentAxisMotor(Subsystem):
         Variable("V_B_step", "m3", "volume returned to line B since the start of the step", atol=1e-13),
     )
     rhs = staticmethod(motor_tlm_rhs)
+    kernel = staticmethod(motor_advance)
     rtol = 1e-4
     """With chamber-pressure atol 1e3 Pa: at 3000 rpm, H = 1e-5 s, speed error about 1e-5 relative and line pressure
     error about 2e-4 relative against rtol 1e-9, at a third of the cost of rtol 1e-6 (bench/integrators_motor.py)."""

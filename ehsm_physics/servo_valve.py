@@ -228,6 +228,12 @@ def ehsv_rhs(t, x, u, p, dxdt):
     ehsv_rhs_core(x, u[0], u[1], u[2], p, dxdt)
 
 
+@njit  # not cached: it passes a dispatcher (integrator module docstring)
+def ehsv_advance(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork):
+    """SDIRK2 specialised on :func:`ehsv_rhs` (the subsystem's ``kernel``: no per-call typing)."""
+    return integrator.advance_sdirk2_work(ehsv_rhs, x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork)
+
+
 # --- main stage: eqs 14-15, defect 7 --------------------------------------------------------------------------
 @njit(cache=True)
 def land_coefficients(x, p, K, dpt):
@@ -563,6 +569,7 @@ class ServoValve(Subsystem):
         Variable("P3", "Pa", "pilot drain-chamber pressure", atol=10.0),
     )
     rhs = staticmethod(ehsv_rhs)
+    kernel = staticmethod(ehsv_advance)
 
     def __init__(self, **overrides: float):
         self._ode_u = np.zeros(3)
@@ -622,8 +629,4 @@ class ServoValve(Subsystem):
         self._ode_u[0] = self.u[0]
         self._ode_u[1] = self.y[Y_P_P]
         self._ode_u[2] = self.y[Y_T_P]
-        code = self.stepper(self.rhs, self.x, t, H, self._ode_u, self.p, self.atol, self.rtol, self.hwork,
-                            self.stats)
-        if code != integrator.OK:
-            raise StepError(f"{self.name}: step from t = {t:.9g} s over H = {H:g} s failed: "
-                            f"{integrator.FAILURE_TEXT.get(code, code)}")
+        self._integrate(t, H, self._ode_u)

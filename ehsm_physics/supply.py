@@ -50,6 +50,7 @@ from typing import Mapping
 import numpy as np
 from numba import njit
 
+from . import integrator
 from .component import Subsystem, Variable
 from .fluid import fluid_params, orifice_flow, orifice_flow_dp, transition_pressure
 from .params import ParameterSet, nonnegative, positive
@@ -186,6 +187,13 @@ def hps_rhs(t, x, u, p, dxdt):
     dxdt[0] = relief_lag_rate(p2, x[0], p)
 
 
+
+@njit  # not cached: it passes a dispatcher (integrator module docstring)
+def hps_advance(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork):
+    """SDIRK2 specialised on :func:`hps_rhs` (the subsystem's ``kernel``: no per-call typing)."""
+    return integrator.advance_sdirk2_work(hps_rhs, x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork)
+
+
 @njit(cache=True)
 def hps_port(u, x, p, y):
     """Outputs [P_c, P_Zc, p, Q_pump, Q_relief] from the held inputs and the state."""
@@ -222,6 +230,7 @@ class HydraulicPowerSupply(Subsystem):
                  start=0.0, lo=0.0, atol=1.0),
     )
     rhs = staticmethod(hps_rhs)
+    kernel = staticmethod(hps_advance)
 
     def pack(self, values: Mapping[str, float]) -> np.ndarray:
         prm = np.zeros(N_PACKED)

@@ -113,7 +113,7 @@ class Exchange:
     def push(self, i: int, t: float) -> None:
         for Y, idx, uc, fac, off, conv, drv, u, setter in self._push[i]:
             if idx is not None:
-                np.take(Y, idx, out=uc, mode="clip")
+                Y.take(idx, out=uc, mode="clip")
                 if conv:
                     uc *= fac
                     uc += off
