@@ -9,7 +9,7 @@ One closed-loop axis (``scenarios/bench_axis.toml``: HPS, EHSV, BentAxisMotor, P
 (b) ``plain``: a fixed-step Jacobi loop over the same FMUs in the shape of ``fmpy.ssp.simulation.simulate_ssp``
     (per FMU: set each input, doStep, get each output, one fmpy call per variable as fmpy's ``set_value`` /
     ``get_value`` do), outputs read once after initialisation;
-(c) ``master``: ``ehsm`` (``Execution`` on the scenario, Gauss-Seidel, the angle recorded every 1 ms), with the
+(c) ``master``: ``ehsm`` (``Execution`` on the scenario, Jacobi, the angle recorded every 1 ms), with the
     controller every ``--controller-multiple`` communication steps (multirate; 1 = every step).
 
 Before the timed runs a short master run compiles every kernel of the FMUs in this process (numba), so (b) and
@@ -157,7 +157,7 @@ def axes_scenario(n: int, directory: Path) -> Path:
             ren = lambda s: s.replace("hps1.", f"hps{k}.").replace("valve1.", f"valve{k}.").replace(
                 "motor1.", f"motor{k}.").replace("pid.", f"pid{k}.")
             lines.append(f'  "{ren(a)} -> {ren(b)}",')
-    lines += ["]", "[experiment]", "stop = 0.01", "step = 1e-5", 'algorithm = "gauss-seidel"']
+    lines += ["]", "[experiment]", "stop = 0.01", "step = 1e-5", 'algorithm = "jacobi"']
     for k in range(1, n + 1):
         for name, c in base["components"].items():
             new = {"hps1": f"hps{k}", "valve1": f"valve{k}", "motor1": f"motor{k}", "pid": f"pid{k}"}[name]

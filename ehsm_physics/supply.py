@@ -34,9 +34,8 @@ Below tank pressure: the node can fall below 0 only if the Q-type side draws mor
 pump leakage then stops (max(p, 0)) and the open relief passes reverse flow from tank, as a real opening would.
 No cavitation model is added: the HPS is a supply, not a load.
 
-Transmission-line delay: the line represents the capacitance V_hps when T_line equals the communication step H
-(tlm.py: a Q-type side publishes at the end of its step, so the exchange round trip is 2 H in any master order).
-See tests/physics/test_supply.py.
+Transmission-line delay: the line represents the capacitance V_hps when T_line is half the exchange round trip:
+T_line = H under a Jacobi master, H / 2 under Gauss-Seidel (tlm.py). See tests/physics/test_supply.py.
 
 Packed parameters (``p`` array, indices below, also the layout :func:`hps_flows` reads):
     0 B, 1 rho, 2 nu, 3 Cd, 4 Re_cr, 5 Q_disp = D_p n_p / 60 (m3/s), 6 G_leak (m3/(s.Pa)), 7 K_rv (m3/(s.Pa)),
@@ -92,7 +91,7 @@ HPS_PARAMETERS = ParameterSet("HPS", fluid_params((
              note="damping ratio about 0.75 of the pressure/relief mode with the default V_hps"),
     positive("V_hps", 1e-3, "m3", "pump outlet and hose volume (carried by the TLM line of port P)", "chosen",
              hi=10.0),
-    positive("T_line", 1e-5, "s", "delay of the TLM line that carries V_hps (= the communication step)",
+    positive("T_line", 1e-5, "s", "delay of the TLM line that carries V_hps (H under Jacobi, H/2 under Gauss-Seidel)",
              "chosen", hi=1.0),
 )))
 

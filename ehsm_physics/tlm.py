@@ -18,10 +18,12 @@ Q-type (resistive)      ``X_q`` m3/s, ``X_p`` Pa        ``X_c`` Pa, ``X_Zc`` Pa 
 the port pressure ``p = c + Zc q`` and publishes both q and that p.
 
 Timing rule: *neither side has direct feedthrough at a hydraulic port*. Both publish at the end of each
-communication step, computed from their state then and the port inputs held over the step. The exchange round trip
-is therefore 2 H whatever the order in which a master sets, steps and reads the two sides (Jacobi and Gauss-Seidel
-exchange the same values, bit for bit), the line's one-way delay is T = H, and a system of hydraulic FMUs contains no
-algebraic loop.
+communication step, computed from their state then and the port inputs held over the step, so a system of hydraulic
+FMUs contains no algebraic loop. The line's one-way delay T_line is half the exchange round trip, which depends on
+the master's schedule: under Jacobi (every slave steps on the outputs of the previous communication point) the
+round trip is 2 H and T_line = H represents the volume; under Gauss-Seidel (one side steps on the other's outputs
+of the same step) it is H, and T_line = H / 2 does. The project's scenarios use Jacobi with T_line = H;
+tests/physics/test_supply.py checks both schedules against the physics.
 
 Inside the C-type subsystem the line runs from the external end (1, at the Q-type side) to the internal end (2, at
 the subsystem's own node). With q_k the flow *into the line* at end k:

@@ -21,14 +21,13 @@ Q_PUMP = 5.33e-6 * 2900.0 / 60.0
 def coupled_run(area, scheme, t_end=T_END):
     """HPS port P <-> throttle port A, throttle port B to tank (c = 0, Zc = 0), in a plain master loop.
 
-    jacobi: read every output, then set every input, then step.
-    seidel: throttle inputs set from the HPS, its outputs read at once into the HPS.
-    The Q-type throttle publishes at the end of its step, so both orders exchange the same values (round trip
-    2 H, T_line = H) and must give identical results.
+    jacobi: read every output, then set every input, then step (exchange round trip 2 H: T_line = H).
+    seidel: the throttle steps first on the HPS's outputs, the HPS then on the throttle's fresh outputs (round
+    trip H: T_line = H / 2).
     Returns the node pressure at every communication point, the flows [Q_pump, Q_relief, q_throttle] of the
     last two points, and the two subsystems.
     """
-    hps = HydraulicPowerSupply(T_line=H)
+    hps = HydraulicPowerSupply(T_line=H if scheme == "jacobi" else H / 2)
     thr = Throttle()
     n = int(round(t_end / H))
     p = np.empty(n + 1)
@@ -39,11 +38,13 @@ def coupled_run(area, scheme, t_end=T_END):
             y_hps, y_thr = hps.y.copy(), thr.y.copy()
             thr.set_inputs([area, y_hps[0], y_hps[1], 0.0, 0.0])
             hps.set_inputs([y_thr[0], y_thr[1]])
+            hps.step(k * H, H)
+            thr.step(k * H, H)
         else:
             thr.set_inputs([area, hps.y[0], hps.y[1], 0.0, 0.0])
+            thr.step(k * H, H)
             hps.set_inputs([thr.y[0], thr.y[1]])
-        hps.step(k * H, H)
-        thr.step(k * H, H)
+            hps.step(k * H, H)
         p[k + 1] = hps.output("p")
         if k >= n - 2:
             flows.append((hps.output("Q_pump"), hps.output("Q_relief"), thr.output("q")))
@@ -53,11 +54,6 @@ def coupled_run(area, scheme, t_end=T_END):
 @pytest.fixture(scope="module")
 def runs():
     return {(area, scheme): coupled_run(area, scheme) for area in (0.0, 1e-6) for scheme in ("jacobi", "seidel")}
-
-
-def test_master_order_does_not_matter(runs):
-    for area in (0.0, 1e-6):
-        assert np.array_equal(runs[(area, "jacobi")][0], runs[(area, "seidel")][0])
 
 
 def test_calibration_constants_match_the_physics_notes():
