@@ -8,11 +8,80 @@ completed step.
 from __future__ import annotations
 
 import bisect
+import signal
+import threading
 import time
 from dataclasses import dataclass
+from math import isfinite
 
 from . import algorithms as algs
-from .errors import AlgorithmError, SlaveError
+from .errors import AlgorithmError, SlaveError, SlaveFailure
+
+
+class CallTimeout(BaseException):
+    """Raised by the watchdog in the main thread when no FMU call has returned for ``experiment.call_timeout``
+    seconds. A BaseException, so that a model's ``except Exception`` does not swallow it."""
+
+
+class Watchdog:
+    """Per-call timeout for in-process FMUs (``experiment.call_timeout``).
+
+    Every slave's ``do_step`` is wrapped to count calls. An interval timer (``SIGALRM``, period a quarter of the
+    timeout, at most 1 s) checks the count; when it has not changed for ``timeout`` seconds, the handler raises
+    :class:`CallTimeout` in the main thread, which is where a pythonfmu model's Python code runs: a model looping
+    in Python is interrupted there (pythonfmu then returns fmi2Fatal, or the model returns fmi2Discard) and the
+    master reports the component and the call. A hang in native code that never returns to Python (a C FMU, a
+    blocking system call) cannot be interrupted this way; run such FMUs in a supervised child process (as
+    ``ehsm validate`` and ``ehsm sweep`` do). Only in the main thread (signals); elsewhere the timeout is not armed
+    and a note says so.
+    """
+
+    def __init__(self, timeout: float):
+        self.timeout = float(timeout)
+        self.period = min(self.timeout / 4.0, 1.0)
+        self.count = 0
+        self.fired = False
+        self.armed = False
+        self._seen = -1
+        self._since = 0.0
+        self._old = None
+        self._old_timer = (0.0, 0.0)
+
+    def wrap(self, slave) -> None:
+        step = slave.do_step
+
+        def do_step(t, h):
+            self.count += 1
+            step(t, h)
+            self.count += 1
+
+        slave.do_step = do_step
+
+    def _tick(self, signum, frame):
+        now = time.monotonic()
+        if self.count != self._seen:
+            self._seen, self._since = self.count, now
+            return
+        if now - self._since >= self.timeout:
+            self.fired = True
+            raise CallTimeout(f"no FMU call returned within experiment.call_timeout = {self.timeout:g} s")
+
+    def arm(self) -> bool:
+        if threading.current_thread() is not threading.main_thread():
+            return False
+        self._seen, self._since = self.count, time.monotonic()
+        self._old = signal.signal(signal.SIGALRM, self._tick)
+        self._old_timer = signal.setitimer(signal.ITIMER_REAL, self.period, self.period)
+        self.armed = True
+        return True
+
+    def disarm(self) -> None:
+        if self.armed:
+            self.armed = False
+            signal.setitimer(signal.ITIMER_REAL, 0.0, 0.0)
+            signal.signal(signal.SIGALRM, self._old if self._old is not None else signal.SIG_DFL)
+            if self._old_timer[0] > 0:
+                signal.setitimer(signal.ITIMER_REAL, *self._old_timer)
 
 
 @dataclass
@@ -39,6 +108,7 @@ class Execution:
         self.time = exp.start
         self.tick = 0
         self.interrupted = False
+        self.watchdog = Watchdog(exp.call_timeout) if getattr(exp, "call_timeout", None) else None
 
     def observed(self):
         s = self.system
@@ -62,13 +132,19 @@ class Execution:
         exp = self.system.experiment
         for comp in self.system.components.values():
             s = comp.create_slave()
+            if self.watchdog is not None:
+                self.watchdog.wrap(s)
             self.slaves.append(s)
+            wd = self.watchdog or Watchdog(1.0)  # the timeout covers these calls too
             s.instantiate()
+            wd.count += 1
             s.setup_experiment(exp.start, exp.stop, exp.tolerance)
             if comp.parameters:
                 s.set_values(comp.parameters)
+            wd.count += 1
             s.enter_initialization()
             s.exit_initialization()
+            wd.count += 1
 
     def _apply_event(self, ev):
         names = list(self.system.components)
@@ -78,12 +154,32 @@ class Execution:
         for comp, values in by_comp.items():
             self.slaves[names.index(comp)].set_values(values)
 
+    def _check_finite(self, Y) -> None:
+        """An output published as NaN or inf with status OK is the producer's fault: fail naming it, before the
+        value reaches another slave (a sum that overflows on finite values is checked element by element)."""
+        import numpy as np
+
+        bad = np.flatnonzero(~np.isfinite(Y))
+        if not bad.size:
+            return
+        names = {i: ref for ref, (vt, i) in self.exchange.index.items() if vt == "Real"}
+        refs = [names.get(int(i), f"#{i}") for i in bad]
+        comp = refs[0].split(".", 1)[0]
+        slave = self.slaves[list(self.system.components).index(comp)] if comp in self.system.components else None
+        shown = ", ".join(f"{r.split('.', 1)[-1]} = {float(Y[i])!r}" for r, i in zip(refs, bad) if r.startswith(comp + "."))
+        raise SlaveError(SlaveFailure(comp, "fmi2GetReal", self.time, 0,
+                                      slave.log_messages() if slave is not None else []),
+                         f"non-finite output returned with status OK: {shown}")
+
     def run(self) -> ExecutionResult:
         wall0 = time.perf_counter()
         tb, alg, sysm = self.timebase, self.algorithm, self.system
         status, reason, error, message = "completed", f"reached stop time {sysm.experiment.stop:g} s", None, ""
         started = []
+        wd = self.watchdog
         try:
+            if wd is not None and not wd.arm():
+                alg.notes.append("experiment.call_timeout is not enforced outside the main thread")
             self._instantiate()
             self.exchange = algs.Exchange(sysm, self.slaves, self.observed())
             self.plan = algs.make_plan(sysm, self.exchange)
@@ -102,6 +198,8 @@ class Execution:
                 ob.start(self)
                 started.append(ob)
             step_obs = tuple(ob.step_complete for ob in self.observers)
+            Yr = self.exchange.Y["Real"]
+            self._check_finite(Yr)
             n, tick = tb.n_ticks, 0
             next_event = events[0][0] if events else n + 1
             bi = bisect.bisect_right(breaks, 0)
@@ -119,6 +217,8 @@ class Execution:
                 self.tick = tick
                 t = time_of(tick)
                 self.time = t
+                if not isfinite(Yr.sum()):
+                    self._check_finite(Yr)
                 for f in step_obs:
                     f(tick, t)
                 if stops:
@@ -130,10 +230,25 @@ class Execution:
                     status, reason = "interrupted", f"interrupted (SIGINT) at t = {t:.9g} s"
                     break
         except SlaveError as exc:
+            if wd is not None:
+                wd.disarm()
             status, reason, error, message = "failed", str(exc).splitlines()[0], exc.failure.as_dict(), str(exc)
+            if wd is not None and wd.fired:
+                f = exc.failure
+                reason = (f"component '{f.component}': {f.function} did not return within experiment.call_timeout"
+                          f" = {wd.timeout:g} s at t = {f.time:.9g} s; the call was aborted by the watchdog")
+                error = dict(error, timeout=True, call_timeout=wd.timeout)
+                message = reason + "\n" + message
         except AlgorithmError as exc:
             status, reason, error, message = "failed", str(exc), exc.as_dict(), str(exc)
+        except CallTimeout as exc:
+            if wd is not None:
+                wd.disarm()
+            status, reason, message = "failed", f"t = {self.time:.9g} s: {exc}", str(exc)
+            error = {"timeout": True, "call_timeout": wd.timeout if wd else None, "time": self.time}
         finally:
+            if wd is not None:
+                wd.disarm()
             for ob in started:
                 try:
                     ob.finish(self)

@@ -8,6 +8,7 @@ are on disk), 2 the scenario is invalid, 130 interrupted (SIGINT; the partial re
 from __future__ import annotations
 
 import json
+import os
 import signal
 import sys
 import tempfile
@@ -37,9 +38,34 @@ class RunResult:
         return self.recorder.column(name)
 
 
-def _json(path: Path, data) -> Path:
-    path.write_text(json.dumps(data, indent=2, default=str) + "\n")
+def _atomic(path: Path, write) -> Path:
+    """``write(tmp)`` into a temporary file next to ``path``, then rename it into place: a file is either
+    complete or absent (a full disk, an interrupt or a crash never leaves half a file, nor damages an older one)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
     return path
+
+
+def _check_writable(out: Path) -> None:
+    """Create the output folder and probe it before running, so a long run never ends unable to write."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-probe-", dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise OSError(exc.errno, f"the output folder {out} is not writable: {exc.strerror or exc}") from None
+
+
+def _json(path: Path, data) -> Path:
+    text = json.dumps(data, indent=2, default=str) + "\n"
+    return _atomic(path, lambda tmp: tmp.write_text(text))
 
 
 def _execute(system, progress: bool, handle_sigint: bool):
@@ -83,10 +109,10 @@ def _plot(system, rec, out: Path) -> list[Path]:
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize="small")
         fig.tight_layout()
-        path = out / p.file
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        files.append(path)
+        try:
+            files.append(_atomic(out / p.file, lambda tmp: fig.savefig(tmp, dpi=120)))
+        finally:
+            plt.close(fig)
     return files
 
 
@@ -101,17 +127,25 @@ def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None 
 
     system = load_system(path, overrides, models)
     out = Path(out_dir) if out_dir is not None else Path("results") / Path(path).stem
-    out.mkdir(parents=True, exist_ok=True)
+    _check_writable(out)
     if progress is None:
         progress = sys.stderr.isatty()
     ex, result, rec, bonds = _execute(system, progress, handle_sigint)
     files: dict[str, Path] = {}
+    write_errors: list[str] = []
+
+    def save(key: str, write) -> None:
+        """Write one output file atomically; a failure (disk full, folder not writable) is recorded and the
+        other files are still attempted, smallest first after the results."""
+        try:
+            files[key] = write()
+        except OSError as exc:
+            write_errors.append(f"cannot write {exc.filename or key}: {exc.strerror or exc}")
+
     if "csv" in system.recording.formats:
-        rec.write_csv(out / "results.csv")
-        files["csv"] = out / "results.csv"
+        save("csv", lambda: _atomic(out / "results.csv", rec.write_csv))
     if "mat" in system.recording.formats:
-        rec.write_mat(out / "results.mat")
-        files["mat"] = out / "results.mat"
+        save("mat", lambda: _atomic(out / "results.mat", rec.write_mat))
     warnings = [str(w) for w in system.warnings] + list(ex.algorithm.notes)
     for s in ex.slaves:
         warnings += [f"{s.name}: {w}" for w in getattr(s, "warnings", [])]
@@ -121,21 +155,32 @@ def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None 
     want_halving = system.quality.get("step_halving", False) if step_halving is None else step_halving
     if want_halving and result.status in ("completed", "stopped"):
         quality["step_halving"] = _step_halving(path, system, overrides, models, rec, compare_runs)
-    files["quality"] = _json(out / "quality.json", quality)
     settings = ex.settings() if ex.exchange is not None else {"algorithm": system.experiment.algorithm}
     manifest = build_manifest(system, result, settings, overrides)
-    files["manifest"] = _json(out / "manifest.json", manifest)
-    (out / "warnings.txt").write_text("\n".join(warnings) + ("\n" if warnings else ""))
-    files["warnings"] = out / "warnings.txt"
-    if result.error is not None or result.status == "failed":
-        files["error"] = _json(out / "error.json", {"status": result.status, "reason": result.reason,
-                                                     "error": result.error, "message": result.message,
-                                                     "last_good_time": rec.data[-1, 0] if rec.n else None})
+    status, reason, message = result.status, result.reason, result.message
+    if write_errors:
+        manifest["write_errors"] = list(write_errors)
+    if result.error is not None or result.status == "failed" or write_errors:
+        save("error", lambda: _json(out / "error.json", {
+            "status": result.status, "reason": result.reason, "error": result.error, "message": result.message,
+            "last_good_time": rec.data[-1, 0] if rec.n else None, "write_errors": write_errors}))
+    save("manifest", lambda: _json(out / "manifest.json", manifest))
+    save("quality", lambda: _json(out / "quality.json", quality))
+    text = "\n".join(warnings) + ("\n" if warnings else "")
+    save("warnings", lambda: _atomic(out / "warnings.txt", lambda tmp: tmp.write_text(text)))
     if plot and system.plots and rec.n:
-        for k, f in enumerate(_plot(system, rec, out)):
-            files[f"plot{k}"] = f
-    return RunResult(result.status, result.reason, out, files, rec, quality, manifest, result.error,
-                     result.message)
+        try:
+            for k, f in enumerate(_plot(system, rec, out)):
+                files[f"plot{k}"] = f
+        except OSError as exc:
+            write_errors.append(f"cannot write a plot: {exc.strerror or exc}")
+    if write_errors:
+        message = (message + "\n" if message else "") + "\n".join(write_errors)
+        if status != "interrupted":
+            status = "failed"
+            reason = (f"{reason}; " if result.status == "failed" else "") + \
+                f"the results could not all be written ({write_errors[0]})"
+    return RunResult(status, reason, out, files, rec, quality, manifest, result.error, message)
 
 
 def _step_halving(path, system, overrides, models, rec, compare_runs) -> dict:

@@ -16,11 +16,12 @@ import hashlib
 import os
 import shutil
 import tempfile
-import zipfile
 from collections import deque
+from contextlib import contextmanager
 from ctypes import POINTER, byref, c_double, c_int, c_uint
 from dataclasses import dataclass, field
 from pathlib import Path
+from time import perf_counter
 from typing import Callable
 
 import numpy as np
@@ -86,9 +87,14 @@ def sha256_file(path: str | os.PathLike) -> str:
 
 
 def read_model_info(fmu_path: str | os.PathLike) -> ModelInfo:
-    """Read an FMU's model description (no extraction). Raises whatever fmpy raises on a broken file."""
+    """Read an FMU's model description (no extraction). The archive and its XML are checked first
+    (:func:`ehsm.archive.check_fmu`: :class:`~ehsm.archive.ArchiveError` for a hostile or damaged file); then
+    raises whatever fmpy raises on a broken description."""
     from fmpy import read_model_description
 
+    from .archive import check_fmu
+
+    check_fmu(fmu_path)
     md = read_model_description(str(fmu_path), validate=False)
     if md.coSimulation is None:
         raise ValueError("the FMU has no CoSimulation interface")
@@ -122,9 +128,12 @@ def cache_root() -> Path:
 def extract_cached(fmu_path: str | os.PathLike, sha256: str | None = None) -> Path:
     """Extract an FMU once into ``cache_root()/<sha256>`` and reuse it (compiled caches inside persist).
 
-    The archive is unpacked into a temporary sibling folder and renamed into place, so a crash or a parallel
-    run never leaves a half-extracted folder behind.
+    The archive is checked and unpacked by :func:`ehsm.archive.extract_archive` (nothing is written outside the
+    folder; links, oversized and damaged archives are refused) into a temporary sibling folder and renamed into
+    place, so a crash or a parallel run never leaves a half-extracted folder behind.
     """
+    from .archive import extract_archive, parse_xml
+
     sha = sha256 or sha256_file(fmu_path)
     root = cache_root()
     target = root / sha
@@ -133,11 +142,8 @@ def extract_cached(fmu_path: str | os.PathLike, sha256: str | None = None) -> Pa
     root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{sha[:12]}-", dir=root))
     try:
-        with zipfile.ZipFile(fmu_path) as zf:
-            for name in zf.namelist():
-                if name.startswith("/") or ".." in Path(name).parts or "\\" in name:
-                    raise ValueError(f"illegal path '{name}' in {fmu_path}")
-            zf.extractall(tmp)
+        extract_archive(fmu_path, tmp)
+        parse_xml((tmp / "modelDescription.xml").read_bytes(), f"{fmu_path}: modelDescription.xml")
         try:
             os.replace(tmp, target)
         except OSError:
@@ -254,6 +260,51 @@ class _LogBook:
 LOGBOOK = _LogBook()
 
 
+class CallTimer:
+    """Wall time spent inside FMU calls (``time.perf_counter``), in total and per slave: ``by_slave[name] =
+    [seconds, calls]``. Only slaves created while :func:`timed_calls` is active are timed; the others run the
+    untimed call path, so the instrument costs nothing when it is off."""
+
+    def __init__(self):
+        self.by_slave: dict[str, list] = {}
+
+    @property
+    def total(self) -> float:
+        return sum(v[0] for v in self.by_slave.values())
+
+    @property
+    def calls(self) -> int:
+        return sum(v[1] for v in self.by_slave.values())
+
+    def account(self, name: str) -> list:
+        return self.by_slave.setdefault(name, [0.0, 0])
+
+
+_TIMER: CallTimer | None = None
+
+
+@contextmanager
+def timed_calls(timer: CallTimer | None = None):
+    """Time every FMU call of the slaves created inside the ``with`` block (benchmarks: bench/cosim.py)."""
+    global _TIMER
+    old, _TIMER = _TIMER, timer or CallTimer()
+    try:
+        yield _TIMER
+    finally:
+        _TIMER = old
+
+
+def _timed(fn, acc: list):
+    def call(*args):
+        t0 = perf_counter()
+        try:
+            return fn(*args)
+        finally:
+            acc[0] += perf_counter() - t0
+            acc[1] += 1
+    return call
+
+
 class FmuSlave(Slave):
     """One instance of an FMI 2.0 co-simulation FMU on fmpy's FMU2Slave, extracted into the SHA-256 cache."""
 
@@ -269,6 +320,11 @@ class FmuSlave(Slave):
         self._fn: dict = {}
         self.warnings: list[str] = []
         self._dead = False
+        self._acc = _TIMER.account(name) if _TIMER is not None else None
+        if self._acc is not None:
+            for method in ("instantiate", "setup_experiment", "enter_initialization", "exit_initialization",
+                           "do_step", "get_state", "set_state", "free_state", "terminate", "free"):
+                setattr(self, method, _timed(getattr(self, method), self._acc))
 
     def _check(self, status: int, function: str, detail: str = "") -> None:
         """The choke point: every FMI status of this slave comes through here."""
@@ -286,9 +342,9 @@ class FmuSlave(Slave):
         from fmpy.fmi2 import FMU2Slave
 
         from .errors import SlaveFailure as _F
-        directory = extract_cached(self.fmu_path, self.info.sha256 or None)
         LOGBOOK.clear(self.name)
         try:
+            directory = extract_cached(self.fmu_path, self.info.sha256 or None)
             from fmpy import read_model_description
             md = read_model_description(str(directory / "modelDescription.xml"), validate=False)
             self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(directory),
@@ -331,6 +387,8 @@ class FmuSlave(Slave):
             if st:
                 check(st, gname)
 
+        if self._acc is not None:
+            set_, get = _timed(set_, self._acc), _timed(get, self._acc)
         return Binding(set_, get, tuple(names), buffer)
 
     def do_step(self, t: float, h: float) -> None:

@@ -113,6 +113,8 @@ class Experiment:
     options: dict
     tolerance: float | None
     stop_when: list[StopCondition]
+    call_timeout: float | None = None
+    """Abort the run when no FMU call returns for this many seconds (the watchdog of ehsm.execution)."""
 
 
 @dataclass
@@ -285,7 +287,7 @@ def load_system(path: str | Path, overrides: dict | None = None,
     experiment = None
     if exp.get("ok"):
         experiment = Experiment(exp["start"], exp["stop"], exp["step"], exp["algorithm"], exp["options"],
-                                exp["tolerance"], stops)
+                                exp["tolerance"], stops, exp["call_timeout"])
         _check_algorithm(r, experiment, components, loops)
     if r.problems:
         raise ScenarioError(r.problems, r.warnings)
@@ -300,7 +302,8 @@ def _read_experiment(r: _Reader, data: dict) -> dict:
         r.error("experiment", "missing table [experiment] with start, stop, step, algorithm" if t is None
                 else "expected a table")
         return {}
-    r.unknown_keys(t, ("start", "stop", "step", "algorithm", "options", "tolerance", "stop_when"), "experiment")
+    r.unknown_keys(t, ("start", "stop", "step", "algorithm", "options", "tolerance", "stop_when", "call_timeout"),
+                   "experiment")
     start = r.get(t, "start", float, "experiment", 0.0)
     stop = r.get(t, "stop", float, "experiment", required=True)
     step = r.get(t, "step", float, "experiment", required=True)
@@ -308,6 +311,10 @@ def _read_experiment(r: _Reader, data: dict) -> dict:
     options = r.get(t, "options", dict, "experiment", {})
     tol = r.get(t, "tolerance", float, "experiment", None)
     stop_when = r.get(t, "stop_when", list, "experiment", [])
+    call_timeout = r.get(t, "call_timeout", float, "experiment", None)
+    if call_timeout is not None and not (math.isfinite(call_timeout) and call_timeout > 0):
+        r.error("experiment.call_timeout", f"expected a positive number of seconds, got {call_timeout}")
+        call_timeout = None
     ok = None not in (start, stop, step, alg, options) and stop_when is not None
     if alg is not None and alg not in ALGORITHMS:
         r.error("experiment.algorithm", f"unknown algorithm '{alg}'; expected one of: {', '.join(ALGORITHMS)}")
@@ -333,7 +340,7 @@ def _read_experiment(r: _Reader, data: dict) -> dict:
             else:
                 r.get(options, k, allowed[k], "experiment.options")
     return {"ok": ok, "start": start, "stop": stop, "step": step, "algorithm": alg, "options": options or {},
-            "tolerance": tol, "stop_when_raw": stop_when or []}
+            "tolerance": tol, "stop_when_raw": stop_when or [], "call_timeout": call_timeout}
 
 
 def _resolve_factory(spec: str, models: dict):
@@ -343,9 +350,29 @@ def _resolve_factory(spec: str, models: dict):
         raise ValueError(f"expected 'package.module:function' or a name given to the Python API, got '{spec}'")
     mod, _, fn = spec.partition(":")
     try:
-        return getattr(importlib.import_module(mod), fn)
+        factory = getattr(importlib.import_module(mod), fn)
     except (ImportError, AttributeError) as exc:
         raise ValueError(f"cannot import '{spec}': {exc}") from None
+    if not _is_slave_factory(factory):
+        raise ValueError(f"'{spec}' is not a slave factory: expected a Slave subclass or a function annotated to "
+                         f"return one (a scenario file may not call arbitrary functions)")
+    return factory
+
+
+def _is_slave_factory(obj) -> bool:
+    """A Slave subclass, or a function whose return annotation is one (``def linear(...) -> LinearSlave``)."""
+    import inspect
+    import typing
+
+    if inspect.isclass(obj):
+        return issubclass(obj, Slave)
+    if not inspect.isfunction(obj):
+        return False
+    try:
+        ret = typing.get_type_hints(obj).get("return")
+    except Exception:  # noqa: BLE001 - an annotation that does not resolve is no declaration
+        return False
+    return inspect.isclass(ret) and issubclass(ret, Slave)
 
 
 def _read_components(r: _Reader, data: dict, base: Path, models: dict) -> dict[str, Component]:
@@ -668,6 +695,11 @@ def _read_plots(r: _Reader, data, ref, recording: Recording) -> list[Plot]:
                 recording.variables.append(x)
         title = r.get(p, "title", str, key, ", ".join(map(str, refs)))
         file = r.get(p, "file", str, key, f"plot{k + 1}.png")
+        if file is not None and (not file or file != Path(file).name or file in (".", "..") or "\\" in file
+                                 or "\x00" in file):
+            r.error(f"{key}.file", f"expected a file name inside the output folder (no folder, no '..'), "
+                                   f"got {file!r}")
+            file = None
         out.append(Plot(title or "", refs, file or f"plot{k + 1}.png"))
     return out
 

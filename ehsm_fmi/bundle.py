@@ -13,6 +13,9 @@ Two pythonfmu 0.7.0 behaviours make it necessary.
    instantiations it is freed while still in use: a segmentation fault in the garbage collector, or "Failed to
    instantiate model" for a second instance. The script body runs once per instantiation (plus once at import), so
    taking one reference here per run balances the release exactly (one reference is kept for good).
+3. A growing ``sys.path``. Every ``fmi2Instantiate`` inserts the FMU's ``resources/`` folder at the front of
+   ``sys.path`` again (and never removes it): 1,000 instantiations leave 1,000 copies, each scanned by every later
+   import. The prologue removes the extra copies (the first stays).
 """
 from __future__ import annotations
 
@@ -32,6 +35,7 @@ def script_prologue(script_globals: dict) -> None:
 def adopt_resources(script_file: str) -> None:
     """Append the bundled package folders next to ``script_file`` to the search path of the loaded packages."""
     resources = Path(script_file).resolve().parent
+    _drop_repeated_path(resources)
     for name in BUNDLED:
         module = sys.modules.get(name)
         folder = resources / name
@@ -39,3 +43,20 @@ def adopt_resources(script_file: str) -> None:
             continue
         if str(folder) not in list(module.__path__):
             module.__path__.append(str(folder))
+
+
+def _drop_repeated_path(folder: Path) -> None:
+    """Keep only the first ``sys.path`` entry naming ``folder`` (pythonfmu adds one per instantiation)."""
+    seen = False
+    keep = []
+    for entry in sys.path:
+        try:
+            same = Path(entry).resolve() == folder if entry else False
+        except OSError:
+            same = False
+        if same and seen:
+            continue
+        seen = seen or same
+        keep.append(entry)
+    if len(keep) != len(sys.path):
+        sys.path[:] = keep

@@ -24,6 +24,7 @@ returns False) and ``fmi2Fatal`` (any exception). ``fmi2Error`` is not reachable
 """
 from __future__ import annotations
 
+import json
 import math
 from typing import Any, ClassVar
 
@@ -63,15 +64,20 @@ class SubsystemSlave(Fmi2Slave):
         self._warned_step = False
         self._getters: dict[int, Any] = {}
         self._setters: dict[int, Any] = {}
+        self._input_vr: dict[int, int] = {}
+        self._output_vr: dict[int, int] = {}
+        self._get_plans: dict[tuple, tuple] = {}
+        self._set_plans: dict[tuple, tuple] = {}
         self._register_all()
 
     # --- registration ---------------------------------------------------------------------------------
-    def _add(self, var: Real, getter, setter=None) -> None:
+    def _add(self, var: Real, getter, setter=None) -> int:
         var.getter, var.setter = getter, setter
         self.register_variable(var)
         self._getters[var.value_reference] = getter
         if setter is not None:
             self._setters[var.value_reference] = setter
+        return var.value_reference
 
     def _register_all(self) -> None:
         cls = self.subsystem
@@ -83,14 +89,16 @@ class SubsystemSlave(Fmi2Slave):
                       self._param_getter(p.name), self._param_setter(p))
             self.variable_meta[p.name] = dict(unit=p.unit, lo=p.lo, hi=p.hi, kind="parameter")
         for i, v in enumerate(cls.inputs):
-            self._add(Real(v.name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
-                           description=v.description),
-                      self._input_getter(i), self._input_setter(i, v))
+            vr = self._add(Real(v.name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                                description=v.description),
+                           self._input_getter(i), self._input_setter(i, v))
+            self._input_vr[vr] = i
             self.variable_meta[v.name] = dict(unit=v.unit, lo=v.lo, hi=v.hi, kind="input")
         for i, v in enumerate(cls.outputs):
-            self._add(Real(v.name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                           initial=Fmi2Initial.calculated, description=v.description),
-                      self._output_getter(i))
+            vr = self._add(Real(v.name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                                initial=Fmi2Initial.calculated, description=v.description),
+                           self._output_getter(i))
+            self._output_vr[vr] = i
             self.variable_meta[v.name] = dict(unit=v.unit, lo=-math.inf, hi=math.inf, kind="output")
         if self.expose_states:
             for i, v in enumerate(cls.states):
@@ -178,12 +186,89 @@ class SubsystemSlave(Fmi2Slave):
             self._refresh()
         getters = self._getters
         try:
-            return [float(getters[vr]()) for vr in vrs]
-        except Exception as exc:  # noqa: BLE001 - an unknown value reference from the host
-            self.log(f"{self.subsystem.name}: fmi2GetReal: {type(exc).__name__}: {exc}", Fmi2Status.error)
-            return [float(getters[vr]()) if vr in getters else math.nan for vr in vrs]
+            plan = self._get_plans.get(tuple(vrs))
+            if plan is None:
+                plan = _remember(self._get_plans, tuple(vrs), self._get_plan(vrs))
+            if plan:
+                y = self.model.y.tolist()
+                values = [y[i] for i in plan]
+            else:
+                values = [float(getters[vr]()) for vr in vrs]
+        except Exception:  # noqa: BLE001 - an unknown value reference from the host
+            unknown = [vr for vr in vrs if vr not in getters]
+            self.log(f"{self.subsystem.name}: fmi2GetReal: no Real variable with value reference "
+                     f"{', '.join(map(str, unknown))}; 0.0 returned for it", Fmi2Status.error)
+            values = [float(getters[vr]()) if vr in getters else 0.0 for vr in vrs]
+        if not all(map(math.isfinite, values)):
+            bad = [f"{self.vars[vr].name} = {x!r}" for vr, x in zip(vrs, values) if not math.isfinite(x)]
+            self._problems["outputs"] = f"{self.subsystem.name}: values not finite: {', '.join(bad)}"
+            self.log(f"{self._problems['outputs']}; 0.0 returned instead", Fmi2Status.error)
+            values = [x if math.isfinite(x) else 0.0 for x in values]
+        return values
+
+    # pythonfmu's typed accessors raise (fmi2Fatal) for an unknown value reference or one of another type; these
+    # FMUs have Real variables only, so every such call is answered with an Error message and neutral values.
+    def _not_real(self, function: str, vrs) -> None:
+        what = [f"{vr} ({self.vars[vr].name} is Real)" if vr in self.vars else f"{vr} (unknown)" for vr in vrs]
+        self.log(f"{self.subsystem.name}: {function}: this FMU has Real variables only; value reference(s) "
+                 f"{', '.join(what)} ignored", Fmi2Status.error)
+
+    def get_integer(self, vrs):
+        if vrs:
+            self._not_real("fmi2GetInteger", vrs)
+        return [0] * len(vrs)
+
+    def get_boolean(self, vrs):
+        if vrs:
+            self._not_real("fmi2GetBoolean", vrs)
+        return [False] * len(vrs)
+
+    def get_string(self, vrs):
+        if vrs:
+            self._not_real("fmi2GetString", vrs)
+        return [""] * len(vrs)
+
+    def set_integer(self, vrs, values):
+        if vrs:
+            self._not_real("fmi2SetInteger", vrs)
+
+    def set_boolean(self, vrs, values):
+        if vrs:
+            self._not_real("fmi2SetBoolean", vrs)
+
+    def set_string(self, vrs, values):
+        if vrs:
+            self._not_real("fmi2SetString", vrs)
+
+    def _get_plan(self, vrs) -> tuple[int, ...]:
+        """Output indices when every value reference is an output (one list copy of y per call), else ()."""
+        index = self._output_vr
+        return tuple(index[vr] for vr in vrs) if vrs and all(vr in index for vr in vrs) else ()
+
+    def _set_plan(self, vrs) -> tuple:
+        """(input index, lo, hi, name) per value reference when every one is an input, else ()."""
+        index, inputs = self._input_vr, self.subsystem.inputs
+        if not vrs or not all(vr in index for vr in vrs):
+            return ()
+        return tuple((index[vr], inputs[index[vr]].lo, inputs[index[vr]].hi, inputs[index[vr]].name) for vr in vrs)
 
     def set_real(self, vrs, values):
+        plan = self._set_plans.get(tuple(vrs))
+        if plan is None:
+            plan = _remember(self._set_plans, tuple(vrs), self._set_plan(vrs))
+        if plan:
+            # the inputs of one exchange: the same checks as the per-variable setters, without their calls
+            u, problems, isfinite = self.model.u, self._problems, math.isfinite
+            for (i, lo, hi, name), vr, value in zip(plan, vrs, values):
+                value = float(value)
+                if isfinite(value) and lo <= value <= hi:
+                    u[i] = value
+                    if problems:
+                        problems.pop(name, None)
+                else:
+                    self._setters[vr](value)
+            self._dirty = True
+            return
         setters = self._setters
         for vr, value in zip(vrs, values):
             setter = setters.get(vr)
@@ -199,7 +284,21 @@ class SubsystemSlave(Fmi2Slave):
                                                  f"{value!r} failed: {type(exc).__name__}: {exc}")
 
     # --- FMI calls ------------------------------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        if self._initialized:
+            self.log(f"{self.subsystem.name}: fmi2SetupExperiment after initialisation ignored (FMI 2.0 section "
+                     f"4.2.4: only in state instantiated)", Fmi2Status.error)
+
+    def enter_initialization_mode(self):
+        if self._initialized:
+            self.log(f"{self.subsystem.name}: fmi2EnterInitializationMode after initialisation ignored (call "
+                     f"fmi2Reset first)", Fmi2Status.error)
+
     def exit_initialization_mode(self):
+        if self._initialized:
+            self.log(f"{self.subsystem.name}: fmi2ExitInitializationMode after initialisation ignored (the "
+                     f"state is kept; call fmi2Reset to start again)", Fmi2Status.error)
+            return
         try:
             self._rebuild(dict(self._overrides))
         except (ParameterError, PhysicsError) as exc:
@@ -276,28 +375,58 @@ class SubsystemSlave(Fmi2Slave):
             return {"format": STATE_FORMAT, "subsystem": self.subsystem.name, "invalid": str(exc)}
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        """Restore all or nothing: a state that is not this FMU's, or damaged (a deserialized state may hold
+        anything), leaves the instance as it was, logs the reason and refuses ``doStep`` until a valid state is
+        set (or fmi2Reset)."""
+        old, saved = self.model, self.model.get_state()
         try:
-            if state.get("format") != STATE_FORMAT or state.get("subsystem") != self.subsystem.name \
-                    or "invalid" in state:
-                raise PhysicsError(f"not a state of this FMU version ({state.get('subsystem')!r}, "
-                                   f"format {state.get('format')!r}{', ' + state['invalid'] if 'invalid' in state else ''})")
-            values = {k: float(v) for k, v in state["values"].items()}
-            if values != dict(self.model.values):
-                self.model = self.subsystem(**values)
-            self.model.set_state(state["state"])
-            self._overrides = {k: float(v) for k, v in state["overrides"].items()}
-            self._problems = dict(state["problems"])
-            self._initialized = bool(state["initialized"])
-            self._dirty = bool(state["dirty"])
+            if not isinstance(state, dict) or state.get("format") != STATE_FORMAT \
+                    or state.get("subsystem") != self.subsystem.name or "invalid" in state:
+                got = state if not isinstance(state, dict) else state.get("invalid", state.get("subsystem"))
+                raise PhysicsError(f"not a state of this FMU version: {str(got)[:120]!r}")
+            values = {str(k): float(v) for k, v in state["values"].items()}
+            overrides = {str(k): float(v) for k, v in state["overrides"].items()}
+            flat = [float(x) for x in state["state"]]
+            bad = [k for k, x in enumerate(flat) if not math.isfinite(x)]
+            if bad or not all(map(math.isfinite, [*values.values(), *overrides.values()])):
+                raise PhysicsError(f"the state holds non-finite values (entries {bad[:5]})")
+            problems = {str(k): str(v) for k, v in state["problems"].items()}
+            initialized, dirty = state["initialized"], state["dirty"]
+            if not isinstance(initialized, bool) or not isinstance(dirty, bool):
+                raise PhysicsError("the flags 'initialized' and 'dirty' must be booleans")
+            model = self.subsystem(**values) if values != dict(old.values) else old
+            model.set_state(flat)
+            self.model = model
+            self._overrides, self._problems = overrides, problems
+            self._initialized, self._dirty = initialized, dirty
         except Exception as exc:  # noqa: BLE001
+            old.set_state(saved)
+            self.model = old
             self._problems["state"] = f"{self.subsystem.name}: fmi2SetFMUstate failed: {type(exc).__name__}: {exc}"
             self.log(self._problems["state"], Fmi2Status.error)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
+        """A damaged serialized state becomes a marked invalid state (refused at fmi2SetFMUstate) instead of an
+        exception, which pythonfmu would turn into fmi2Fatal."""
+        try:
+            obj = json.loads(state.decode("utf-8"))
+        except Exception as exc:  # noqa: BLE001
+            return {"invalid": f"cannot deserialize the state: {type(exc).__name__}: {exc}"}
+        return obj if isinstance(obj, dict) else {"invalid": f"cannot deserialize the state: not an object"}
 
     # --- model description ----------------------------------------------------------------------------------------
     def to_xml(self, model_options: dict[str, str] = dict()):  # noqa: B006 - signature of Fmi2Slave.to_xml
         from .description import complete_model_description
 
         return complete_model_description(self, super().to_xml(model_options))
+
+
+def _remember(plans: dict, key: tuple, plan: tuple) -> tuple:
+    """Keep the plan of a value-reference list (a master repeats the same few lists every step; bounded)."""
+    if len(plans) < 64:
+        plans[key] = plan
+    return plan
 
 
 def _first_paragraph(doc: str | None) -> str:

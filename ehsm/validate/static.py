@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import re
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -162,34 +161,25 @@ def check_fmu(path: str | Path, workdir: str | Path) -> tuple[list[Finding], Fmu
     path = Path(path)
     root = Path(workdir)
     findings: list[Finding] = []
+    from ..archive import ArchiveError, extract_archive, parse_xml
+
     try:
-        with zipfile.ZipFile(path) as zf:
-            names = zf.namelist()
-            for n in names:
-                if "\\" in n:
-                    findings.append(error("FMI2 2.3", f'the archive path "{n}" contains a backslash; FMU paths '
-                                                      "use forward slashes", check="archive"))
-                if n.startswith("/") or ".." in Path(n).parts:
-                    findings.append(error("FMI2 2.3", f'the archive path "{n}" leaves the FMU folder',
-                                          check="archive"))
-                    return findings, None
-            if "modelDescription.xml" not in names:
-                findings.append(error("FMI2 2.3", "modelDescription.xml is missing at the root of the archive",
-                                      check="archive"))
-                return findings, None
-            zf.extractall(root)
-    except (zipfile.BadZipFile, OSError) as exc:
-        findings.append(error("FMI2 2.3", f"not a readable zip archive: {exc}", check="archive"))
+        extract_archive(path, root)  # members checked first: no absolute paths, '..', links, zip bombs
+    except ArchiveError as exc:
+        findings.append(error("FMI2 2.3", str(exc), check="archive"))
+        return findings, None
+    except OSError as exc:
+        findings.append(error("FMI2 2.3", f"cannot extract the archive: {exc}", check="archive"))
         return findings, None
 
     from lxml import etree
 
     md_path = root / "modelDescription.xml"
     try:
-        tree = etree.parse(str(md_path))
-    except etree.XMLSyntaxError as exc:
-        findings.append(error("FMI2 2.2", f"modelDescription.xml is not well-formed XML: {exc.msg}",
-                              line=exc.lineno, check="schema"))
+        tree = parse_xml(md_path.read_bytes(), "modelDescription.xml")  # no DTD, no entity expansion
+    except ArchiveError as exc:
+        cause = exc.__context__ if isinstance(exc.__context__, etree.XMLSyntaxError) else None
+        findings.append(error("FMI2 2.2", str(exc), line=getattr(cause, "lineno", None), check="schema"))
         return findings, None
     md = tree.getroot()
     if md.tag != "fmiModelDescription":

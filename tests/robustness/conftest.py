@@ -1,0 +1,37 @@
+"""Session fixtures of the robustness tests: the six FMUs built once into a temporary folder, the faulty FMU, and
+a private FMU cache folder (so the tests can check that nothing is left behind in it)."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+FMU_NAMES = ("HPS", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
+
+
+@pytest.fixture(scope="session")
+def fmus(tmp_path_factory) -> dict[str, Path]:
+    """FMU name -> path, built from fmu_src/ (no smoke run: tests/fmu covers that)."""
+    from ehsm.build import FMU_SRC, build_fmu
+
+    out = tmp_path_factory.mktemp("robust_fmus")
+    return {name: build_fmu(FMU_SRC / f"{name}.py", out) for name in FMU_NAMES}
+
+
+@pytest.fixture(scope="session")
+def faulty_fmu(tmp_path_factory) -> Path:
+    from faulty import build_faulty
+
+    return build_faulty(tmp_path_factory.mktemp("faulty"))
+
+
+@pytest.fixture
+def fmu_cache(tmp_path, monkeypatch) -> Path:
+    """A fresh $EHSM_CACHE_DIR for the master's FMU extraction."""
+    cache = tmp_path / "fmu_cache"
+    monkeypatch.setenv("EHSM_CACHE_DIR", str(cache))
+    return cache

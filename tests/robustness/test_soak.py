@@ -1,0 +1,89 @@
+"""Soak: repeated instantiate / initialise / step / free cycles of every FMU in one process, and a closed-loop
+run, with resident memory (VmRSS) and open file descriptors sampled in a fresh child process (``soak.py``).
+
+Bounds (default run, 50 cycles per FMU after a warm-up of 20): no file descriptor more at the end than after the
+warm-up, and RSS growth below 16 MB per FMU. The RSS figure is noisy at this scale (the allocator keeps freed
+arenas; a single 2 MB arena step is common), so the bound is about ten times that noise, far below what a leak of
+the subsystem or of the pythonfmu instance per cycle would give (each instance holds about 0.1-1 MB, so a leak
+would add 5-50 MB over 50 cycles). ``bench/robustness.py`` runs 1,000 cycles per FMU and reports MB per 1,000.
+Extraction: every FMU is extracted once into the SHA-keyed cache; nothing is left in the temporary folder.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+SOAK = Path(__file__).resolve().parent / "soak.py"
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def run_soak(args, tmp_path, fmu_cache, timeout=600) -> dict:
+    tmp = tmp_path / "tmpdir"
+    tmp.mkdir(exist_ok=True)
+    env = dict(os.environ, TMPDIR=str(tmp), EHSM_CACHE_DIR=str(fmu_cache))
+    proc = subprocess.run([sys.executable, str(SOAK), *map(str, args)], capture_output=True, text=True,
+                          env=env, timeout=timeout)
+    line = next((x for x in proc.stdout.splitlines() if x.startswith("SOAK ")), None)
+    assert proc.returncode == 0 and line, proc.stderr[-3000:]
+    assert not list(tmp.iterdir()), f"left in the temporary folder: {list(tmp.iterdir())}"
+    return json.loads(line[5:])
+
+
+def cache_is_clean(cache: Path) -> None:
+    """Only complete SHA-256 folders (and the numba kernel cache): no half-extracted temporary folder."""
+    for p in cache.iterdir():
+        assert p.name == "numba" or re.fullmatch(r"[0-9a-f]{64}", p.name), p
+        if p.name != "numba":
+            assert (p / "modelDescription.xml").is_file()
+
+
+def test_instantiate_free_cycles_do_not_leak(fmus, tmp_path, fmu_cache):
+    res = run_soak(["cycles", 50, *fmus.values()], tmp_path, fmu_cache)
+    assert set(res) == set(fmus)
+    for name, r in res.items():
+        assert r["non_finite"] == 0, name
+        assert r["fds_end"] <= r["fds_warm"], (name, r["samples"])
+        assert r["rss_end_mb"] - r["rss_warm_mb"] < 16.0, (name, r["samples"])
+    # pythonfmu adds the resources folder to sys.path at every fmi2Instantiate; the prologue drops the repeats,
+    # so after 6 x 60 instantiations there is one entry per FMU, not 360
+    assert max(r["sys_path_growth"] for r in res.values()) <= len(fmus)
+    cache_is_clean(fmu_cache)
+    assert len([p for p in fmu_cache.iterdir() if p.name != "numba"]) == len(fmus)
+
+
+def test_closed_loop_run_memory_and_descriptors_stay_flat(fmus, tmp_path, fmu_cache):
+    """The two-axis closed loop of scenarios/default.toml (8 FMUs) for 30 ms, 3,000 steps: RSS growth between 20 %
+    and 100 % of the run below 8 MB (the recorder adds about 15 columns x 8 bytes per recorded row, well under
+    1 MB here), no file descriptor opened for good."""
+    text = (ROOT / "scenarios" / "default.toml").read_text()
+    for name in ("HPS", "EHSV", "BentAxisMotor", "PID", "PDPI"):
+        text = text.replace(f'"../dist/{name}.fmu"', f'"{fmus[name]}"')
+    scen = tmp_path / "default.toml"
+    scen.write_text(text)
+    r = run_soak(["loop", scen, 0.03], tmp_path, fmu_cache)
+    assert r["status"] == "completed", r["reason"]
+    assert r["rss_growth_mb"] < 8.0 and r["fds_end"] <= r["fds_start"], r
+    cache_is_clean(fmu_cache)
+
+
+def test_fmpy_extract_in_tests_is_cleaned_up(fmus, tmp_path):
+    """fmpy.extract makes a temporary folder per call; the FMU test helpers remove theirs. Checked here for the
+    pattern they use (extract, load, free, rmtree) with a private TMPDIR."""
+    tmp = tmp_path / "t"
+    tmp.mkdir()
+    code = f"""
+import shutil, sys
+sys.path.insert(0, {str(ROOT / 'tests' / 'fmu')!r})
+from fmu_testing import Instance
+inst = Instance({str(fmus['PID'])!r})
+inst.init() if hasattr(inst, 'init') else None
+inst.close() if hasattr(inst, 'close') else None
+"""
+    env = dict(os.environ, TMPDIR=str(tmp))
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert not list(tmp.iterdir()), list(tmp.iterdir())
