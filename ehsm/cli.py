@@ -15,6 +15,7 @@ COMMANDS = {
     "validate": ("ehsm.validate.command", "validate FMI 2.0 FMUs (static and dynamic checks) and scenario files"),
     "run": ("ehsm.runner", "run a co-simulation scenario (TOML) and write results, manifest and quality report"),
     "sweep": ("ehsm.sweep.command", "run the [sweep] of a scenario on Dask: one co-simulation per variant, a table, plots"),
+    "report": ("ehsm.report", "rerun every result of the paper and regenerate docs/validation.md with its figures"),
 }
 
 

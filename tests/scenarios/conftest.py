@@ -1,0 +1,42 @@
+"""Fixtures of the scenario tests: the six FMUs built once from fmu_src/ (dist/ is a build product, absent on a
+fresh clone), and a runner that points every scenario component at them."""
+from __future__ import annotations
+
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent.parent
+SCENARIOS = ROOT / "scenarios"
+FMU_NAMES = ("HPS", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
+sys.path.insert(0, str(HERE))
+
+
+@pytest.fixture(scope="session")
+def fmus(tmp_path_factory):
+    from ehsm.build import FMU_SRC, build_fmu
+
+    out = tmp_path_factory.mktemp("scenario-fmus")
+    return {name: build_fmu(FMU_SRC / f"{name}.py", out) for name in FMU_NAMES}
+
+
+@pytest.fixture
+def run(fmus, tmp_path):
+    """run(name, **overrides) -> RunResult of scenarios/<name>.toml with the freshly built FMUs; asserts it
+    completed."""
+    from ehsm.runner import run_scenario
+
+    def go(name: str, overrides: dict | None = None, out: str = "run"):
+        path = SCENARIOS / f"{name}.toml"
+        data = tomllib.loads(path.read_text())
+        ov = {f"components.{c}.fmu": str(fmus[Path(spec["fmu"]).stem])
+              for c, spec in data["components"].items() if "fmu" in spec}
+        ov.update(overrides or {})
+        res = run_scenario(path, tmp_path / out, overrides=ov, progress=False)
+        assert res.status == "completed", f"{name}: {res.status} {res.reason} {res.message}"
+        return res
+
+    return go

@@ -1,0 +1,37 @@
+"""The PD-PI gains written in the scenarios meet the tuning constraints of tools/tune_pdpi.py and beat the
+paper's PID on the step metrics, on the monolithic reference model (the tuning's own plant)."""
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from ehsm.report import PID_GAINS, pdpi_gains
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def tune():
+    spec = importlib.util.spec_from_file_location("tune_pdpi", ROOT / "tools" / "tune_pdpi.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_tuned_pdpi_meets_its_constraints_and_beats_the_pid(tune):
+    # Constraints as in the tuning (overshoot <= 2 %, line pressures >= 10 bar); the claims: ITAE at least 5 times
+    # smaller (the tuning found about 10), shorter settling, smaller error at the end of the 0.3 s horizon, rise
+    # time no more than 10 % longer. Radau at rtol 1e-6, the search tolerance.
+    g = pdpi_gains()
+    pdpi = tune.evaluate("PDPI", g)
+    pid = tune.evaluate("PID", PID_GAINS)
+    assert pdpi["overshoot"] <= tune.MAX_OVERSHOOT and pdpi["p_min"] >= tune.P_MIN
+    assert pdpi["itae"] < pid["itae"] / 5
+    assert pdpi["settling_time"] < pid["settling_time"]
+    assert abs(pdpi["steady_state_error"]) < abs(pid["steady_state_error"])
+    assert pdpi["rise_time"] < 1.1 * pid["rise_time"]
+    # the PI stage is the paper's (K_pi = Kp); the default scenario carries the same gains
+    assert g["K_pi"] == 21.0 and g["K_fb"] == PID_GAINS["K_fb"]
+    import tomllib
+    default = tomllib.loads((ROOT / "scenarios" / "default.toml").read_text())["components"]["pdpi"]["parameters"]
+    assert default == g
