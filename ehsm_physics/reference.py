@@ -185,16 +185,20 @@ class ReferenceModel:
         ])
 
     def initial_state(self) -> np.ndarray:
-        """Every subsystem's own initial state; the lines start at the motor's initial chamber pressure."""
+        """Every subsystem's own initial state at its initial boundary, as the FMUs start in a co-simulation: the
+        lines at the motor's initial chamber pressure, the supply charged (constant) or not (HPS), the servo valve
+        at its null state for that supply and those lines."""
         x = np.zeros(N_STATES)
-        x[X_EHSV:X_EHSV + 7] = self.valve.initial_state()
         mx = self.motor.initial_state()
         x[X_PC:X_PC + mot.Z] = mx[:mot.Z]
         x[X_THETA] = mx[mot.S_THETA]
         x[X_OMEGA] = mx[mot.S_OMEGA]
-        x[X_PA] = x[X_PB] = self.motor.values["p_c0"]
+        p_lines = self.motor.values["p_c0"]
+        x[X_PA] = x[X_PB] = p_lines
         x[X_PS] = self.p[R_PS] if self.p[R_SUPPLY] == SUPPLY_CONSTANT else 0.0   # the HPS starts uncharged
         x[X_YRV] = self.supply.initial_state()[0]
+        self.valve.set_inputs({"P_c": x[X_PS], "T_c": 0.0, "A_c": p_lines, "B_c": p_lines})
+        x[X_EHSV:X_EHSV + 7] = self.valve.initial_state()
         return x
 
     def simulate(self, t_end: float, dt_out: float, inputs: Callable[[float], tuple[float, float, float]],
