@@ -143,8 +143,19 @@ class Execution:
                 s.set_values(comp.parameters)
             wd.count += 1
             s.enter_initialization()
-            s.exit_initialization()
             wd.count += 1
+
+    INITIALIZATION_PASSES = 3
+    """Exchanges between the slaves in initialisation mode (outputs to inputs, in dependency order), so that
+    each slave leaves initialisation with its initial state and outputs computed from its connected inputs
+    (FMI 2.0 section 4.2.4: inputs may be set and outputs read in initialisation mode). Three passes reach every
+    slave of a chain capacitive side -> resistive side -> controller."""
+
+    def _initialize(self):
+        for _ in range(self.INITIALIZATION_PASSES):
+            self.algorithm.initialize(0)
+        for s in self.slaves:
+            s.exit_initialization()
 
     def _apply_event(self, ev):
         names = list(self.system.components)
@@ -184,6 +195,7 @@ class Execution:
             self.exchange = algs.Exchange(sysm, self.slaves, self.observed())
             self.plan = algs.make_plan(sysm, self.exchange)
             alg.setup(self.exchange, self.slaves, tb, self.plan)
+            self._initialize()
             alg.initialize(0)
             events = [(tb.tick_at_or_after(e.time), e) for e in sysm.events]
             while events and events[0][0] == 0:

@@ -3,7 +3,7 @@
 pythonfmu 0.7.0 writes ScalarVariables without units and a ModelStructure with Outputs only. This adds:
 ``unit``, ``declaredType``, ``min``/``max`` on every Real; ``UnitDefinitions`` and ``TypeDefinitions``;
 ``ModelStructure`` Outputs with their ``dependencies`` (the subsystem's feedthrough; empty for state-only outputs)
-and ``InitialUnknowns`` (every output: it depends at initialisation on its feedthrough inputs and the parameters);
+and ``InitialUnknowns`` (every output: it depends at initialisation on every input and the parameters);
 ``DefaultExperiment``; start values written exactly; and the generation tool. Child elements are put in the order of the FMI 2.0 schema.
 """
 from __future__ import annotations
@@ -68,7 +68,9 @@ def complete_model_description(slave, root: Element) -> Element:
         for name in sorted(outputs, key=index_of.get):
             deps = sorted(index_of[d] for d in feedthrough.get(name, ()))
             SubElement(out_node, "Unknown", index=str(index_of[name]), dependencies=" ".join(map(str, deps)))
-            init_deps = sorted(set(deps) | set(params))
+            # at initialisation every output may depend on every input: the initial state is computed from the
+            # inputs set in initialisation mode (the servo valve's pilot pressures from its supply, for example)
+            init_deps = sorted(set(index_of[v.name] for v in cls.inputs) | set(params))
             SubElement(init_node, "Unknown", index=str(index_of[name]),
                        dependencies=" ".join(map(str, init_deps)))
 

@@ -169,12 +169,17 @@ class SubsystemSlave(Fmi2Slave):
 
     # --- outputs ----------------------------------------------------------------------------------------
     def _refresh(self) -> None:
-        """Recompute the feedthrough outputs after inputs changed (once, at the first get)."""
+        """Recompute the outputs after inputs changed (once, at the first get): the feedthrough outputs in step
+        mode; in initialisation mode the initial state and every output, so that a master can make the initial
+        outputs of connected FMUs consistent before leaving initialisation."""
         self._dirty = False
-        if not self.subsystem.dependencies:
+        if self._initialized and not self.subsystem.dependencies:
             return
         try:
-            self.model.update_outputs()
+            if self._initialized:
+                self.model.update_outputs()
+            else:
+                self._rebuild(dict(self._overrides))
         except Exception as exc:  # noqa: BLE001
             self._problems["outputs"] = f"{self.subsystem.name}: outputs cannot be computed: {exc}"
             self.log(self._problems["outputs"], Fmi2Status.error)
@@ -310,6 +315,7 @@ class SubsystemSlave(Fmi2Slave):
             self.log(self._problems["parameters"], Fmi2Status.error)
         else:
             self._problems.pop("parameters", None)
+            self._problems.pop("outputs", None)
         self._initialized = True
 
     def _rebuild(self, values: dict[str, float]) -> None:

@@ -460,6 +460,15 @@ class BentAxisMotor(Subsystem):
         self._h_last = H
 
     def compute_outputs(self) -> None:
+        if self._h_last == 0.0:
+            # Before the first step the lines are at rest at the initial chamber pressure (p1 = p_c0, q1 = 0):
+            # the waves published at the start do not depend on what a Q-type side published from its start
+            # values, so a master's initialisation exchange cannot inject a spurious wave into the lines.
+            u = self.u.copy()
+            u[U_AQ] = u[U_BQ] = 0.0
+            u[U_AP] = u[U_BP] = self.values["p_c0"]
+            motor_tlm_outputs(self.x, u, self.p, self._h_last, self.y)
+            return
         motor_tlm_outputs(self.x, self.u, self.p, self._h_last, self.y)
 
     def extra_state(self) -> list[float]:
