@@ -192,7 +192,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--stop", type=float, default=1.0, help="simulated time, s (default 1)")
     ap.add_argument("--step", type=float, default=1e-5, help="communication step, s (default 1e-5 = T_line)")
-    ap.add_argument("--controller-multiple", type=int, default=10,
+    ap.add_argument("--controller-multiple", type=int, default=1,
                     help="master: controller step multiple (100: 1 kHz at H = 1e-5; 1: every step)")
     ap.add_argument("--plain-stop", type=float, default=None,
                     help="simulate the plain loop only this long and extrapolate its wall time linearly to --stop "
