@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 COMMANDS = {
@@ -36,5 +37,20 @@ def main(argv: list[str] | None = None) -> int:
     return int(importlib.import_module(args._module).run(args) or 0)
 
 
+def console() -> None:
+    """Entry point of the installed ``ehsm`` command: run, flush, and leave without interpreter teardown.
+
+    Python FMUs (pythonfmu 0.7.0) run inside this interpreter; on rare runs their native library corrupts the heap
+    while the interpreter finalises after all work is done and every file is written and closed ("corrupted
+    double-linked list", SIGABRT, seen a few times in long runs here), which would turn a completed run into
+    a failure. The status is therefore returned with os._exit once the standard streams are flushed. In-process
+    callers use :func:`main`, which returns normally.
+    """
+    status = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()
