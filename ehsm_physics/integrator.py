@@ -176,6 +176,23 @@ def _solve_stage(rhs, t, base, hg, z, u, p, atol, rtol, lu, piv, f, r, dz, zt, s
     return False
 
 
+@njit(cache=True)
+def _fail(x, x0, code):
+    """Restore the state at the start of the communication step and return the failure code."""
+    x[:] = x0
+    return code
+
+
+@njit(cache=True)
+def _finish(x, x0, h, H, hwork):
+    """End of a communication step: reject a non-finite state, else keep the substep for the next step."""
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return _fail(x, x0, FAIL_NOT_FINITE)
+    hwork[0] = h if h < H else H
+    return OK
+
+
 def workspace(n: int) -> tuple[np.ndarray, np.ndarray]:
     """Work arrays of :func:`advance_sdirk2_work` for n states: float64 of length N_WORK_ROWS n + 2 n^2, int64 n."""
     return np.zeros(N_WORK_ROWS * n + 2 * n * n), np.zeros(n, dtype=np.int64)
@@ -285,20 +302,10 @@ def advance_sdirk2_work(rhs, x, t0, H, u, p, atol, rtol, hwork, stats, work, iwo
                 fac = 0.25
             h = h_step * fac
             if h < h_min:
-                for i in range(n):
-                    x[i] = x0[i]
-                return FAIL_STEP_UNDERFLOW
+                return _fail(x, x0, FAIL_STEP_UNDERFLOW)
         if substeps > MAX_SUBSTEPS:
-            for i in range(n):
-                x[i] = x0[i]
-            return FAIL_TOO_MANY_SUBSTEPS
-    for i in range(n):
-        if not math.isfinite(x[i]):
-            for k in range(n):
-                x[k] = x0[k]
-            return FAIL_NOT_FINITE
-    hwork[0] = h if h < H else H
-    return OK
+            return _fail(x, x0, FAIL_TOO_MANY_SUBSTEPS)
+    return _finish(x, x0, h, H, hwork)
 
 
 @njit  # not cached: specialised on its rhs argument (see the module docstring)
@@ -376,17 +383,7 @@ def advance_euler(rhs, x, t0, H, u, p, atol, rtol, hwork, stats):
             stats[1] += 1
             h = h_step * (0.25 if not ok else max(0.1, 0.9 / math.sqrt(en)))
             if h < h_min:
-                for i in range(n):
-                    x[i] = x0[i]
-                return FAIL_STEP_UNDERFLOW
+                return _fail(x, x0, FAIL_STEP_UNDERFLOW)
         if substeps > MAX_SUBSTEPS:
-            for i in range(n):
-                x[i] = x0[i]
-            return FAIL_TOO_MANY_SUBSTEPS
-    for i in range(n):
-        if not math.isfinite(x[i]):
-            for k in range(n):
-                x[k] = x0[k]
-            return FAIL_NOT_FINITE
-    hwork[0] = h if h < H else H
-    return OK
+            return _fail(x, x0, FAIL_TOO_MANY_SUBSTEPS)
+    return _finish(x, x0, h, H, hwork)
