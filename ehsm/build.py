@@ -23,7 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 FMU_SRC = ROOT / "fmu_src"
 BUNDLED_PACKAGES = ("ehsm_physics", "ehsm_fmi")
-FMU_NAMES = ("HPS", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
+FMU_NAMES = ("HPS", "HPS2", "HPS4", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
 BUILD_OPTIONS = dict(
     canGetAndSetFMUstate=True,
     canSerializeFMUstate=True,

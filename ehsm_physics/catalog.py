@@ -5,6 +5,8 @@ import importlib
 
 SUBSYSTEMS = {
     "HPS": ("ehsm_physics.supply", "HydraulicPowerSupply"),
+    "HPS2": ("ehsm_physics.supply", "SharedSupply2"),
+    "HPS4": ("ehsm_physics.supply", "SharedSupply4"),
     "Throttle": ("ehsm_physics.throttle", "Throttle"),
     "EHSV": ("ehsm_physics.servo_valve", "ServoValve"),
     "BentAxisMotor": ("ehsm_physics.motor", "BentAxisMotor"),

@@ -244,3 +244,89 @@ class HydraulicPowerSupply(Subsystem):
 
     def compute_outputs(self) -> None:
         hps_port(self.u, self.x, self.p, self.y)
+
+
+# --- one supply for several valves ---------------------------------------------------------------------------------
+@njit(cache=True)
+def shared_incoming_wave(u, Zc_port):
+    """Mean of the waves c2_k = P_k_p + Zc_port P_k_q arriving at the pump node from the n = len(u) / 2 lines."""
+    n = u.shape[0] // 2
+    s = 0.0
+    for k in range(n):
+        s += u[2 * k + 1] + Zc_port * u[2 * k]
+    return s / n
+
+
+@njit(cache=True)
+def shared_hps_rhs(t, x, u, p, dxdt):
+    """State x = [y]; inputs u = [P1_q, P1_p, ..., Pn_q, Pn_p]: relief lag at the common node pressure."""
+    n = u.shape[0] // 2
+    c2 = shared_incoming_wave(u, n * p[I_ZC])
+    dxdt[0] = relief_lag_rate(node_pressure(c2, x[0], p), x[0], p)
+
+
+@njit  # not cached: it passes a dispatcher (integrator module docstring)
+def shared_hps_advance(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork):
+    """SDIRK2 specialised on :func:`shared_hps_rhs` (the subsystem's ``kernel``)."""
+    return integrator.advance_sdirk2_work(shared_hps_rhs, x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork)
+
+
+@njit(cache=True)
+def shared_hps_ports(u, x, p, y):
+    """Outputs [P1_c, P1_Zc, ..., Pn_c, Pn_Zc, p, Q_pump, Q_relief] from the held inputs and the state."""
+    n = u.shape[0] // 2
+    Zc_port = n * p[I_ZC]
+    p2 = node_pressure(shared_incoming_wave(u, Zc_port), x[0], p)
+    for k in range(n):
+        y[2 * k] = 2.0 * p2 - (u[2 * k + 1] + Zc_port * u[2 * k])
+        y[2 * k + 1] = Zc_port
+    y[2 * n] = p2
+    y[2 * n + 1] = pump_flow(p2, p)
+    y[2 * n + 2] = relief_flow_and_slope(p2, x[0], p)[0]
+
+
+class SharedSupply(HydraulicPowerSupply):
+    """The HPS feeding ``n_ports`` valves: the pump node branches into n TLM lines, C-type at ports P1..Pn.
+
+    The outlet volume V_hps is shared equally: each branch carries V_hps / n, so its impedance is n B T_line / V_hps
+    and the branches in parallel present the single-port impedance B T_line / V_hps to the node. With equal branch
+    impedances the node sees the mean of the incoming waves, so the node equation of the single-port HPS holds with
+    c2 = mean_k(P_k_p + Zc_k P_k_q); each branch then sends back c_k = 2 p2 - c2_k (the TLM node scattering
+    relation, which for n = 1 is the single-port HPS's c = p2 + Zc (Q_pump - Q_relief)). Same parameters, same
+    relief state, same equations as :class:`HydraulicPowerSupply`; a subclass fixes ``n_ports``.
+    """
+
+    n_ports: int = 0
+    rhs = staticmethod(shared_hps_rhs)
+    kernel = staticmethod(shared_hps_advance)
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        n = cls.n_ports
+        if n < 1:
+            raise TypeError(f"{cls.__name__}: n_ports must be at least 1")
+        ports = range(1, n + 1)
+        cls.inputs = tuple(v for k in ports for v in (
+            Variable(f"P{k}_q", "m3/s", f"flow from the Q-type side into port P{k}"),
+            Variable(f"P{k}_p", "Pa", f"port pressure the Q-type side used at port P{k}")))
+        cls.outputs = tuple(v for k in ports for v in (
+            Variable(f"P{k}_c", "Pa", f"TLM wave variable published at port P{k}"),
+            Variable(f"P{k}_Zc", "Pa.s/m3", f"TLM characteristic impedance of port P{k}, n B T_line / V_hps"),
+        )) + HydraulicPowerSupply.outputs[2:]
+
+    def compute_outputs(self) -> None:
+        shared_hps_ports(self.u, self.x, self.p, self.y)
+
+
+class SharedSupply2(SharedSupply):
+    """The HPS feeding two servo valves (one launcher's two planes), C-type at ports P1 and P2."""
+
+    name = "HPS2"
+    n_ports = 2
+
+
+class SharedSupply4(SharedSupply):
+    """The HPS feeding four servo valves, C-type at ports P1 to P4."""
+
+    name = "HPS4"
+    n_ports = 4

@@ -20,6 +20,9 @@ from ehsm_physics.catalog import SUBSYSTEMS as FMU_SUBSYSTEMS
 # Simple boundary conditions per FMU: constant inputs and one parameter override (applied at initialisation).
 BOUNDARY = {
     "HPS": dict(inputs={"P_q": -1e-4, "P_p": 95e5}, params={"p_cr": 80e5}),  # relief open: its lag moves
+    "HPS2": dict(inputs={"P1_q": -6e-5, "P1_p": 95e5, "P2_q": -4e-5, "P2_p": 94e5}, params={"p_cr": 80e5}),
+    "HPS4": dict(inputs={f"P{k}_{v}": x for k in range(1, 5) for v, x in (("q", -2.5e-5), ("p", 95e5))},
+                 params={"p_cr": 80e5}),
     "Throttle": dict(inputs={"A_th": 1e-6, "A_c": 90e5, "A_Zc": 1.5e9, "B_c": 0.0, "B_Zc": 0.0},
                      params={}),
     "EHSV": dict(inputs={"i": 5e-3, "P_c": 200e5, "T_c": 0.0, "A_c": 80e5, "B_c": 60e5}, params={}),

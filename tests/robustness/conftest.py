@@ -10,7 +10,7 @@ import pytest
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-FMU_NAMES = ("HPS", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
+FMU_NAMES = ("HPS", "HPS4", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
 
 
 @pytest.fixture(scope="session")

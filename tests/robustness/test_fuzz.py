@@ -35,7 +35,7 @@ def check(outcome: Outcome) -> None:
     assert outcome.kind == "ok", outcome.report()
 
 
-@pytest.mark.parametrize("name", ["HPS", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI"])
+@pytest.mark.parametrize("name", ["HPS", "HPS4", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI"])
 def test_random_call_sequences_only_return_statuses(name, metas, worker):
     meta = metas[name]
 

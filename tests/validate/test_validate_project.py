@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-NAMES = ("HPS", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
+NAMES = ("HPS", "HPS2", "HPS4", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
 
 
 @pytest.fixture(scope="session")
