@@ -28,7 +28,7 @@ BUILD_OPTIONS = dict(
     canGetAndSetFMUstate=True,
     canSerializeFMUstate=True,
     needsExecutionTool=False,
-    canHandleVariableCommunicationStepSize=False,
+    canHandleVariableCommunicationStepSize=True,
     canInterpolateInputs=False,
     canBeInstantiatedOnlyOncePerProcess=False,
 )

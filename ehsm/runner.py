@@ -187,6 +187,9 @@ def _step_halving(path, system, overrides, models, rec, compare_runs) -> dict:
     """Rerun at H/2 (tolerances / 4 for the variable-step scheme, whose step scales as tol^(1/2)) recording the
     same variables on the same time points, and compare."""
     exp = system.experiment
+    if exp.algorithm == "adaptive":
+        return {"skipped": "the adaptive step chooses its own communication points, so a run at H/2 shares few "
+                           "time points with it; compare against a reference or a fixed-step run instead"}
     ov = dict(overrides or {})
     ov["experiment.step"] = exp.step / 2
     if exp.algorithm == "variable":

@@ -23,7 +23,7 @@ from .errors import Problem, ScenarioError
 from .scenario import Constant, Event, Ramp, Signal, Sine, Step, StopCondition, Table
 from .slave import FmuSlave, ModelInfo, Slave, read_model_info
 
-ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "variable")
+ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "variable", "adaptive")
 ITERATING = ("iterative",)
 TOP_KEYS = ("title", "description", "experiment", "components", "connections", "inputs", "events", "recording",
             "plots", "bonds", "quality", "sweep")  # [sweep] is read by ehsm.sweep; a single run ignores it
@@ -33,6 +33,7 @@ ALGORITHM_OPTIONS = {
     "iterative": {"max_iterations": int, "rtol": float, "atol": float, "relaxation": float,
                   "on_nonconvergence": str, "order": list},
     "variable": {"rtol": float, "atol": float, "min_step": float, "max_step": float, "coupling": str},
+    "adaptive": {"rtol": float, "atol": float, "max_step": float, "monitor": list, "coupling": str, "order": list},
 }
 
 
@@ -800,7 +801,7 @@ def _check_algorithm(r: _Reader, exp: Experiment, components: dict[str, Componen
                     r.error(f"components.{comp}", f"is in an algebraic loop solved by '{exp.algorithm}', which "
                             "rolls back through fmi2Get/SetFMUstate, but canGetAndSetFMUstate is false")
     for name, comp in components.items():
-        if comp.step_multiple != 1 and exp.algorithm in ("iterative", "variable"):
+        if comp.step_multiple != 1 and exp.algorithm in ("iterative", "variable", "adaptive"):
             r.error(f"components.{name}.step_multiple", f"step multiples are supported by 'jacobi' and "
                     f"'gauss-seidel', not by '{exp.algorithm}'")
         n = round((exp.stop - exp.start) / exp.step)
@@ -824,5 +825,33 @@ def _check_algorithm(r: _Reader, exp: Experiment, components: dict[str, Componen
         ticks = (exp.stop - exp.start) / mn if mn > 0 else 0
         if mn > 0 and abs(ticks - round(ticks)) > 1e-6 * max(1, ticks):
             r.error("experiment.options.min_step", "(stop - start) must be a multiple of min_step")
+    if exp.algorithm == "adaptive":
+        _check_adaptive(r, exp, components)
     if exp.algorithm == "iterative" and exp.options.get("on_nonconvergence", "error") not in ("error", "warn"):
         r.error("experiment.options.on_nonconvergence", "expected 'error' or 'warn'")
+
+def _check_adaptive(r: _Reader, exp: Experiment, components: dict[str, Component]) -> None:
+    """Options of the adaptive step (ehsm.algorithms.adaptive) and what it needs of every FMU."""
+    o = exp.options
+    if o.get("max_step", exp.step) < exp.step:
+        r.error("experiment.options.max_step", f"must be at least the smallest step, experiment.step = {exp.step}")
+    for key in ("rtol", "atol"):
+        if key in o and not (o[key] >= 0.0):
+            r.error(f"experiment.options.{key}", f"must be >= 0, got {o[key]}")
+    if o.get("rtol", 1e-2) == 0.0 and o.get("atol", 0.0) == 0.0:
+        r.error("experiment.options.rtol", "rtol and atol are both 0: no step could ever grow")
+    if o.get("coupling", "jacobi") not in ("jacobi", "gauss-seidel"):
+        r.error("experiment.options.coupling", "expected 'jacobi' or 'gauss-seidel'")
+    for k, m in enumerate(o.get("monitor", [])):
+        key = f"experiment.options.monitor[{k}]"
+        comp, _, var = str(m).partition(".")
+        if comp not in components or not var:
+            r.error(key, f"'{m}': expected 'component.output' with one of the components {sorted(components)}")
+            continue
+        v = components[comp].info.variables.get(var)
+        if v is None or v.causality != "output" or v.type != "Real":
+            r.error(key, f"'{m}' is not a Real output of '{comp}'")
+    for name, comp in components.items():
+        if not comp.info.can_variable_step:
+            r.error(f"components.{name}", f"the adaptive step needs canHandleVariableCommunicationStepSize, which "
+                    f"'{name}' does not declare")

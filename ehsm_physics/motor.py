@@ -45,6 +45,7 @@ from .component import Subsystem, Variable
 from .fluid import P_ATM, P_VAPOUR_GAUGE, cavitation_clamp, fluid_params
 from .lines import LINE_PARAMETERS, line_impedance, volume_pressure_rate
 from .params import Param, ParameterSet, nonnegative, positive
+from .tlm import LINE_DELAY_STEPS, line_delay
 
 __all__ = ["BentAxisMotor", "MOTOR_PARAMETERS", "motor_core", "motor_tlm_rhs", "motor_tlm_outputs",
            "node_pressure", "kidney_areas", "piston_stroke", "displacement", "Z"]
@@ -110,6 +111,7 @@ MOTOR_PARAMETERS = (
     *LINE_PARAMETERS,
     nonnegative("T_line", 1e-5, "s", "TLM delay of lines A and B (Zc = B T_line / V)", "chosen", hi=1.0,
                 note="equal to the communication step; 0 makes the ports plain pressure inputs"),
+    LINE_DELAY_STEPS,
     Param("theta_0", 0.0, "rad", "initial shaft angle", "chosen", lo=-1e6, hi=1e6),
     Param("omega_0", 0.0, "rad/s", "initial shaft speed", "chosen", lo=-1e4, hi=1e4),
     Param("p_c0", 0.0, "Pa", "initial pressure of every chamber", "chosen", lo=-P_ATM, hi=1e9),
@@ -454,10 +456,23 @@ class BentAxisMotor(Subsystem):
         x[S_VA] = x[S_VB] = 0.0
         return x
 
+    def _set_line_delay(self, H: float) -> None:
+        """Impedances of lines A and B for a step of H (tlm.line_delay: fixed T_line or line_delay_steps H)."""
+        T = line_delay(self.values, H)
+        self.p[P_ZCA] = line_impedance(self.values["B"], T, self.values["V_A"])
+        self.p[P_ZCB] = line_impedance(self.values["B"], T, self.values["V_B"])
+
     def _advance(self, t: float, H: float) -> None:
         self.x[S_VA] = self.x[S_VB] = 0.0       # the step-volume accumulators start each step at zero
+        self._set_line_delay(H)
         super()._advance(t, H)
         self._h_last = H
+
+    def set_parameter(self, name: str, value: float) -> None:
+        super().set_parameter(name, value)
+        if self._h_last > 0.0:                  # keep the impedances of the last step, not those of T_line
+            self._set_line_delay(self._h_last)
+            self.update_outputs()
 
     def compute_outputs(self) -> None:
         if self._h_last == 0.0:
@@ -478,6 +493,7 @@ class BentAxisMotor(Subsystem):
         if len(extra) != 1:
             super().set_extra_state(extra)
         self._h_last = float(extra[0])
+        self._set_line_delay(self._h_last)
 
     @property
     def displacement(self) -> float:

@@ -22,8 +22,9 @@ communication step, computed from their state then and the port inputs held over
 FMUs contains no algebraic loop. The line's one-way delay T_line is half the exchange round trip, which depends on
 the master's schedule: under Jacobi (every slave steps on the outputs of the previous communication point) the
 round trip is 2 H and T_line = H represents the volume; under Gauss-Seidel (one side steps on the other's outputs
-of the same step) it is H, and T_line = H / 2 does. The project's scenarios use Jacobi with T_line = H;
-tests/physics/test_supply.py checks both schedules against the physics.
+of the same step) it is H, and T_line = H / 2 does. tests/physics/test_supply.py checks both schedules against the
+physics. With ``line_delay_steps`` = k > 0 a C-type subsystem sets T_line = k H at every step from the step size
+it is given (k = 1 under Jacobi, 1/2 under Gauss-Seidel), which a variable communication step needs.
 
 Inside the C-type subsystem the line runs from the external end (1, at the Q-type side) to the internal end (2, at
 the subsystem's own node). With q_k the flow *into the line* at end k:
@@ -39,6 +40,23 @@ and any step, unlike a zero-order-hold exchange of pressure and flow.
 from __future__ import annotations
 
 from numba import njit
+
+from .params import nonnegative
+
+LINE_DELAY_STEPS = nonnegative(
+    "line_delay_steps", 0.0, "1",
+    "TLM line delay in communication steps: T_line = line_delay_steps H for every step (0: T_line fixed)", "chosen",
+    hi=16.0, note="1 under Jacobi, 1/2 under Gauss-Seidel; lets a master vary its step (T_line then applies "
+                  "until the first step)")
+"""Line delay that follows the communication step, so that a master with a variable step keeps every line
+equal to the volume it stands for (Zc = B k H / V, capacitance V / B whatever H); only the line's parasitic
+inductance Zc T changes with the step."""
+
+
+def line_delay(values, H: float) -> float:
+    """The delay of a subsystem's lines over a step of H: ``line_delay_steps`` H, or the fixed ``T_line``."""
+    k = values["line_delay_steps"]
+    return k * H if k > 0.0 and H > 0.0 else values["T_line"]
 
 
 def line_impedance(bulk_modulus: float, delay: float, volume: float) -> float:

@@ -1,13 +1,15 @@
 """Co-simulation algorithms behind one interface (:class:`~ehsm.algorithms.base.Algorithm`)."""
 from __future__ import annotations
 
+from .adaptive import Adaptive
 from .base import Algorithm, Exchange, Plan, TimeBase, dependency_order, make_plan
 from .gauss_seidel import GaussSeidel
 from .iterative import Iterative
 from .jacobi import Jacobi
 from .variable_step import VariableStep
 
-REGISTRY = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel, "iterative": Iterative, "variable": VariableStep}
+REGISTRY = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel, "iterative": Iterative, "variable": VariableStep,
+            "adaptive": Adaptive}
 
 
 def tick_length(experiment) -> float:
@@ -25,5 +27,5 @@ def create(experiment) -> Algorithm:
     return REGISTRY[experiment.algorithm](opts)
 
 
-__all__ = ["Algorithm", "Exchange", "Plan", "TimeBase", "Jacobi", "GaussSeidel", "Iterative", "VariableStep",
+__all__ = ["Algorithm", "Exchange", "Plan", "TimeBase", "Jacobi", "GaussSeidel", "Iterative", "VariableStep", "Adaptive",
            "REGISTRY", "create", "tick_length", "dependency_order", "make_plan"]

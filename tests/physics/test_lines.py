@@ -120,3 +120,39 @@ def test_tlm_lines_match_lumped_lines_in_a_spin_up():
     assert int(np.argmax(w_tlm)) == pytest.approx(k_peak, rel=0.01)
     assert w_tlm[-1000:].mean() == pytest.approx(w_lumped[-1000:].mean(), rel=0.01)
     assert peak > 300
+
+
+# --- line delay that follows the communication step (tlm.LINE_DELAY_STEPS) ----------------------------------------
+def _port_impedances(sub):
+    return [sub.output(n) for n in ("A_Zc", "B_Zc", "P_Zc", "P1_Zc", "P2_Zc") if n in sub._out_index]
+
+
+@pytest.mark.parametrize("name", ["BentAxisMotor", "HPS", "HPS2"])
+def test_line_delay_steps_sets_the_impedance_from_each_step(name):
+    from ehsm_physics.catalog import subsystem_class
+
+    cls = subsystem_class(name)
+    fixed = cls(T_line=3e-5)
+    auto = cls(T_line=3e-5, line_delay_steps=0.5)
+    assert _port_impedances(auto) == _port_impedances(fixed)      # T_line holds until the first step
+    for k, H in enumerate((1e-4, 2e-4, 5e-5)):
+        auto.step(k * 1e-3, H)
+        ref = cls(T_line=0.5 * H)
+        # Zc = B (H / 2) / V: the capacitance V / B of every line stays that of its volume whatever the step.
+        assert _port_impedances(auto) == pytest.approx(_port_impedances(ref), rel=1e-15)
+        assert _port_impedances(auto) != _port_impedances(fixed)
+    state = auto.get_state()
+    other = cls(T_line=3e-5, line_delay_steps=0.5)
+    other.set_state(state)                                          # a restored state restores the impedances
+    assert _port_impedances(other) == _port_impedances(auto)
+    auto.set_parameter("B", auto.values["B"])                       # a parameter change keeps them too
+    assert _port_impedances(auto) == _port_impedances(other)
+
+
+def test_fixed_t_line_ignores_the_step():
+    from ehsm_physics.motor import BentAxisMotor
+
+    m = BentAxisMotor(T_line=1e-5)
+    z0 = _port_impedances(m)
+    m.step(0.0, 4e-4)
+    assert _port_impedances(m) == z0

@@ -1,0 +1,124 @@
+"""Adaptive communication step without rollback: the step follows how fast chosen outputs move.
+
+The tick is ``experiment.step``, the smallest step. After a step of h ticks, the change of every monitored output
+over the step, relative to ``atol + rtol s`` (s: the largest |y| that output has had so far, a running nominal
+value), gives ``d = max |y(t + h) - y(t)| / (atol + rtol s)``. The next step is doubled when d <= 0.25, halved when
+d > 1 and kept otherwise, between one tick and ``max_step``. A step never crosses an input breakpoint, an event or
+the stop time (the execution's ``limit``), and the step after one of those starts again at one tick: inputs jump
+there.
+
+There is no rollback: a step whose change exceeds the bound is kept and only the next one is shorter. This is the
+bounded-difference constraint of INTO-CPS Maestro's variable-step algorithm without its rollback. It needs no FMU
+state handling, so a step costs one set/doStep/get per slave, as a fixed step does; the price is that the step
+after a sudden change inside a slave may be too long, so accuracy is measured against references
+(docs/performance.md), not guaranteed by the scheme. The step-doubling scheme (``variable``) bounds its error but
+computes every step three times and saves and restores every FMU state.
+
+Options: ``max_step`` (s, default 64 steps), ``rtol`` (default 1e-2), ``atol`` (default 0), ``monitor`` (outputs as
+"component.variable"; default every connected Real output), ``coupling`` ("jacobi", default, or "gauss-seidel",
+with ``order``). Outputs that change with the step size itself (a TLM characteristic impedance whose line delay
+follows the step) must be left out of ``monitor``, or the step never grows. Every slave needs
+canHandleVariableCommunicationStepSize (checked when the scenario is read); step multiples are not supported.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .base import Algorithm
+
+GROW_BELOW = 0.25
+SHRINK_ABOVE = 1.0
+
+
+@njit(cache=True)
+def relative_change(Y, idx, last, nominal, atol, rtol):
+    """d = max_k |Y[idx_k] - last_k| / (atol + rtol nominal_k) over one step; then nominal_k = max(nominal_k,
+    |Y[idx_k]|) and last_k = Y[idx_k] for the next step. Compiled: a few numpy calls on arrays this small cost
+    more than the rest of a step's bookkeeping."""
+    d = 0.0
+    for k in range(idx.shape[0]):
+        y = Y[idx[k]]
+        a = abs(y)
+        if a > nominal[k]:
+            nominal[k] = a
+        scale = atol + rtol * nominal[k]
+        change = abs(y - last[k])
+        if scale > 0.0:
+            r = change / scale
+        elif change > 0.0:
+            r = np.inf
+        else:
+            r = 0.0
+        if r > d:
+            d = r
+        last[k] = y
+    return d
+
+
+class Adaptive(Algorithm):
+    name = "adaptive"
+
+    def __init__(self, options=None):
+        super().__init__(options)
+        o = self.options
+        self.rtol = float(o.get("rtol", 1e-2))
+        self.atol = float(o.get("atol", 0.0))
+        self.coupling = o.get("coupling", "jacobi")
+        self.max_step = o.get("max_step")
+        self.monitor = o.get("monitor")
+        self.stats.update(smallest_step=None, largest_step=None, step_changes=0)
+
+    def setup(self, exchange, slaves, timebase, plan):
+        super().setup(exchange, slaves, timebase, plan)
+        from ..system import VarRef
+
+        dt = timebase.dt
+        self.hmax = max(1, int(round(self.max_step / dt))) if self.max_step is not None else 64
+        if self.monitor is not None:
+            self.idx = exchange.real_index([VarRef(*m.split(".", 1)) for m in self.monitor])
+        else:
+            self.idx = plan.coupled_real
+        self.idx = np.ascontiguousarray(self.idx, dtype=np.intp)
+        self.last, self.nominal = np.zeros(len(self.idx)), np.zeros(len(self.idx))
+        self.h = 1
+        if self.coupling == "gauss-seidel":
+            self.sequence = [(i,) for i in plan.order]
+        else:
+            self.sequence = [tuple(range(len(slaves)))]
+
+    def initialize(self, tick):
+        super().initialize(tick)
+        self.ex.Y["Real"].take(self.idx, out=self.last)
+        np.abs(self.last, out=self.nominal)
+
+    def do_step(self, tick, limit):
+        ex, sl, dt = self.ex, self.slaves, self.tb.dt
+        Y = ex.Y["Real"]
+        h = min(self.h, limit)
+        t = self.tb.time(tick)
+        hs = h * dt
+        for group in self.sequence:
+            for i in group:
+                ex.push(i, t)
+            for i in group:
+                sl[i].do_step(t, hs)
+            for i in group:
+                ex.pull(i)
+        d = relative_change(Y, self.idx, self.last, self.nominal, self.atol, self.rtol)
+        st = self.stats
+        st["steps"] += 1
+        st["smallest_step"] = hs if st["smallest_step"] is None else min(st["smallest_step"], hs)
+        st["largest_step"] = hs if st["largest_step"] is None else max(st["largest_step"], hs)
+        if h == limit:                                # at a breakpoint (limit is the distance to it): restart
+            new = 1
+        elif d > SHRINK_ABOVE:
+            new = max(1, h // 2)
+        elif d <= GROW_BELOW:
+            new = min(2 * h, self.hmax)
+        else:
+            new = h
+        if new != self.h:
+            st["step_changes"] += 1
+        self.h = new
+        return h
