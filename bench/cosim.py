@@ -25,8 +25,8 @@ theta_ref from Radau at rtol 1e-8 (the ground truth). ``master_overhead_share`` 
 (master wall time), the FMU calls timed at the slave layer's single call point (:func:`ehsm.slave.timed_calls`).
 
 Scaling: 1, 2 and 4 axes sharing one supply (HPS, HPS2, HPS4: the pump node branches into one TLM line per valve,
-pump displacement and outlet volume scaled with the number of axes so each axis sees the supply of the single-axis
-run), cost per macro step against the number of FMUs, and the spread of the axes' angles (identical axes on a
+pump displacement, relief gain and outlet volume scaled with the number of axes so each axis sees the supply of
+the single-axis run), cost per macro step against the number of FMUs, and the spread of the axes' angles (identical axes on a
 symmetric supply must move identically).
 
     .venv/bin/python bench/cosim.py                  # 1 s simulated, table
@@ -192,8 +192,8 @@ SUPPLY_FMU = {1: "HPS", 2: "HPS2", 4: "HPS4"}
 def axes_scenario(n: int, directory: Path) -> Path:
     """n copies of the bench axis (valve<k>, motor<k>, pid<k>) fed by one supply ``hps`` with a port per axis.
 
-    The pump displacement and the outlet volume scale with n, so each branch carries the single-axis line volume
-    and the pump delivers the single-axis flow per axis."""
+    Pump displacement, relief gain and outlet volume scale with n, so that with the axes drawing alike each one
+    sees the single-axis supply (tests/scenarios/test_adaptive_axis.py checks this for two axes)."""
     import tomllib
 
     base = tomllib.loads(SCENARIO.read_text())
@@ -208,8 +208,12 @@ def axes_scenario(n: int, directory: Path) -> Path:
             lines.append(f'  "{ren(a)} -> {ren(b)}",')
     lines += ["]", "[experiment]", "stop = 0.01", "step = 1e-4", 'algorithm = "jacobi"']
     hps = dict(comps["hps1"]["parameters"])
+    from ehsm_physics.supply import HPS_PARAMETERS
+
+    defaults = HPS_PARAMETERS.resolve({})
     hps["D_p"] = hps["D_p"] * n
-    hps["V_hps"] = 1e-3 * n
+    hps["V_hps"] = defaults["V_hps"] * n
+    hps["K_rv"] = defaults["K_rv"] * n
     fmu = (SCENARIO.parent / comps["hps1"]["fmu"]).resolve().with_name(f"{SUPPLY_FMU[n]}.fmu")
     lines += ["[components.hps]", f'fmu = "{fmu}"',
               "parameters = { " + ", ".join(f"{p} = {v!r}" for p, v in hps.items()) + " }"]

@@ -11,7 +11,7 @@ import pytest
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 SCENARIOS = ROOT / "scenarios"
-FMU_NAMES = ("HPS", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
+FMU_NAMES = ("HPS", "HPS2", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
 sys.path.insert(0, str(HERE))
 
 

@@ -1,0 +1,67 @@
+"""The benchmark axis (scenarios/bench_axis.toml: adaptive step, Gauss-Seidel, lines following the step) against
+the monolithic reference, and two axes sharing one supply."""
+import numpy as np
+import pytest
+
+from ehsm_physics.reference import ReferenceModel
+
+STEP_TIME, STOP = 0.05, 0.4
+
+
+def test_adaptive_axis_meets_the_accuracy_target_with_fewer_steps(run):
+    # Issue 7's target: the angle within 0.5 % of its final value of the monolithic model (Radau, rtol 1e-8), on
+    # the 1 ms grid, over the set-point step and the settling that follows.
+    ref = reference_angle(1.0)
+    res = run("bench_axis", {"experiment.stop": STOP})
+    t = res.column("time")
+    theta = np.interp(ref.t, t, res.column("motor1.theta"))
+    assert np.max(np.abs(theta - ref["theta"])) / abs(ref["theta"][-1]) < 0.005
+    h = np.diff(t)
+    # The step is the smallest (1e-4 s) while the axis moves and grows once it has settled: fewer than half the
+    # fixed-step count, with steps up to max_step.
+    assert len(h) < 0.5 * STOP / 1e-4
+    assert h.max() == pytest.approx(6.4e-3) or h[t[1:] > 0.3].min() > 1e-4
+    assert h[(t[1:] > STEP_TIME) & (t[1:] < STEP_TIME + 0.02)].max() == pytest.approx(1e-4)
+
+
+def reference_angle(set_point):
+    return ReferenceModel(controller="PID", supply="hps", hps_params={"D_p": 1.5e-5, "p_cr": 195e5},
+                          controller_params={"K_fb": 0.1}).simulate_scipy(
+        STOP, 1e-3, lambda t: (0.0, set_point if t >= STEP_TIME else 0.0, 0.0), method="Radau", rtol=1e-8,
+        breakpoints=(STEP_TIME,))
+
+
+def test_two_planes_on_one_supply_against_the_reference(run):
+    # scenarios/launcher_two_planes.toml: azimuth to 1 rad, elevation to 0.5 rad on one HPS2 sized for two axes.
+    # Each axis against the monolithic single-axis model at its own set point: within 1 % of its final angle
+    # (0.5 % is the co-simulation's own error on one axis; the axes now also share the supply pressure, which
+    # sags less than 1 bar while both move).
+    res = run("launcher_two_planes", {"experiment.stop": STOP})
+    t = res.column("time")
+    for axis, set_point in (("motor1", 1.0), ("motor2", 0.5)):
+        ref = reference_angle(set_point)
+        theta = np.interp(ref.t, t, res.column(f"{axis}.theta"))
+        assert np.max(np.abs(theta - ref["theta"])) / abs(ref["theta"][-1]) < 0.01, axis
+    # Continuity of the supply at the end: pump = relief + what the valves draw from it.
+    q_pump, q_relief = res.column("hps.Q_pump")[-1], res.column("hps.Q_relief")[-1]
+    q_valves = -(res.column("valve1.P_q")[-1] + res.column("valve2.P_q")[-1])
+    assert q_pump == pytest.approx(q_relief + q_valves, rel=1e-3)
+
+
+def test_identical_axes_on_a_shared_supply_are_independent_axes(run):
+    # Same set point on both axes: the symmetric supply makes them follow the same trajectory to the last bit,
+    # and, sized for two (pump, relief gain, volume doubled), it is two single-axis supplies: each axis equals the
+    # bench axis on its own HPS to round-off (1e-9 rad). A fixed step (1e-4 s, Gauss-Seidel) for both runs, so
+    # that round-off cannot tip an adaptive step decision one way in one run and the other way in the other.
+    stop = 0.15
+    pair_order = ["motor1", "motor2", "pid1", "pid2", "valve1", "valve2", "hps"]
+    res = run("launcher_two_planes", {
+        "experiment.stop": stop, "experiment.algorithm": "gauss-seidel", "experiment.options": {"order": pair_order},
+        "inputs": [{"to": "pid1.theta_ref", "signal": "step", "time": STEP_TIME, "after": 1.0},
+                   {"to": "pid2.theta_ref", "signal": "step", "time": STEP_TIME, "after": 1.0}]}, out="pair")
+    assert np.array_equal(res.column("motor1.theta"), res.column("motor2.theta"))
+    single = run("bench_axis", {"experiment.stop": stop, "experiment.algorithm": "gauss-seidel",
+                                "experiment.options": {"order": ["motor1", "pid", "valve1", "hps1"]}}, out="single")
+    assert np.array_equal(single.column("time"), res.column("time"))
+    assert np.max(np.abs(res.column("motor1.theta") - single.column("motor1.theta"))) < 1e-9
+    assert single.column("motor1.theta")[-1] > 0.9
