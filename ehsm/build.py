@@ -1,5 +1,8 @@
 """``ehsm build``: build the FMUs of ``fmu_src/`` into ``dist/`` and validate each one.
 
+``--fmi 3`` builds their FMI 3.0 variants with pythonfmu3 into ``dist/fmi3/`` instead (:mod:`ehsm.build3`: same
+scripts, same physics; the checks below in their FMI 3.0 form). The default stays FMI 2.0.
+
 Every FMU is built with pythonfmu's ``FmuBuilder.build_FMU`` from its script, with the packages ``ehsm_physics``
 and ``ehsm_fmi`` bundled as top-level packages in ``resources/`` (caches left out) and a ``documentation/index.html``
 generated from the subsystem's declarations. Each FMU is then checked:
@@ -39,8 +42,13 @@ class BuildError(RuntimeError):
     """An FMU could not be built or failed its validation."""
 
 
+DEFAULT_OUT = {2: Path("dist"), 3: Path("dist") / "fmi3"}
+
+
 def add_arguments(parser) -> None:
-    parser.add_argument("--out", default="dist", help="output folder (default: dist/)")
+    parser.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                        help="FMI version: 2 (default, pythonfmu) or 3 (pythonfmu3, written to dist/fmi3/)")
+    parser.add_argument("--out", default=None, help="output folder (default: dist/, with --fmi 3 dist/fmi3/)")
     parser.add_argument("--only", action="append", metavar="NAME", choices=FMU_NAMES,
                         help="build only this FMU (repeatable)")
     parser.add_argument("--no-smoke", action="store_true", help="skip the smoke run (model-description checks only)")
@@ -48,8 +56,9 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     names = args.only or list(FMU_NAMES)
+    out = Path(args.out) if args.out else DEFAULT_OUT[args.fmi]
     try:
-        paths = build_all(Path(args.out), names, extra_files={}, smoke=not args.no_smoke)
+        paths = build_all(out, names, extra_files={}, smoke=not args.no_smoke, fmi=args.fmi)
     except BuildError as exc:
         print(f"ehsm build: FAILED\n{exc}", file=sys.stderr)
         return 1
@@ -59,19 +68,26 @@ def run(args) -> int:
 
 
 def build_all(out: Path, names, extra_files: dict[str, list[Path]] | None = None, smoke: bool = True,
-              src: Path = FMU_SRC) -> list[Path]:
-    """Build and validate the named FMUs; raise BuildError listing every failure (FMU name and problem)."""
+              src: Path = FMU_SRC, fmi: int = 2) -> list[Path]:
+    """Build and validate the named FMUs (FMI 2.0, or 3.0 with ``fmi=3``); raise BuildError listing every failure
+    (FMU name and problem)."""
+    if fmi == 3:
+        from .build3 import build_fmu3 as build, check_model_description3 as check
+    elif fmi == 2:
+        build, check = build_fmu, check_model_description
+    else:
+        raise BuildError(f"FMI version {fmi!r}: expected 2 or 3")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     failures: list[str] = []
     built: list[Path] = []
     for name in names:
         try:
-            path = build_fmu(src / f"{name}.py", out, (extra_files or {}).get(name, ()))
+            path = build(src / f"{name}.py", out, (extra_files or {}).get(name, ()))
         except Exception as exc:  # noqa: BLE001 - report every FMU, then fail
             failures.append(f"{name}: build failed: {type(exc).__name__}: {exc}")
             continue
-        problems = check_model_description(path)
+        problems = check(path)
         if problems:
             failures.extend(f"{name}: {p}" for p in problems)
             continue
@@ -160,13 +176,45 @@ def smoke_run(paths, timeout: float = 300.0) -> dict[str, list[str]]:
             if report.get(name, ["missing"])}
 
 
+class _Smoke:
+    """One FMU instance for the smoke run, FMI 2.0 (FMU2Slave) or 3.0 (FMU3Slave) behind the same four calls."""
+
+    def __init__(self, md, unzip: str, name: str):
+        self.fmi3 = md.fmiVersion.startswith("3")
+        if self.fmi3:
+            from fmpy.fmi3 import FMU3Slave as cls
+        else:
+            from fmpy.fmi2 import FMU2Slave as cls
+        self.fmu = cls(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                       instanceName=f"smoke_{name}")
+
+    def instantiate(self) -> None:
+        if self.fmi3:
+            self.fmu.instantiate(loggingOn=False, logMessage=lambda *args: None)
+        else:
+            self.fmu.instantiate(loggingOn=False)
+
+    def initialize(self) -> None:
+        if self.fmi3:
+            self.fmu.enterInitializationMode(startTime=0.0)
+        else:
+            self.fmu.setupExperiment(startTime=0.0)
+            self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+
+    def get(self, vrs) -> list[float]:
+        return (self.fmu.getFloat64(vrs) if self.fmi3 else self.fmu.getReal(vrs)) if vrs else []
+
+    def do_step(self, t: float, h: float) -> None:
+        self.fmu.doStep(t, h)
+
+
 def _smoke_main(paths: list[str]) -> None:
     """Child process of :func:`smoke_run`; prints one ``SMOKE {json}`` line: FMU name -> problems."""
     import math
     import shutil
 
     from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
 
     results: dict[str, list[str]] = {}
     slaves = []
@@ -178,22 +226,19 @@ def _smoke_main(paths: list[str]) -> None:
             md = read_model_description(path)
             unzip = extract(path)
             dirs.append(unzip)
-            fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
-                            instanceName=f"smoke_{name}")
+            fmu = _Smoke(md, unzip, name)
             try:
-                fmu.instantiate(loggingOn=False)
+                fmu.instantiate()
             except Exception as exc:  # noqa: BLE001
                 problems.append(f"instantiate failed: {exc}")
                 continue
-            slaves.append(fmu)
+            slaves.append(fmu.fmu)
             h = float(md.defaultExperiment.stepSize)
-            fmu.setupExperiment(startTime=0.0)
-            fmu.enterInitializationMode()
-            fmu.exitInitializationMode()
+            fmu.initialize()
             outputs = [v for v in md.modelVariables if v.causality == "output"]
             vrs = [v.valueReference for v in outputs]
             for when in ("at t = 0", f"after {SMOKE_STEPS} steps"):
-                values = fmu.getReal(vrs) if vrs else []
+                values = fmu.get(vrs)
                 bad = [f"{v.name} = {y!r}" for v, y in zip(outputs, values) if not math.isfinite(y)]
                 if bad:
                     problems.append(f"outputs not finite {when}: {', '.join(bad)}")
@@ -202,7 +247,7 @@ def _smoke_main(paths: list[str]) -> None:
                 t = 0.0
                 for _ in range(SMOKE_STEPS):
                     try:
-                        fmu.doStep(t, h)
+                        fmu.do_step(t, h)
                     except Exception as exc:  # noqa: BLE001 - fmpy raises on a non-OK status
                         problems.append(f"doStep at t = {t:g} s failed: {exc}")
                         break

@@ -1,4 +1,5 @@
 """``ehsm run SCENARIO [--out DIR] [--plot]`` and :func:`run_scenario`: run a scenario and write everything.
+SCENARIO is a scenario file (TOML) or an SSP package (``.ssp``, read by :mod:`ehsm.ssp.read`, docs/ssp.md).
 
 Output folder: ``results.csv`` / ``results.mat`` (recorded variables), ``manifest.json`` (provenance),
 ``quality.json`` (coupling quality), ``warnings.txt``, ``error.json`` on failure, ``<plot>.png`` with
@@ -123,10 +124,9 @@ def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None 
     (default ``results/<scenario name>``). Raises :class:`~ehsm.errors.ScenarioError` for an invalid scenario;
     a run that fails returns a RunResult with status ``failed`` and everything up to the failure on disk."""
     from .observers import build_manifest, compare_runs
-    from .system import load_system
 
-    system = load_system(path, overrides, models)
     out = Path(out_dir) if out_dir is not None else Path("results") / Path(path).stem
+    system = _load_system(path, overrides, models, out)
     _check_writable(out)
     if progress is None:
         progress = sys.stderr.isatty()
@@ -154,7 +154,7 @@ def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None 
                "algebraic_loops": system.loops, "bonds": bonds.report() if bonds else []}
     want_halving = system.quality.get("step_halving", False) if step_halving is None else step_halving
     if want_halving and result.status in ("completed", "stopped"):
-        quality["step_halving"] = _step_halving(path, system, overrides, models, rec, compare_runs)
+        quality["step_halving"] = _step_halving(path, system, overrides, models, rec, out, compare_runs)
     settings = ex.settings() if ex.exchange is not None else {"algorithm": system.experiment.algorithm}
     manifest = build_manifest(system, result, settings, overrides)
     status, reason, message = result.status, result.reason, result.message
@@ -183,7 +183,19 @@ def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None 
     return RunResult(status, reason, out, files, rec, quality, manifest, result.error, message)
 
 
-def _step_halving(path, system, overrides, models, rec, compare_runs) -> dict:
+def _load_system(path, overrides, models, out: Path):
+    """A scenario file (TOML), or an SSP package (``.ssp``, docs/ssp.md) unpacked into ``out/ssp``."""
+    if Path(path).suffix.lower() == ".ssp":
+        from .ssp.read import load_ssp
+
+        _check_writable(out)
+        return load_ssp(path, out / "ssp", overrides, models)
+    from .system import load_system
+
+    return load_system(path, overrides, models)
+
+
+def _step_halving(path, system, overrides, models, rec, out, compare_runs) -> dict:
     """Rerun at H/2 (tolerances / 4 for the variable-step scheme, whose step scales as tol^(1/2)) recording the
     same variables on the same time points, and compare."""
     exp = system.experiment
@@ -200,7 +212,7 @@ def _step_halving(path, system, overrides, models, rec, compare_runs) -> dict:
     else:
         ov["recording.decimation"] = 2 * system.recording.decimation
     ov["recording.variables"] = [str(v) for v in system.recording.variables]
-    fine_sys = __import__("ehsm.system", fromlist=["load_system"]).load_system(path, ov, models)
+    fine_sys = _load_system(path, ov, models, out)
     fine_sys.plots = []
     _, res, fine, _ = _execute(fine_sys, False, False)
     out = compare_runs(rec, fine, order=1)
@@ -210,13 +222,18 @@ def _step_halving(path, system, overrides, models, rec, compare_runs) -> dict:
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("scenario", help="scenario file (TOML), see scenarios/README.md")
+    parser.add_argument("scenario", help="scenario file (TOML, scenarios/README.md) or SSP package (.ssp, "
+                                         "docs/ssp.md)")
     parser.add_argument("--out", metavar="DIR", help="output folder (default results/<scenario name>)")
     parser.add_argument("--plot", action="store_true", help="write PNG plots of the [[plots]] of the scenario")
     parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                         help="override a scenario key, e.g. --set experiment.stop=0.5 (VALUE is TOML)")
+    parser.add_argument("--step", type=float, metavar="H", help="communication step in s (same as --set "
+                                                                  "experiment.step=H)")
     parser.add_argument("--step-halving", action="store_true", help="add the step-halving error estimate")
     parser.add_argument("--progress", action="store_true", help="show a progress line even when not a tty")
+    parser.add_argument("--fmu-dir", metavar="DIR",
+                        help="take every FMU from DIR (same file names), e.g. dist/fmi3 for the FMI 3.0 build")
 
 
 def _parse_overrides(items) -> dict:
@@ -243,6 +260,11 @@ def run(args) -> int:
 
     try:
         overrides = _parse_overrides(args.set)
+        if args.step is not None:
+            overrides["experiment.step"] = args.step
+        if getattr(args, "fmu_dir", None):
+            from .system import fmu_dir_overrides
+            overrides = {**fmu_dir_overrides(args.scenario, args.fmu_dir), **overrides}
         res = run_scenario(args.scenario, args.out, args.plot, overrides,
                            progress=True if args.progress else None,
                            step_halving=True if args.step_halving else None, handle_sigint=True)

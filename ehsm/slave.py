@@ -1,14 +1,16 @@
 """Slaves: the one place that calls fmpy.
 
 A slave is one instance of a model. The master talks to every slave through the same small interface
-(:class:`Slave`); :class:`FmuSlave` implements it on fmpy's ``FMU2Slave`` and :mod:`ehsm.mock` in process.
+(:class:`Slave`); :class:`FmuSlave` implements it on fmpy's ``FMU2Slave`` (FMI 2.0), :class:`Fmu3Slave` on
+``FMU3Slave`` (FMI 3.0 co-simulation; Float64 variables are the master's Real, Int32 its Integer) and
+:mod:`ehsm.mock` in process; :func:`fmu_slave` picks the FMI one from the model description.
 
 Hot path: a caller binds a list of variables to a preallocated numpy buffer once (:meth:`Slave.bind`) and then
 calls the returned ``set()`` / ``get()`` without arguments; for an FMU that is one ctypes call on cached value
 references and a cached buffer pointer. Every FMI status passes through :meth:`FmuSlave._check`, which turns a
 status worse than Warning into a :class:`~ehsm.errors.SlaveError` naming component, function, time and the FMU's
 log. All FMU instances share one callbacks structure and one logger (a per-instance logger crashes fmpy), which
-routes messages by instance name.
+routes messages by instance name (FMI 3.0: by the instance environment, which names the instance).
 """
 from __future__ import annotations
 
@@ -30,6 +32,9 @@ from .errors import SlaveError, SlaveFailure
 
 VALUE_TYPES = ("Real", "Integer", "Boolean")
 DTYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
+FMI3_TYPES = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean"}
+"""FMI 3.0 types the master exchanges, as its own types; the other FMI 3.0 types keep their names and cannot be
+bound (a scenario naming them fails validation on the type)."""
 
 
 @dataclass(frozen=True)
@@ -61,6 +66,7 @@ class ModelInfo:
     generation_tool: str = ""
     source: str = ""
     sha256: str = ""
+    fmi_version: str = "2.0"
 
     def inputs(self) -> list[str]:
         return [v.name for v in self.variables.values() if v.causality == "input"]
@@ -70,7 +76,7 @@ class ModelInfo:
 
     def feedthrough(self, output: str) -> tuple[str, ...]:
         """Inputs the output depends on directly; an output without declared dependencies depends on all of them
-        (FMI 2.0, section 2.2.8)."""
+        (FMI 2.0 section 2.2.8; the same in FMI 3.0)."""
         deps = self.dependencies.get(output)
         inputs = self.inputs()
         if deps is None:
@@ -98,10 +104,11 @@ def read_model_info(fmu_path: str | os.PathLike) -> ModelInfo:
     md = read_model_description(str(fmu_path), validate=False)
     if md.coSimulation is None:
         raise ValueError("the FMU has no CoSimulation interface")
+    fmi3 = md.fmiVersion.startswith("3")
     variables = {}
     for v in md.modelVariables:
         unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
-        vtype = "Integer" if v.type == "Enumeration" else v.type
+        vtype = FMI3_TYPES.get(v.type, v.type) if fmi3 else "Integer" if v.type == "Enumeration" else v.type
         variables[v.name] = VariableInfo(v.name, int(v.valueReference), vtype, v.causality or "local",
                                          v.variability or ("continuous" if vtype == "Real" else "discrete"),
                                          unit, v.start, v.description or "")
@@ -116,7 +123,7 @@ def read_model_info(fmu_path: str | os.PathLike) -> ModelInfo:
     cs = md.coSimulation
     return ModelInfo(md.modelName, md.guid, variables, deps, bool(cs.canGetAndSetFMUstate),
                      bool(cs.canSerializeFMUstate), bool(cs.canHandleVariableCommunicationStepSize), units,
-                     md.generationTool or "", str(fmu_path), sha256_file(fmu_path))
+                     md.generationTool or "", str(fmu_path), sha256_file(fmu_path), md.fmiVersion)
 
 
 def cache_root() -> Path:
@@ -227,6 +234,9 @@ class _LogBook:
         self.keep = keep
         self.messages: dict[str, deque] = {}
         self.callbacks = None
+        self.fmi3_callback = None
+        self.environments: dict[int, str] = {}
+        self._tokens: dict[str, int] = {}
 
     def callbacks_structure(self):
         if self.callbacks is None:
@@ -242,6 +252,24 @@ class _LogBook:
             addLoggerProxy(byref(cb))
             self.callbacks = cb
         return self.callbacks
+
+    def fmi3_logger(self):
+        """The one ``fmi3LogMessageCallback`` of every FMI 3.0 instance (FMI 3.0 passes no instance name to the
+        logger: each instance is given :meth:`environment` as its instance environment instead)."""
+        if self.fmi3_callback is None:
+            from fmpy.fmi3 import fmi3LogMessageCallback
+
+            self.fmi3_callback = fmi3LogMessageCallback(self._log3)
+        return self.fmi3_callback
+
+    def environment(self, name: str) -> int:
+        """The instance-environment token naming ``name`` for :meth:`fmi3_logger` (nonzero, one per name)."""
+        token = self._tokens.setdefault(name, len(self._tokens) + 1)
+        self.environments[token] = name
+        return token
+
+    def _log3(self, env, status, category, message):
+        self._log(env, self.environments.get(env or 0, "?").encode("utf-8"), status, category, message)
 
     def _log(self, env, instance, status, category, message):
         name = instance.decode("utf-8", "replace") if instance else "?"
@@ -438,3 +466,189 @@ class FmuSlave(Slave):
 
     def log_messages(self) -> list[str]:
         return LOGBOOK.take(self.name)
+
+
+class Fmu3Slave(FmuSlave):
+    """One instance of an FMI 3.0 co-simulation FMU on fmpy's FMU3Slave, with the same interface, choke point,
+    typed errors and logbook as :class:`FmuSlave`.
+
+    ``Real`` is FMI 3.0's Float64 and ``Integer`` its Int32 (``Boolean`` is converted to fmi3Boolean). FMI 3.0 has no
+    setupExperiment: its start, stop and tolerance go to ``fmi3EnterInitializationMode``. The instance is created
+    without event mode and without early return; a ``doStep`` that reports ``terminateSimulation`` or an early return
+    ends the run with a :class:`~ehsm.errors.SlaveError`, one that reports ``eventHandlingNeeded`` is noted once in
+    ``warnings`` (this master does not use event mode).
+    """
+
+    def __init__(self, name: str, fmu_path: str | os.PathLike, info: ModelInfo | None = None,
+                 logging_on: bool = True):
+        super().__init__(name, fmu_path, info, logging_on)
+        self._experiment = (0.0, None, None)
+        self._flags = self._flag_refs = None
+
+    def instantiate(self) -> None:
+        from fmpy import read_model_description
+        from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3ValueReference
+
+        LOGBOOK.clear(self.name)
+        try:
+            directory = extract_cached(self.fmu_path, self.info.sha256 or None)
+            md = read_model_description(str(directory / "modelDescription.xml"), validate=False)
+            self._fmu = FMU3Slave(guid=md.guid, unzipDirectory=str(directory),
+                                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+            # fmpy's instantiate makes a logger per instance; this one shares the logbook's, which the instance
+            # environment routes to this slave's messages
+            resources = os.path.join(str(directory), "resources") + os.path.sep
+            component = self._fmu.fmi3InstantiateCoSimulation(
+                self.name.encode("utf-8"), md.guid.encode("utf-8"), resources.encode("utf-8"), False,
+                self.logging_on, False, False, (fmi3ValueReference * 0)(), 0, LOGBOOK.environment(self.name),
+                LOGBOOK.fmi3_logger(), fmi3IntermediateUpdateCallback())
+            if not component:
+                raise RuntimeError("fmi3InstantiateCoSimulation returned NULL")
+            self._fmu.component = component
+        except Exception as exc:
+            raise SlaveError(SlaveFailure(self.name, "fmi3InstantiateCoSimulation", self.time, 3,
+                                          LOGBOOK.take(self.name)), str(exc)) from None
+        self._c = self._fmu.component
+        self._fn = self._fmu._functions
+        from fmpy.fmi3 import fmi3Boolean, fmi3Float64
+        self._flags = (fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
+        self._flag_refs = tuple(byref(x) for x in self._flags)
+
+    def setup_experiment(self, start, stop, tolerance) -> None:
+        """FMI 3.0 has no fmi3SetupExperiment: the values are passed on at initialisation."""
+        self.time = start
+        self._experiment = (start, stop, tolerance)
+
+    def enter_initialization(self) -> None:
+        start, stop, tolerance = self._experiment
+        self._check(self._fn["fmi3EnterInitializationMode"](self._c, tolerance is not None, tolerance or 0.0, start,
+                                                            stop is not None, stop or 0.0),
+                    "fmi3EnterInitializationMode")
+
+    def exit_initialization(self) -> None:
+        self._check(self._fn["fmi3ExitInitializationMode"](self._c), "fmi3ExitInitializationMode")
+
+    def bind(self, vtype: str, names: list[str], buffer: np.ndarray) -> Binding:
+        from fmpy.fmi3 import fmi3Boolean
+
+        n = len(names)
+        if vtype not in VALUE_TYPES:
+            raise TypeError(f"{self.name}: variables of type {vtype} cannot be exchanged by this master")
+        if buffer.dtype != DTYPES[vtype] or not buffer.flags.c_contiguous or buffer.shape != (n,):
+            raise TypeError(f"buffer for {n} {vtype} values must be a contiguous {DTYPES[vtype].__name__} array")
+        vrs = (c_uint * n)(*[self.info.variables[x].vr for x in names])
+        suffix = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}[vtype]
+        fset, fget = self._fn[f"fmi3Set{suffix}"], self._fn[f"fmi3Get{suffix}"]
+        c, check, sname, gname = self._c, self._check, f"fmi3Set{suffix}", f"fmi3Get{suffix}"
+        if vtype == "Boolean":
+            flags = (fmi3Boolean * n)()
+
+            def set_():
+                flags[:] = [bool(x) for x in buffer]
+                st = fset(c, vrs, n, flags, n)
+                if st:
+                    check(st, sname)
+
+            def get():
+                st = fget(c, vrs, n, flags, n)
+                if st:
+                    check(st, gname)
+                buffer[:] = [int(x) for x in flags]
+        else:
+            ptr = buffer.ctypes.data_as(POINTER(c_double if vtype == "Real" else c_int))
+
+            def set_():
+                st = fset(c, vrs, n, ptr, n)
+                if st:
+                    check(st, sname)
+
+            def get():
+                st = fget(c, vrs, n, ptr, n)
+                if st:
+                    check(st, gname)
+
+        if self._acc is not None:
+            set_, get = _timed(set_, self._acc), _timed(get, self._acc)
+        return Binding(set_, get, tuple(names), buffer)
+
+    def do_step(self, t: float, h: float) -> None:
+        self.time = t
+        event, terminate, early, last = self._flags
+        event.value = terminate.value = early.value = False  # pythonfmu3 writes only lastSuccessfulTime
+        st = self._fn["fmi3DoStep"](self._c, t, h, False, *self._flag_refs)
+        if st:
+            self._check(st, "fmi3DoStep", f"step size {h:.6g} s, last successful time {last.value:.9g} s")
+        if terminate.value or early.value:
+            what = "asks to terminate the simulation (terminateSimulation)" if terminate.value else \
+                f"returned early at t = {last.value:.9g} s although early return was not allowed"
+            raise SlaveError(SlaveFailure(self.name, "fmi3DoStep", t, int(st), LOGBOOK.take(self.name)),
+                             f"the FMU {what}")
+        if event.value and not any("eventHandlingNeeded" in w for w in self.warnings):
+            self.warnings.append(f"t = {t + h:.9g} s: fmi3DoStep set eventHandlingNeeded; ignored (this master "
+                                 f"does not use event mode)")
+        self.time = t + h
+
+    def get_state(self):
+        from fmpy.fmi3 import fmi3FMUState
+        state = fmi3FMUState()
+        self._check(self._fn["fmi3GetFMUState"](self._c, byref(state)), "fmi3GetFMUState")
+        return (state, self.time)
+
+    def set_state(self, state) -> None:
+        self._check(self._fn["fmi3SetFMUState"](self._c, state[0]), "fmi3SetFMUState")
+        self.time = state[1]
+
+    def free_state(self, state) -> None:
+        self._check(self._fn["fmi3FreeFMUState"](self._c, byref(state[0])), "fmi3FreeFMUState")
+
+    def serialize_state(self, state) -> bytes:
+        try:
+            return self._fmu.serializeFMUState(state[0])
+        except Exception as exc:
+            raise SlaveError(SlaveFailure(self.name, "fmi3SerializeFMUState", self.time, 3,
+                                          LOGBOOK.take(self.name)), str(exc)) from None
+
+    def deserialize_state(self, data: bytes):
+        try:
+            return (self._fmu.deserializeFMUState(data), self.time)
+        except Exception as exc:
+            raise SlaveError(SlaveFailure(self.name, "fmi3DeserializeFMUState", self.time, 3,
+                                          LOGBOOK.take(self.name)), str(exc)) from None
+
+    def terminate(self) -> None:
+        if self._c is not None:
+            self._check(self._fn["fmi3Terminate"](self._c), "fmi3Terminate")
+
+    def free(self) -> None:
+        """Release the instance (skipped after fmi3Fatal: FMI 3.0 then forbids every further call)."""
+        if self._c is not None and not self._dead:
+            self._fn["fmi3FreeInstance"](self._c)
+            _drop_pythonfmu_interpreter_state(self._fmu)
+            self._c = None
+            self._fmu = None
+
+
+def _drop_pythonfmu_interpreter_state(fmu) -> None:
+    """Work around a use-after-free at process exit in pythonfmu3's binary (0.3.4).
+
+    The binary keeps its interpreter state in a global ``std::shared_ptr``; at exit the C++ static destructor
+    destroys it and then the library's ``__attribute__((destructor))`` assigns ``nullptr`` to the destroyed pointer,
+    releasing the freed state a second time (valgrind: invalid read in ``finalizePythonInterpreter`` of a block
+    freed by ``__run_exit_handlers``), which corrupts the heap ("corrupted double-linked list", SIGABRT) after all
+    work is done. Calling the exported ``finalizePythonInterpreter`` once the instance is freed drops the global
+    reference while it is valid (live instances hold their own; the next instantiation makes a new one), so both
+    exit-time destructors find an empty pointer. A binary without the function is left alone."""
+    try:
+        release = fmu.dll.finalizePythonInterpreter
+    except AttributeError:
+        return
+    release.argtypes, release.restype = [], None
+    release()
+
+
+def fmu_slave(name: str, fmu_path: str | os.PathLike, info: ModelInfo | None = None,
+              logging_on: bool = True) -> FmuSlave:
+    """The slave for an FMU of either version: :class:`Fmu3Slave` for FMI 3.0, :class:`FmuSlave` for FMI 2.0."""
+    info = info or read_model_info(fmu_path)
+    cls = Fmu3Slave if info.fmi_version.startswith("3") else FmuSlave
+    return cls(name, fmu_path, info, logging_on)

@@ -21,7 +21,7 @@ from typing import Any, Callable
 from . import units as U
 from .errors import Problem, ScenarioError
 from .scenario import Constant, Event, Ramp, Signal, Sine, Step, StopCondition, Table
-from .slave import FmuSlave, ModelInfo, Slave, read_model_info
+from .slave import ModelInfo, Slave, fmu_slave, read_model_info
 
 ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "variable", "adaptive")
 ITERATING = ("iterative",)
@@ -59,7 +59,7 @@ class Component:
     def create_slave(self) -> Slave:
         if self.factory is not None:
             return self.factory(self.name, **copy.deepcopy(self.options))
-        return FmuSlave(self.name, self.fmu, self.info)
+        return fmu_slave(self.name, self.fmu, self.info)
 
 
 @dataclass
@@ -150,6 +150,23 @@ class SystemStructure:
         return self.components[ref.component].info.variables[ref.variable]
 
 
+def fmu_dir_overrides(path: str | Path, fmu_dir: str | Path) -> dict[str, str]:
+    """Overrides that point every FMU component of the scenario at the FMU file of the same name in ``fmu_dir``
+    (``{"components.<name>.fmu": "<fmu_dir>/<file name>"}``): the same scenario on another build, for example the
+    FMI 3.0 FMUs of ``ehsm build --fmi 3`` in ``dist/fmi3/``. A scenario that cannot be read gives no override
+    (:func:`load_system` reports why)."""
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return {}
+    folder = Path(fmu_dir).resolve()
+    components = data.get("components")
+    if not isinstance(components, dict):
+        return {}
+    return {f"components.{name}.fmu": str(folder / Path(c["fmu"]).name) for name, c in components.items()
+            if isinstance(c, dict) and isinstance(c.get("fmu"), str)}
+
+
 def _apply_overrides(data: dict, overrides: dict | None, problems: list[Problem], file: str) -> None:
     for dotted, value in (overrides or {}).items():
         parts = dotted.split(".")
@@ -220,10 +237,19 @@ def load_system(path: str | Path, overrides: dict | None = None,
         data = tomllib.loads(text.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ScenarioError([Problem(file, "-", f"not valid TOML: {exc}")]) from None
+    return system_from_data(data, path, hashlib.sha256(text).hexdigest(), path.parent, overrides, models)
+
+
+def system_from_data(data: dict, path: Path, sha256: str, base: Path, overrides: dict | None = None,
+                     models: dict[str, Callable[..., Slave]] | None = None) -> SystemStructure:
+    """Validate scenario data (the tables of a scenario file, from TOML or from another format such as an SSP
+    package, :mod:`ehsm.ssp.read`) into a system. ``path`` and ``sha256`` identify the source in problems and the
+    manifest; relative FMU and table paths are resolved against ``base``."""
+    path = Path(path)
+    file = str(path)
     r = _Reader(file)
     _apply_overrides(data, overrides, r.problems, file)
     raw = copy.deepcopy(data)
-    base = path.parent
     r.unknown_keys(data, TOP_KEYS, "")
 
     exp = _read_experiment(r, data)
@@ -293,7 +319,7 @@ def load_system(path: str | Path, overrides: dict | None = None,
     if r.problems:
         raise ScenarioError(r.problems, r.warnings)
     title = data.get("title", path.stem) if isinstance(data.get("title", ""), str) else path.stem
-    return SystemStructure(path, hashlib.sha256(text).hexdigest(), title, experiment, components, connections,
+    return SystemStructure(path, sha256, title, experiment, components, connections,
                            inputs, events, recording, plots, bonds, quality, loops, r.warnings, data_files, raw)
 
 
@@ -829,6 +855,7 @@ def _check_algorithm(r: _Reader, exp: Experiment, components: dict[str, Componen
         _check_adaptive(r, exp, components)
     if exp.algorithm == "iterative" and exp.options.get("on_nonconvergence", "error") not in ("error", "warn"):
         r.error("experiment.options.on_nonconvergence", "expected 'error' or 'warn'")
+
 
 def _check_adaptive(r: _Reader, exp: Experiment, components: dict[str, Component]) -> None:
     """Options of the adaptive step (ehsm.algorithms.adaptive) and what it needs of every FMU."""

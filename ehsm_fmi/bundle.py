@@ -35,7 +35,7 @@ def script_prologue(script_globals: dict) -> None:
 def adopt_resources(script_file: str) -> None:
     """Append the bundled package folders next to ``script_file`` to the search path of the loaded packages."""
     resources = Path(script_file).resolve().parent
-    _drop_repeated_path(resources)
+    drop_repeated_path(resources)
     for name in BUNDLED:
         module = sys.modules.get(name)
         folder = resources / name
@@ -45,7 +45,7 @@ def adopt_resources(script_file: str) -> None:
             module.__path__.append(str(folder))
 
 
-def _drop_repeated_path(folder: Path) -> None:
+def drop_repeated_path(folder: Path) -> None:
     """Keep only the first ``sys.path`` entry naming ``folder`` (pythonfmu adds one per instantiation)."""
     seen = False
     keep = []

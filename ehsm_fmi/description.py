@@ -4,14 +4,13 @@ pythonfmu 0.7.0 writes ScalarVariables without units and a ModelStructure with O
 ``unit``, ``declaredType``, ``min``/``max`` on every Real; ``UnitDefinitions`` and ``TypeDefinitions``;
 ``ModelStructure`` Outputs with their ``dependencies`` (the subsystem's feedthrough; empty for state-only outputs)
 and ``InitialUnknowns`` (every output: it depends at initialisation on every input and the parameters);
-``DefaultExperiment``; start values written exactly; and the generation tool. Child elements are put in the order of the FMI 2.0 schema.
+``DefaultExperiment``; start values written exactly; and the generation tool. Child elements are put in the order
+of the FMI 2.0 schema. The helpers that do not depend on the version serve :mod:`ehsm_fmi.description3` too.
 """
 from __future__ import annotations
 
 import math
 from xml.etree.ElementTree import Element, SubElement
-
-from pythonfmu import __version__ as PYTHONFMU_VERSION
 
 from . import __version__
 from .units import QUANTITIES, parse_unit, type_definitions, unit_definitions
@@ -20,72 +19,84 @@ SCHEMA_ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinit
                 "DefaultExperiment", "VendorAnnotations", "ModelVariables", "ModelStructure")
 
 
-def _num(x: float) -> str:
+def exact_number(x: float) -> str:
     """Shortest text that reads back as the same double (pythonfmu's %.16g can lose the last bit)."""
     return repr(float(x))
 
 
-def complete_model_description(slave, root: Element) -> Element:
-    cls = slave.subsystem
-    meta = slave.variable_meta
-    root.set("generationTool", f"ehsm_fmi {__version__} (PythonFMU {PYTHONFMU_VERSION})")
-    root.set("numberOfEventIndicators", "0")
+def complete_variable(element: Element, slave, vr: int, info: dict) -> str:
+    """Unit, declared type, range and exact start on one floating-point variable element (FMI 2.0 ``Real``,
+    FMI 3.0 ``Float64``: the same attributes); returns the unit (checked by the project's unit parser)."""
+    unit = info["unit"]
+    parse_unit(unit)  # raises UnitError naming the unit string
+    if element.get("start") is not None:
+        element.set("start", exact_number(slave._getters[vr]()))
+    if unit in QUANTITIES:
+        element.set("declaredType", QUANTITIES[unit][0])
+    element.set("unit", unit)
+    if math.isfinite(info["lo"]):
+        element.set("min", exact_number(info["lo"]))
+    if math.isfinite(info["hi"]):
+        element.set("max", exact_number(info["hi"]))
+    return unit
 
-    units = set()
-    variables = root.find("ModelVariables")
-    index_of: dict[str, int] = {}
-    for index, sv in enumerate(variables.findall("ScalarVariable"), start=1):
-        name = sv.get("name")
-        index_of[name] = index
-        info = meta[name]
-        unit = info["unit"]
-        parse_unit(unit)  # raises UnitError naming the unit string
-        units.add(unit)
-        real = sv.find("Real")
-        if real.get("start") is not None:
-            real.set("start", _num(slave._getters[int(sv.get("valueReference"))]()))
-        if unit in QUANTITIES:
-            real.set("declaredType", QUANTITIES[unit][0])
-        real.set("unit", unit)
-        if math.isfinite(info["lo"]):
-            real.set("min", _num(info["lo"]))
-        if math.isfinite(info["hi"]):
-            real.set("max", _num(info["hi"]))
 
-    structure = root.find("ModelStructure")
-    for child in list(structure):
-        structure.remove(child)
+def structure_dependencies(cls) -> dict[str, tuple[tuple[str, ...], tuple[str, ...]]]:
+    """Output name -> (inputs it depends on directly, knowns it depends on at initialisation), by name.
+
+    At initialisation every output may depend on every input and parameter: the initial state is computed from the
+    inputs set in initialisation mode (the servo valve's pilot pressures from its supply, for example)."""
     outputs = [v.name for v in cls.outputs]
     feedthrough = {name: tuple(deps) for name, deps in cls.dependencies.items()}
     unknown = sorted(set(feedthrough) - set(outputs))
     unknown_inputs = sorted({d for deps in feedthrough.values() for d in deps} - {v.name for v in cls.inputs})
     if unknown or unknown_inputs:
         raise ValueError(f"{cls.name}: dependencies name unknown outputs {unknown} or inputs {unknown_inputs}")
-    params = [index_of[p.name] for p in cls.parameters]
-    if outputs:
-        out_node = SubElement(structure, "Outputs")
-        init_node = SubElement(structure, "InitialUnknowns")
-        for name in sorted(outputs, key=index_of.get):
-            deps = sorted(index_of[d] for d in feedthrough.get(name, ()))
-            SubElement(out_node, "Unknown", index=str(index_of[name]), dependencies=" ".join(map(str, deps)))
-            # at initialisation every output may depend on every input: the initial state is computed from the
-            # inputs set in initialisation mode (the servo valve's pilot pressures from its supply, for example)
-            init_deps = sorted(set(index_of[v.name] for v in cls.inputs) | set(params))
-            SubElement(init_node, "Unknown", index=str(index_of[name]),
-                       dependencies=" ".join(map(str, init_deps)))
+    initial = tuple(v.name for v in cls.inputs) + tuple(p.name for p in cls.parameters)
+    return {name: (feedthrough.get(name, ()), initial) for name in outputs}
 
-    if root.find("DefaultExperiment") is None:
-        SubElement(root, "DefaultExperiment", startTime="0.0", stepSize=_num(slave.step_size))
-    root.append(unit_definitions(units))
-    types = type_definitions(units)
-    if types is not None:
-        root.append(types)
 
+def reorder_children(root: Element, order) -> Element:
+    """Put the children of ``root`` in the order of the schema (tags in ``order``)."""
     children = list(root)
     for child in children:
         root.remove(child)
-    for tag in SCHEMA_ORDER:
+    for tag in order:
         for child in children:
             if child.tag == tag:
                 root.append(child)
     return root
+
+
+def complete_model_description(slave, root: Element) -> Element:
+    from pythonfmu import __version__ as pythonfmu_version  # build time only: the FMU itself never calls this
+
+    root.set("generationTool", f"ehsm_fmi {__version__} (PythonFMU {pythonfmu_version})")
+    root.set("numberOfEventIndicators", "0")
+
+    units = set()
+    index_of: dict[str, int] = {}
+    for index, sv in enumerate(root.find("ModelVariables").findall("ScalarVariable"), start=1):
+        name = sv.get("name")
+        index_of[name] = index
+        units.add(complete_variable(sv.find("Real"), slave, int(sv.get("valueReference")), slave.variable_meta[name]))
+
+    structure = root.find("ModelStructure")
+    for child in list(structure):
+        structure.remove(child)
+    deps = structure_dependencies(slave.subsystem)
+    if deps:
+        out_node = SubElement(structure, "Outputs")
+        init_node = SubElement(structure, "InitialUnknowns")
+        for name in sorted(deps, key=index_of.get):
+            direct, initial = (" ".join(map(str, sorted(index_of[d] for d in names))) for names in deps[name])
+            SubElement(out_node, "Unknown", index=str(index_of[name]), dependencies=direct)
+            SubElement(init_node, "Unknown", index=str(index_of[name]), dependencies=initial)
+
+    if root.find("DefaultExperiment") is None:
+        SubElement(root, "DefaultExperiment", startTime="0.0", stepSize=exact_number(slave.step_size))
+    root.append(unit_definitions(units))
+    types = type_definitions(units)
+    if types is not None:
+        root.append(types)
+    return reorder_children(root, SCHEMA_ORDER)

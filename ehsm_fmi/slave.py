@@ -1,223 +1,42 @@
-"""``SubsystemSlave``: one pythonfmu co-simulation slave for any :class:`ehsm_physics.component.Subsystem`.
+"""``SubsystemSlave``: the FMI 2.0 binding (pythonfmu 0.7.0 ``Fmi2Slave``) of :class:`ehsm_fmi.core.SubsystemCore`.
 
-A concrete FMU is one line: ``class EHSV(ehsm_fmi.SubsystemSlave): subsystem = ServoValve``. The base class
+A concrete FMU is one line: ``class EHSV(ehsm_fmi.SubsystemSlave): subsystem = ServoValve``. Everything the FMU does
+is the core's (registration, checks, status policy, FMU state); this module adds the FMI 2.0 names: Real variables,
+``fmi2GetReal`` / ``fmi2SetReal``, the Integer / Boolean / String accessors answered with an Error message, the
+``fmi2SetupExperiment`` check and the model-description completion of :mod:`ehsm_fmi.description`.
 
-- registers every parameter (causality parameter, fixed or tunable), input (continuous, with start), output
-  (initial calculated) and state (local) of the subsystem, with getters and setters that read and write the
-  subsystem's own arrays;
-- applies parameter values set before initialisation at ``fmi2ExitInitializationMode`` by re-creating the
-  subsystem, so outputs are valid at t = 0;
-- marks the outputs stale when an input is set and recomputes the feedthrough outputs once, at the next get;
-- never lets an exception reach pythonfmu (which turns it into fmi2Fatal): see "Status policy";
-- saves and restores the full internal state through ``_get_fmu_state`` / ``_set_fmu_state`` (JSON-safe);
-- completes the model description pythonfmu writes (:mod:`ehsm_fmi.description`).
-
-Status policy. pythonfmu 0.7.0 can report only three outcomes from Python: OK, ``fmi2Discard`` (``do_step``
-returns False) and ``fmi2Fatal`` (any exception). ``fmi2Error`` is not reachable from Python. The slave therefore
-
-- logs every rejected value (not finite, outside its range, a parameter the subsystem refuses) at once with status
-  fmi2Error, naming the variable and the value, and keeps the previous valid value;
-- refuses every ``doStep`` with fmi2Discard, logging the reason again, while any rejected value is outstanding (a
-  valid value set later for the same variable clears it);
-- returns fmi2Discard, with the subsystem's message logged, when the subsystem cannot advance (its state is then
-  unchanged, so a master may retry with other inputs or restore a saved FMU state).
+pythonfmu 0.7.0 can report only three outcomes from Python: OK, ``fmi2Discard`` (``do_step`` returns False) and
+``fmi2Fatal`` (any exception); ``fmi2Error`` is not reachable from Python (see the core's status policy).
 """
 from __future__ import annotations
-
-import json
-import math
-from typing import Any, ClassVar
 
 from pythonfmu import Fmi2Slave, Real
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 
-from ehsm_physics.component import PhysicsError, Subsystem
-from ehsm_physics.params import ParameterError
+from .core import STATE_FORMAT, SubsystemCore
 
-from . import __version__
-
-STATE_FORMAT = 1
+__all__ = ["SubsystemSlave", "STATE_FORMAT"]
 
 
-class SubsystemSlave(Fmi2Slave):
+class SubsystemSlave(SubsystemCore, Fmi2Slave):
     """FMI 2.0 co-simulation slave wrapping one Subsystem class (set ``subsystem`` in the subclass)."""
 
-    subsystem: ClassVar[type[Subsystem]]
-    step_size: ClassVar[float] = 1e-5
-    """DefaultExperiment stepSize: the TLM line delay the hydraulic subsystems are sized for."""
-    expose_states: ClassVar[bool] = True
-    """Register the subsystem's states as local variables ``state.<name>`` (read only)."""
+    fmi_version = "2.0"
+    Status = Fmi2Status
+    real_type = "Real"
+    calls = {"get": "fmi2GetReal", "set": "fmi2SetReal", "enter": "fmi2EnterInitializationMode",
+             "exit": "fmi2ExitInitializationMode", "reset": "fmi2Reset", "get_state": "fmi2GetFMUstate",
+             "set_state": "fmi2SetFMUstate", "sequence_rule": "FMI 2.0 section 4.2.4"}
 
-    author = "EHSM project"
-    license = "MIT"
-    version = __version__
+    def _variable(self, name, causality, variability, initial, description, unit):
+        return Real(name, causality=Fmi2Causality[causality], variability=Fmi2Variability[variability],
+                    initial=Fmi2Initial[initial] if initial else None, description=description)
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        cls = self.subsystem
-        self.description = _first_paragraph(cls.__doc__) or cls.name
-        self.model: Subsystem = cls()
-        self._overrides: dict[str, float] = {}
-        self._problems: dict[str, str] = {}
-        self._initialized = False
-        self._dirty = False
-        self._warned_step = False
-        self._getters: dict[int, Any] = {}
-        self._setters: dict[int, Any] = {}
-        self._input_vr: dict[int, int] = {}
-        self._output_vr: dict[int, int] = {}
-        self._get_plans: dict[tuple, tuple] = {}
-        self._set_plans: dict[tuple, tuple] = {}
-        self._register_all()
-
-    # --- registration ---------------------------------------------------------------------------------
-    def _add(self, var: Real, getter, setter=None) -> int:
-        var.getter, var.setter = getter, setter
-        self.register_variable(var)
-        self._getters[var.value_reference] = getter
-        if setter is not None:
-            self._setters[var.value_reference] = setter
-        return var.value_reference
-
-    def _register_all(self) -> None:
-        cls = self.subsystem
-        self.variable_meta: dict[str, dict[str, Any]] = {}
-        for p in cls.parameters:
-            variability = Fmi2Variability.tunable if p.tunable else Fmi2Variability.fixed
-            desc = f"{p.description} [{p.provenance}]" + (f" ({p.note})" if p.note else "")
-            self._add(Real(p.name, causality=Fmi2Causality.parameter, variability=variability, description=desc),
-                      self._param_getter(p.name), self._param_setter(p))
-            self.variable_meta[p.name] = dict(unit=p.unit, lo=p.lo, hi=p.hi, kind="parameter")
-        for i, v in enumerate(cls.inputs):
-            vr = self._add(Real(v.name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
-                                description=v.description),
-                           self._input_getter(i), self._input_setter(i, v))
-            self._input_vr[vr] = i
-            self.variable_meta[v.name] = dict(unit=v.unit, lo=v.lo, hi=v.hi, kind="input")
-        for i, v in enumerate(cls.outputs):
-            vr = self._add(Real(v.name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                                initial=Fmi2Initial.calculated, description=v.description),
-                           self._output_getter(i))
-            self._output_vr[vr] = i
-            self.variable_meta[v.name] = dict(unit=v.unit, lo=-math.inf, hi=math.inf, kind="output")
-        if self.expose_states:
-            for i, v in enumerate(cls.states):
-                name = f"state.{v.name}"
-                self._add(Real(name, causality=Fmi2Causality.local, variability=Fmi2Variability.continuous,
-                               initial=Fmi2Initial.calculated, description=f"state: {v.description}"),
-                          self._state_getter(i))
-                self.variable_meta[name] = dict(unit=v.unit, lo=-math.inf, hi=math.inf, kind="state")
-
-    def _param_getter(self, name: str):
-        return lambda: self._overrides.get(name, self.model.values[name]) if not self._initialized \
-            else self.model.values[name]
-
-    def _param_setter(self, p):
-        def setter(value: float) -> None:
-            value = float(value)
-            if self._initialized:
-                if not p.tunable:
-                    if value != self.model.values[p.name]:
-                        self._reject(p.name, f"{self.subsystem.name}: parameter {p.name} is fixed; it can only be "
-                                             f"set before initialisation ends (value {value!r} ignored)",
-                                     pending=False)
-                    return
-                try:
-                    self.model.set_parameter(p.name, value)
-                except (ParameterError, PhysicsError) as exc:
-                    self._reject(p.name, str(exc))
-                    return
-                except Exception as exc:  # noqa: BLE001 - nothing may reach pythonfmu
-                    self._reject(p.name, f"{self.subsystem.name}: setting {p.name} = {value!r} failed: "
-                                         f"{type(exc).__name__}: {exc}")
-                    return
-                self._problems.pop(p.name, None)
-                return
-            problem = p.check(value)
-            if problem:
-                self._reject(p.name, f"{self.subsystem.name}: parameter {problem}")
-                return
-            self._problems.pop(p.name, None)
-            self._overrides[p.name] = value
-        return setter
-
-    def _input_getter(self, i: int):
-        return lambda: self.model.u[i]
-
-    def _input_setter(self, i: int, var):
-        def setter(value: float) -> None:
-            value = float(value)
-            problem = var.check(value)
-            if problem:
-                self._reject(var.name, f"{self.subsystem.name}: input {problem}")
-                return
-            self._problems.pop(var.name, None)
-            self.model.u[i] = value
-            self._dirty = True
-        return setter
-
-    def _output_getter(self, i: int):
-        return lambda: self.model.y[i]
-
-    def _state_getter(self, i: int):
-        return lambda: self.model.x[i]
-
-    def _reject(self, name: str, message: str, pending: bool = True) -> None:
-        if pending:
-            self._problems[name] = message
-        self.log(message, Fmi2Status.error)
-
-    # --- outputs ----------------------------------------------------------------------------------------
-    def _refresh(self) -> None:
-        """Recompute the outputs after inputs changed (once, at the first get): the feedthrough outputs in step
-        mode; in initialisation mode the initial state and every output, so that a master can make the initial
-        outputs of connected FMUs consistent before leaving initialisation."""
-        self._dirty = False
-        if self._initialized and not self.subsystem.dependencies:
-            return
-        try:
-            if self._initialized:
-                self.model.update_outputs()
-            else:
-                self._rebuild(dict(self._overrides))
-        except Exception as exc:  # noqa: BLE001
-            self._problems["outputs"] = f"{self.subsystem.name}: outputs cannot be computed: {exc}"
-            self.log(self._problems["outputs"], Fmi2Status.error)
-        else:
-            self._problems.pop("outputs", None)
-
-    def get_real(self, vrs):
-        if self._dirty:
-            self._refresh()
-        getters = self._getters
-        try:
-            plan = self._get_plans.get(tuple(vrs))
-            if plan is None:
-                plan = _remember(self._get_plans, tuple(vrs), self._get_plan(vrs))
-            if plan:
-                y = self.model.y.tolist()
-                values = [y[i] for i in plan]
-            else:
-                values = [float(getters[vr]()) for vr in vrs]
-        except Exception:  # noqa: BLE001 - an unknown value reference from the host
-            unknown = [vr for vr in vrs if vr not in getters]
-            self.log(f"{self.subsystem.name}: fmi2GetReal: no Real variable with value reference "
-                     f"{', '.join(map(str, unknown))}; 0.0 returned for it", Fmi2Status.error)
-            values = [float(getters[vr]()) if vr in getters else 0.0 for vr in vrs]
-        if not all(map(math.isfinite, values)):
-            bad = [f"{self.vars[vr].name} = {x!r}" for vr, x in zip(vrs, values) if not math.isfinite(x)]
-            self._problems["outputs"] = f"{self.subsystem.name}: values not finite: {', '.join(bad)}"
-            self.log(f"{self._problems['outputs']}; 0.0 returned instead", Fmi2Status.error)
-            values = [x if math.isfinite(x) else 0.0 for x in values]
-        return values
+    get_real = SubsystemCore._get_floats
+    set_real = SubsystemCore._set_floats
 
     # pythonfmu's typed accessors raise (fmi2Fatal) for an unknown value reference or one of another type; these
     # FMUs have Real variables only, so every such call is answered with an Error message and neutral values.
-    def _not_real(self, function: str, vrs) -> None:
-        what = [f"{vr} ({self.vars[vr].name} is Real)" if vr in self.vars else f"{vr} (unknown)" for vr in vrs]
-        self.log(f"{self.subsystem.name}: {function}: this FMU has Real variables only; value reference(s) "
-                 f"{', '.join(what)} ignored", Fmi2Status.error)
-
     def get_integer(self, vrs):
         if vrs:
             self._not_real("fmi2GetInteger", vrs)
@@ -245,197 +64,12 @@ class SubsystemSlave(Fmi2Slave):
         if vrs:
             self._not_real("fmi2SetString", vrs)
 
-    def _get_plan(self, vrs) -> tuple[int, ...]:
-        """Output indices when every value reference is an output (one list copy of y per call), else ()."""
-        index = self._output_vr
-        return tuple(index[vr] for vr in vrs) if vrs and all(vr in index for vr in vrs) else ()
-
-    def _set_plan(self, vrs) -> tuple:
-        """(input index, lo, hi, name) per value reference when every one is an input, else ()."""
-        index, inputs = self._input_vr, self.subsystem.inputs
-        if not vrs or not all(vr in index for vr in vrs):
-            return ()
-        return tuple((index[vr], inputs[index[vr]].lo, inputs[index[vr]].hi, inputs[index[vr]].name) for vr in vrs)
-
-    def set_real(self, vrs, values):
-        plan = self._set_plans.get(tuple(vrs))
-        if plan is None:
-            plan = _remember(self._set_plans, tuple(vrs), self._set_plan(vrs))
-        if plan:
-            # the inputs of one exchange: the same checks as the per-variable setters, without their calls
-            u, problems, isfinite = self.model.u, self._problems, math.isfinite
-            for (i, lo, hi, name), vr, value in zip(plan, vrs, values):
-                value = float(value)
-                if isfinite(value) and lo <= value <= hi:
-                    u[i] = value
-                    if problems:
-                        problems.pop(name, None)
-                else:
-                    self._setters[vr](value)
-            self._dirty = True
-            return
-        setters = self._setters
-        for vr, value in zip(vrs, values):
-            setter = setters.get(vr)
-            if setter is None:
-                var = self.vars.get(vr)
-                what = f"{var.name} ({var.causality.name})" if var is not None else f"value reference {vr}"
-                self.log(f"{self.subsystem.name}: fmi2SetReal: {what} cannot be set", Fmi2Status.error)
-                continue
-            try:
-                setter(value)
-            except Exception as exc:  # noqa: BLE001
-                self._reject(self.vars[vr].name, f"{self.subsystem.name}: setting {self.vars[vr].name} = "
-                                                 f"{value!r} failed: {type(exc).__name__}: {exc}")
-
-    # --- FMI calls ------------------------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         if self._initialized:
             self.log(f"{self.subsystem.name}: fmi2SetupExperiment after initialisation ignored (FMI 2.0 section "
                      f"4.2.4: only in state instantiated)", Fmi2Status.error)
 
-    def enter_initialization_mode(self):
-        if self._initialized:
-            self.log(f"{self.subsystem.name}: fmi2EnterInitializationMode after initialisation ignored (call "
-                     f"fmi2Reset first)", Fmi2Status.error)
-
-    def exit_initialization_mode(self):
-        if self._initialized:
-            self.log(f"{self.subsystem.name}: fmi2ExitInitializationMode after initialisation ignored (the "
-                     f"state is kept; call fmi2Reset to start again)", Fmi2Status.error)
-            return
-        try:
-            self._rebuild(dict(self._overrides))
-        except (ParameterError, PhysicsError) as exc:
-            self._problems["parameters"] = str(exc)
-            self.log(str(exc), Fmi2Status.error)
-        except Exception as exc:  # noqa: BLE001
-            self._problems["parameters"] = f"{self.subsystem.name}: initialisation failed: " \
-                                           f"{type(exc).__name__}: {exc}"
-            self.log(self._problems["parameters"], Fmi2Status.error)
-        else:
-            self._problems.pop("parameters", None)
-            self._problems.pop("outputs", None)
-        self._initialized = True
-
-    def _rebuild(self, values: dict[str, float]) -> None:
-        """Re-create the subsystem with the given parameter values, keep the inputs set during initialisation and
-        recompute the initial state from them (a subsystem's ``initial_state`` may depend on its inputs, as the
-        servo valve's pilot pressures do on the supply pressure)."""
-        u = self.model.u.copy()
-        model = self.subsystem(**values) if values else self.model
-        model.u[:] = u
-        model.x[:] = model.initial_state()
-        model.update_outputs()
-        self.model = model
-        self._dirty = False
-
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        if not self._initialized:
-            self.log(f"{self.subsystem.name}: doStep at t = {current_time:.9g} s refused: the FMU is not "
-                     f"initialised (call fmi2EnterInitializationMode / fmi2ExitInitializationMode first, "
-                     f"FMI 2.0 section 4.2.4)", Fmi2Status.error)
-            return False
-        if self._problems:
-            self.log(f"{self.subsystem.name}: doStep at t = {current_time:.9g} s refused: "
-                     + "; ".join(self._problems.values()), Fmi2Status.discard)
-            return False
-        try:
-            self._check_step(step_size)
-            self.model.step(current_time, step_size)
-            self._dirty = False
-            return True
-        except (PhysicsError, ParameterError) as exc:
-            self.log(f"{exc} (doStep at t = {current_time:.9g} s, H = {step_size:g} s)", Fmi2Status.discard)
-        except Exception as exc:  # noqa: BLE001
-            self.log(f"{self.subsystem.name}: doStep at t = {current_time:.9g} s, H = {step_size:g} s failed: "
-                     f"{type(exc).__name__}: {exc}", Fmi2Status.discard)
-        return False
-
-    def _check_step(self, step_size: float) -> None:
-        if self._warned_step or "T_line" not in self.model.values:
-            return
-        t_line = self.model.values["T_line"]
-        if abs(step_size - t_line) > 1e-9 * t_line:
-            self._warned_step = True
-            self.log(f"{self.subsystem.name}: communication step {step_size:g} s differs from the line delay "
-                     f"T_line = {t_line:g} s; the line capacitance is V = B T_line / Zc, so set T_line to the "
-                     f"communication step", Fmi2Status.warning)
-
-    # --- FMU state ----------------------------------------------------------------------------------------------
-    def _get_fmu_state(self) -> dict[str, Any]:
-        try:
-            return {
-                "format": STATE_FORMAT,
-                "subsystem": self.subsystem.name,
-                "state": self.model.get_state(),
-                "values": dict(self.model.values),
-                "overrides": dict(self._overrides),
-                "problems": dict(self._problems),
-                "initialized": self._initialized,
-                "dirty": self._dirty,
-            }
-        except Exception as exc:  # noqa: BLE001
-            self.log(f"{self.subsystem.name}: fmi2GetFMUstate failed: {type(exc).__name__}: {exc}",
-                     Fmi2Status.error)
-            return {"format": STATE_FORMAT, "subsystem": self.subsystem.name, "invalid": str(exc)}
-
-    def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        """Restore all or nothing: a state that is not this FMU's, or damaged (a deserialized state may hold
-        anything), leaves the instance as it was, logs the reason and refuses ``doStep`` until a valid state is
-        set (or fmi2Reset)."""
-        old, saved = self.model, self.model.get_state()
-        try:
-            if not isinstance(state, dict) or state.get("format") != STATE_FORMAT \
-                    or state.get("subsystem") != self.subsystem.name or "invalid" in state:
-                got = state if not isinstance(state, dict) else state.get("invalid", state.get("subsystem"))
-                raise PhysicsError(f"not a state of this FMU version: {str(got)[:120]!r}")
-            values = {str(k): float(v) for k, v in state["values"].items()}
-            overrides = {str(k): float(v) for k, v in state["overrides"].items()}
-            flat = [float(x) for x in state["state"]]
-            bad = [k for k, x in enumerate(flat) if not math.isfinite(x)]
-            if bad or not all(map(math.isfinite, [*values.values(), *overrides.values()])):
-                raise PhysicsError(f"the state holds non-finite values (entries {bad[:5]})")
-            problems = {str(k): str(v) for k, v in state["problems"].items()}
-            initialized, dirty = state["initialized"], state["dirty"]
-            if not isinstance(initialized, bool) or not isinstance(dirty, bool):
-                raise PhysicsError("the flags 'initialized' and 'dirty' must be booleans")
-            model = self.subsystem(**values) if values != dict(old.values) else old
-            model.set_state(flat)
-            self.model = model
-            self._overrides, self._problems = overrides, problems
-            self._initialized, self._dirty = initialized, dirty
-        except Exception as exc:  # noqa: BLE001
-            old.set_state(saved)
-            self.model = old
-            self._problems["state"] = f"{self.subsystem.name}: fmi2SetFMUstate failed: {type(exc).__name__}: {exc}"
-            self.log(self._problems["state"], Fmi2Status.error)
-
-    @staticmethod
-    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
-        """A damaged serialized state becomes a marked invalid state (refused at fmi2SetFMUstate) instead of an
-        exception, which pythonfmu would turn into fmi2Fatal."""
-        try:
-            obj = json.loads(state.decode("utf-8"))
-        except Exception as exc:  # noqa: BLE001
-            return {"invalid": f"cannot deserialize the state: {type(exc).__name__}: {exc}"}
-        return obj if isinstance(obj, dict) else {"invalid": f"cannot deserialize the state: not an object"}
-
-    # --- model description ----------------------------------------------------------------------------------------
     def to_xml(self, model_options: dict[str, str] = dict()):  # noqa: B006 - signature of Fmi2Slave.to_xml
         from .description import complete_model_description
 
         return complete_model_description(self, super().to_xml(model_options))
-
-
-def _remember(plans: dict, key: tuple, plan: tuple) -> tuple:
-    """Keep the plan of a value-reference list (a master repeats the same few lists every step; bounded)."""
-    if len(plans) < 64:
-        plans[key] = plan
-    return plan
-
-
-def _first_paragraph(doc: str | None) -> str:
-    if not doc:
-        return ""
-    return " ".join(doc.strip().split("\n\n")[0].split())

@@ -1,4 +1,5 @@
-"""Unit strings of the physics package as FMI 2.0 unit definitions (section 2.2.2).
+"""Unit strings of the physics package as FMI unit definitions (FMI 2.0 section 2.2.2; FMI 3.0 uses the same
+``Unit`` / ``BaseUnit`` / ``DisplayUnit`` elements).
 
 Syntax (the project's standard): symbols joined with ``.``, at most one ``/``, an integer exponent written right
 after a symbol (``m3``, ``s-1``), parentheses allowed around the part after ``/``; ``1`` is dimensionless.
@@ -164,14 +165,18 @@ def unit_definitions(units) -> Element:
     return node
 
 
-def type_definitions(units) -> Element | None:
-    """``TypeDefinitions`` with one Real SimpleType per unit that has a named quantity, or None."""
+def type_definitions(units, fmi_version: str = "2.0") -> Element | None:
+    """``TypeDefinitions`` with one type per unit that has a named quantity, or None: a ``SimpleType`` with a
+    ``Real`` child for FMI 2.0, a ``Float64Type`` for FMI 3.0."""
     used = sorted(u for u in set(units) if u in QUANTITIES)
     if not used:
         return None
     node = Element("TypeDefinitions")
     for unit in used:
         type_name, quantity = QUANTITIES[unit]
-        st = SubElement(node, "SimpleType", name=type_name)
-        SubElement(st, "Real", quantity=quantity, unit=unit)
+        if fmi_version.startswith("3"):
+            SubElement(node, "Float64Type", name=type_name, quantity=quantity, unit=unit)
+        else:
+            st = SubElement(node, "SimpleType", name=type_name)
+            SubElement(st, "Real", quantity=quantity, unit=unit)
     return node

@@ -19,6 +19,7 @@ def build_manifest(system, result, settings: dict, overrides: dict | None = None
     for name, c in system.components.items():
         comps[name] = {"model": c.info.name, "guid": c.info.guid, "generation_tool": c.info.generation_tool,
                        "source": str(c.fmu) if c.fmu else c.info.source, "sha256": c.info.sha256 or None,
+                       "fmi_version": c.info.fmi_version if c.fmu else None,
                        "parameters": c.parameters, "step_multiple": c.step_multiple,
                        "can_get_set_state": c.info.can_get_set_state,
                        "can_variable_step": c.info.can_variable_step}
@@ -38,5 +39,5 @@ def build_manifest(system, result, settings: dict, overrides: dict | None = None
         "environment": {"python": sys.version.split()[0], "platform": platform.platform(),
                         "machine": platform.machine(),
                         "packages": {p: _version(p) for p in ("ehsm", "numpy", "scipy", "fmpy", "pythonfmu",
-                                                              "matplotlib", "numba")}},
+                                                              "pythonfmu3", "matplotlib", "numba")}},
     }

@@ -1,4 +1,5 @@
-"""``ehsm validate``: interface validation of any FMI 2.0 Co-Simulation FMU and of scenario files.
+"""``ehsm validate``: interface validation of any FMI 2.0 Co-Simulation FMU and of scenario files (FMI 3.0 FMUs:
+fmpy's validation and the binary's presence only, :mod:`.fmi3`).
 
 :func:`validate_path` returns a :class:`~ehsm.validate.report.Report` of :class:`~ehsm.validate.report.Finding`
 objects (severity, rule = section of the FMI 2.0 standard, variable, line of ``modelDescription.xml``, message):
@@ -18,11 +19,17 @@ __all__ = ["Finding", "Report", "validate_fmu", "validate_scenario", "validate_p
 
 
 def validate_fmu(path: str | Path, dynamic: bool = True, steps: int = 50, timeout: float = 30.0) -> Report:
-    """Check one FMU: statically, then (if it is a loadable FMI 2.0 Co-Simulation FMU) dynamically."""
+    """Check one FMU: statically, then (if it is a loadable FMI 2.0 Co-Simulation FMU) dynamically. An FMI 3.0 FMU
+    gets fmpy's validation and a few checks of its own (:mod:`.fmi3`; the report says what was not checked)."""
     from .dynamic import check_dynamic
+    from .fmi3 import check_fmu3, fmi_version
     from .static import check_fmu
 
     report = Report(str(path), "fmu")
+    if (fmi_version(path) or "").startswith("3."):
+        with tempfile.TemporaryDirectory(prefix="ehsm-fmu3-") as tmp:
+            report.findings, report.summary = check_fmu3(path, tmp)
+        return report
     with tempfile.TemporaryDirectory(prefix="ehsm-fmu-") as tmp:
         findings, model = check_fmu(path, tmp)
         report.findings += findings

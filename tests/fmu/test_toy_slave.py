@@ -94,11 +94,15 @@ def test_bad_parameter_before_initialisation(toy_fmu):
         inst.close()
 
 
-def test_step_size_differing_from_line_delay_warns_once(toy):
+def test_step_size_fitting_no_schedule_warns_once(toy):
+    # T_line = 1e-5 s fits H = 1e-5 (Jacobi) and H = 2e-5 (Gauss-Seidel, T_line = H / 2), not H = 4e-5.
     toy.init()
     toy.h = 2e-5
+    toy.step(2)
+    assert not [m for m in messages(toy.name) if "fits neither" in m]
+    toy.h = 4e-5
     toy.step(3)
-    warnings = [m for m in messages(toy.name) if "differs from the line delay" in m]
+    warnings = [m for m in messages(toy.name) if "fits neither" in m]
     assert len(warnings) == 1 and warnings[0].startswith("[WARNING]")
 
 
