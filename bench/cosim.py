@@ -24,9 +24,10 @@ Accuracy: ``max_angle_error_pct`` = max over the 1 ms grid of |theta - theta_ref
 theta_ref from Radau at rtol 1e-8 (the ground truth). ``master_overhead_share`` = 1 - (time inside FMU calls) /
 (master wall time), the FMU calls timed at the slave layer's single call point (:func:`ehsm.slave.timed_calls`).
 
-Scaling: 1, 2 and 4 axes sharing one supply (HPS, HPS2, HPS4: the pump node branches into one TLM line per valve,
-pump displacement, relief gain and outlet volume scaled with the number of axes so each axis sees the supply of
-the single-axis run), cost per macro step against the number of FMUs, and the spread of the axes' angles (identical axes on a
+Scaling (each configuration run three times, the fastest kept: the machine is shared): 1, 2 and 4 axes sharing one
+supply (HPS, HPS2, HPS4: the pump node branches into one TLM line per valve; pump displacement, relief gain and
+outlet volume scaled with the number of axes, so each axis sees the supply of the single-axis run), on the fixed
+step: cost per macro step against the number of FMUs, and the spread of the axes' angles (identical axes on a
 symmetric supply must move identically).
 
     .venv/bin/python bench/cosim.py                  # 1 s simulated, table
@@ -230,7 +231,7 @@ def axes_scenario(n: int, directory: Path) -> Path:
     return path
 
 
-def scaling(stop: float, step: float) -> list[dict]:
+def scaling(stop: float, step: float, repeats: int = 3) -> list[dict]:
     rows = []
     with tempfile.TemporaryDirectory() as d:
         for n in (1, 2, 4):
@@ -238,13 +239,14 @@ def scaling(stop: float, step: float) -> list[dict]:
             record = [f"motor{k}.theta" for k in range(1, n + 1)]
             ov = fixed_schedule(scen, step)
             master(scen, 20 * step, ov, record)          # compiles the kernels of a supply not run before
-            res, timer, series, n_fmus, _ = master(scen, stop, ov, record)
+            runs = [master(scen, stop, ov, record) for _ in range(repeats)]
+            res, timer, series, n_fmus, _ = min(runs, key=lambda r: r[0].wall_time)   # least disturbed run
             th = np.array([series[v] for v in record])
             rows.append({"axes": n, "fmus": n_fmus, "steps": res.steps, "wall_s": res.wall_time,
                          "us_per_macro_step": res.wall_time / res.steps * 1e6,
                          "us_per_macro_step_per_fmu": res.wall_time / res.steps * 1e6 / n_fmus,
                          "us_per_macro_step_per_axis": res.wall_time / res.steps * 1e6 / n,
-                         "fmu_share": timer.total / res.wall_time,
+                         "fmu_share": timer.total / res.wall_time, "repeats": repeats,
                          "final_angle_rad": float(th[0, -1]),
                          "axis_spread_rad": float(np.max(th.max(axis=0) - th.min(axis=0)))})
     return rows
