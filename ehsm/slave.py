@@ -24,7 +24,7 @@ from ctypes import POINTER, byref, c_double, c_int, c_uint
 from dataclasses import dataclass, field
 from pathlib import Path
 from time import perf_counter
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -333,6 +333,21 @@ def _timed(fn, acc: list):
     return call
 
 
+class _StateApi(NamedTuple):
+    """The FMI functions behind a slave's state, terminate and free methods, and fmpy's state type and
+    (de)serialisation helpers: the one place where FMI 2.0 and 3.0 differ for them."""
+
+    module: str
+    state_type: str
+    get: str
+    set: str
+    free_state: str
+    serialize: tuple[str, str]
+    deserialize: tuple[str, str]
+    terminate: str
+    free_instance: str
+
+
 class FmuSlave(Slave):
     """One instance of an FMI 2.0 co-simulation FMU on fmpy's FMU2Slave, extracted into the SHA-256 cache."""
 
@@ -426,43 +441,59 @@ class FmuSlave(Slave):
             self._check(st, "fmi2DoStep", f"step size {h:.6g} s")
         self.time = t + h
 
+    STATE_API = _StateApi("fmpy.fmi2", "fmi2FMUstate", "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate",
+                          ("serializeFMUstate", "fmi2SerializeFMUstate"),
+                          ("deSerializeFMUstate", "fmi2DeSerializeFMUstate"), "fmi2Terminate", "fmi2FreeInstance")
+
     def get_state(self):
-        from fmpy.fmi2 import fmi2FMUstate
-        state = fmi2FMUstate()
-        self._check(self._fn["fmi2GetFMUstate"](self._c, byref(state)), "fmi2GetFMUstate")
+        import importlib
+
+        api = self.STATE_API
+        state = getattr(importlib.import_module(api.module), api.state_type)()
+        self._check(self._fn[api.get](self._c, byref(state)), api.get)
         return (state, self.time)
 
     def set_state(self, state) -> None:
-        self._check(self._fn["fmi2SetFMUstate"](self._c, state[0]), "fmi2SetFMUstate")
+        fset = self.STATE_API.set
+        self._check(self._fn[fset](self._c, state[0]), fset)
         self.time = state[1]
 
     def free_state(self, state) -> None:
-        self._check(self._fn["fmi2FreeFMUstate"](self._c, byref(state[0])), "fmi2FreeFMUstate")
+        ffree = self.STATE_API.free_state
+        self._check(self._fn[ffree](self._c, byref(state[0])), ffree)
 
     def serialize_state(self, state) -> bytes:
+        method, function = self.STATE_API.serialize
         try:
-            return self._fmu.serializeFMUstate(state[0])
+            return getattr(self._fmu, method)(state[0])
         except Exception as exc:
-            raise SlaveError(SlaveFailure(self.name, "fmi2SerializeFMUstate", self.time, 3,
-                                          LOGBOOK.take(self.name)), str(exc)) from None
+            raise SlaveError(SlaveFailure(self.name, function, self.time, 3, LOGBOOK.take(self.name)),
+                             str(exc)) from None
 
     def deserialize_state(self, data: bytes):
+        """A state from bytes; its time is the slave's current time (the bytes are the FMU's own format)."""
+        method, function = self.STATE_API.deserialize
         try:
-            return (self._fmu.deSerializeFMUstate(data), self.time)
+            return (getattr(self._fmu, method)(data), self.time)
         except Exception as exc:
-            raise SlaveError(SlaveFailure(self.name, "fmi2DeSerializeFMUstate", self.time, 3,
-                                          LOGBOOK.take(self.name)), str(exc)) from None
+            raise SlaveError(SlaveFailure(self.name, function, self.time, 3, LOGBOOK.take(self.name)),
+                             str(exc)) from None
 
     def terminate(self) -> None:
         if self._c is not None:
-            self._check(self._fn["fmi2Terminate"](self._c), "fmi2Terminate")
+            fterm = self.STATE_API.terminate
+            self._check(self._fn[fterm](self._c), fterm)
 
     def free(self) -> None:
-        """Release the instance (skipped after fmi2Fatal: FMI 2.0 then forbids every further call)."""
+        """Release the instance (skipped after a Fatal status: FMI then forbids every further call)."""
         if self._c is not None and not self._dead:
-            self._fn["fmi2FreeInstance"](self._c)
+            self._fn[self.STATE_API.free_instance](self._c)
+            self._after_free()
             self._c = None
             self._fmu = None
+
+    def _after_free(self) -> None:
+        """Hook for what a binary needs once an instance is freed."""
 
     def log_messages(self) -> list[str]:
         return LOGBOOK.take(self.name)
@@ -588,44 +619,12 @@ class Fmu3Slave(FmuSlave):
                                  f"does not use event mode)")
         self.time = t + h
 
-    def get_state(self):
-        from fmpy.fmi3 import fmi3FMUState
-        state = fmi3FMUState()
-        self._check(self._fn["fmi3GetFMUState"](self._c, byref(state)), "fmi3GetFMUState")
-        return (state, self.time)
+    STATE_API = _StateApi("fmpy.fmi3", "fmi3FMUState", "fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState",
+                          ("serializeFMUState", "fmi3SerializeFMUState"),
+                          ("deserializeFMUState", "fmi3DeserializeFMUState"), "fmi3Terminate", "fmi3FreeInstance")
 
-    def set_state(self, state) -> None:
-        self._check(self._fn["fmi3SetFMUState"](self._c, state[0]), "fmi3SetFMUState")
-        self.time = state[1]
-
-    def free_state(self, state) -> None:
-        self._check(self._fn["fmi3FreeFMUState"](self._c, byref(state[0])), "fmi3FreeFMUState")
-
-    def serialize_state(self, state) -> bytes:
-        try:
-            return self._fmu.serializeFMUState(state[0])
-        except Exception as exc:
-            raise SlaveError(SlaveFailure(self.name, "fmi3SerializeFMUState", self.time, 3,
-                                          LOGBOOK.take(self.name)), str(exc)) from None
-
-    def deserialize_state(self, data: bytes):
-        try:
-            return (self._fmu.deserializeFMUState(data), self.time)
-        except Exception as exc:
-            raise SlaveError(SlaveFailure(self.name, "fmi3DeserializeFMUState", self.time, 3,
-                                          LOGBOOK.take(self.name)), str(exc)) from None
-
-    def terminate(self) -> None:
-        if self._c is not None:
-            self._check(self._fn["fmi3Terminate"](self._c), "fmi3Terminate")
-
-    def free(self) -> None:
-        """Release the instance (skipped after fmi3Fatal: FMI 3.0 then forbids every further call)."""
-        if self._c is not None and not self._dead:
-            self._fn["fmi3FreeInstance"](self._c)
-            _drop_pythonfmu_interpreter_state(self._fmu)
-            self._c = None
-            self._fmu = None
+    def _after_free(self) -> None:
+        _drop_pythonfmu_interpreter_state(self._fmu)
 
 
 def _drop_pythonfmu_interpreter_state(fmu) -> None:
