@@ -45,7 +45,7 @@ from .component import Subsystem, Variable
 from .fluid import P_ATM, P_VAPOUR_GAUGE, cavitation_clamp, fluid_params
 from .lines import LINE_PARAMETERS, line_impedance, volume_pressure_rate
 from .params import Param, ParameterSet, nonnegative, positive
-from .tlm import LINE_DELAY_STEPS, line_delay
+from .tlm import LINE_DELAY_STEPS, LinesFollowingTheStep, line_delay
 
 __all__ = ["BentAxisMotor", "MOTOR_PARAMETERS", "motor_core", "motor_tlm_rhs", "motor_tlm_outputs",
            "node_pressure", "kidney_areas", "piston_stroke", "displacement", "Z"]
@@ -381,7 +381,7 @@ _P_RANGE = dict(lo=-1e7, hi=1e10)
 _Q_RANGE = dict(lo=-1.0, hi=1.0)
 
 
-class BentAxisMotor(Subsystem):
+class BentAxisMotor(LinesFollowingTheStep, Subsystem):
     """Nine-piston bent-axis motor with its lines A and B as TLM lines (C-type at A and B); input load torque."""
 
     name = "motor"
@@ -468,12 +468,6 @@ class BentAxisMotor(Subsystem):
         super()._advance(t, H)
         self._h_last = H
 
-    def set_parameter(self, name: str, value: float) -> None:
-        super().set_parameter(name, value)
-        if self._h_last > 0.0:                  # keep the impedances of the last step, not those of T_line
-            self._set_line_delay(self._h_last)
-            self.update_outputs()
-
     def compute_outputs(self) -> None:
         if self._h_last == 0.0:
             # Before the first step the lines are at rest at the initial chamber pressure (p1 = p_c0, q1 = 0):
@@ -485,15 +479,6 @@ class BentAxisMotor(Subsystem):
             motor_tlm_outputs(self.x, u, self.p, self._h_last, self.y)
             return
         motor_tlm_outputs(self.x, self.u, self.p, self._h_last, self.y)
-
-    def extra_state(self) -> list[float]:
-        return [self._h_last]
-
-    def set_extra_state(self, extra: list[float]) -> None:
-        if len(extra) != 1:
-            super().set_extra_state(extra)
-        self._h_last = float(extra[0])
-        self._set_line_delay(self._h_last)
 
     @property
     def displacement(self) -> float:

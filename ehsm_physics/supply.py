@@ -53,7 +53,7 @@ from . import integrator
 from .component import Subsystem, Variable
 from .fluid import fluid_params, orifice_flow, orifice_flow_dp, transition_pressure
 from .params import ParameterSet, nonnegative, positive
-from .tlm import LINE_DELAY_STEPS, line_delay, line_impedance
+from .tlm import LINE_DELAY_STEPS, LinesFollowingTheStep, line_delay, line_impedance
 
 # --- packed-parameter layout ------------------------------------------------------------------------------------
 I_B, I_RHO, I_NU, I_CD, I_RECR = 0, 1, 2, 3, 4
@@ -209,7 +209,7 @@ def hps_port(u, x, p, y):
     y[4] = q_rv
 
 
-class HydraulicPowerSupply(Subsystem):
+class HydraulicPowerSupply(LinesFollowingTheStep, Subsystem):
     """Gear pump + pilot-operated relief valve + outlet volume, C-type at port P (see the module docstring)."""
 
     name = "HPS"
@@ -243,35 +243,18 @@ class HydraulicPowerSupply(Subsystem):
         prm[I_V], prm[I_TLINE] = values["V_hps"], values["T_line"]
         return prm
 
-    def __init__(self, **overrides: float):
-        self._h_last = 0.0
-        super().__init__(**overrides)
-
     def compute_outputs(self) -> None:
         hps_port(self.u, self.x, self.p, self.y)
 
+    def _set_line_delay(self, H: float) -> None:
+        """Impedance of the line that carries V_hps for a step of H (tlm.line_delay)."""
+        self.p[I_ZC] = line_impedance(self.values["B"], line_delay(self.values, H), self.values["V_hps"])
+
     def _advance(self, t: float, H: float) -> None:
         if H > 0.0:
-            self.p[I_ZC] = line_impedance(self.values["B"], line_delay(self.values, H), self.values["V_hps"])
+            self._set_line_delay(H)
             self._h_last = H
         super()._advance(t, H)
-
-    def set_parameter(self, name: str, value: float) -> None:
-        super().set_parameter(name, value)
-        if self._h_last > 0.0:                  # keep the impedance of the last step, not that of T_line
-            self.p[I_ZC] = line_impedance(self.values["B"], line_delay(self.values, self._h_last),
-                                          self.values["V_hps"])
-            self.update_outputs()
-
-    def extra_state(self) -> list[float]:
-        return [self._h_last]
-
-    def set_extra_state(self, extra: list[float]) -> None:
-        if len(extra) != 1:
-            super().set_extra_state(extra)
-        self._h_last = float(extra[0])
-        self.p[I_ZC] = line_impedance(self.values["B"], line_delay(self.values, self._h_last),
-                                      self.values["V_hps"])
 
 
 # --- one supply for several valves ---------------------------------------------------------------------------------

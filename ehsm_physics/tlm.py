@@ -59,6 +59,35 @@ def line_delay(values, H: float) -> float:
     return k * H if k > 0.0 and H > 0.0 else values["T_line"]
 
 
+class LinesFollowingTheStep:
+    """Mixin of a C-type Subsystem that owns TLM lines (put it before Subsystem in the bases).
+
+    The subsystem sets its lines' impedances for every step through ``_set_line_delay(H)`` (from
+    :func:`line_delay`) and records the step in ``_h_last``, which is part of its saved state, so that a restored
+    state and a parameter change between steps keep the impedances of the last step rather than those of T_line.
+    """
+
+    _h_last: float = 0.0
+
+    def _set_line_delay(self, H: float) -> None:
+        raise NotImplementedError
+
+    def set_parameter(self, name: str, value: float) -> None:
+        super().set_parameter(name, value)
+        if self._h_last > 0.0:
+            self._set_line_delay(self._h_last)
+            self.update_outputs()
+
+    def extra_state(self) -> list[float]:
+        return [self._h_last]
+
+    def set_extra_state(self, extra: list[float]) -> None:
+        if len(extra) != 1:
+            super().set_extra_state(extra)
+        self._h_last = float(extra[0])
+        self._set_line_delay(self._h_last)
+
+
 def line_impedance(bulk_modulus: float, delay: float, volume: float) -> float:
     """Characteristic impedance Zc = B T / V (Pa s/m3) of a line that carries volume V with delay T."""
     return bulk_modulus * delay / volume
