@@ -13,7 +13,7 @@ import sys
 COMMANDS = {
     "build": ("ehsm.build", "build the FMUs from fmu_src/ into dist/ and validate them"),
     "host-env": ("ehsm.host_env", "print LD_PRELOAD / PYTHONPATH a C or C++ host needs to load the FMUs"),
-    "validate": ("ehsm.validate.command", "validate FMI 2.0 FMUs (static and dynamic checks) and scenario files"),
+    "validate": ("ehsm.validate.command", "validate FMUs (FMI 2.0: static and dynamic checks; FMI 3.0: fmpy's checks) and scenario files"),
     "run": ("ehsm.runner", "run a co-simulation scenario (TOML) or SSP package and write results, manifest and quality report"),
     "export-ssp": ("ehsm.ssp.command", "export a scenario as an SSP 1.0 package (.ssp) that other SSP tools run"),
     "sweep": ("ehsm.sweep.command", "run the [sweep] of a scenario on Dask: one co-simulation per variant, a table, plots"),

@@ -166,8 +166,8 @@ def test_member_lying_about_its_size_is_stopped(tmp_path):
 
 
 def test_ssp_archive_gets_the_same_checks(tmp_path):
-    """The master reads no SSP file itself; the same archive checks apply to one (SystemStructure.ssd at the
-    root) for any code that unpacks it."""
+    """The archive checks the SSP reader uses (ehsm/ssp/read.py) on an SSP file: SystemStructure.ssd at the root;
+    the SSP-specific hostile packages are in tests/ssp/test_ssp_hostile.py."""
     path = tmp_path / "sys.ssp"
     with zipfile.ZipFile(path, "w") as z:
         z.writestr("SystemStructure.ssd", "<ssd:SystemStructureDescription/>")
