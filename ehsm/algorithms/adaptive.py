@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .base import Algorithm
+from .base import Algorithm, coupling_groups, step_groups
 
 GROW_BELOW = 0.25
 SHRINK_ABOVE = 1.0
@@ -82,10 +82,7 @@ class Adaptive(Algorithm):
         self.idx = np.ascontiguousarray(self.idx, dtype=np.intp)
         self.last, self.nominal = np.zeros(len(self.idx)), np.zeros(len(self.idx))
         self.h = 1
-        if self.coupling == "gauss-seidel":
-            self.sequence = [(i,) for i in plan.order]
-        else:
-            self.sequence = [tuple(range(len(slaves)))]
+        self.groups = coupling_groups(self.coupling, plan, len(slaves))
 
     def initialize(self, tick):
         super().initialize(tick)
@@ -93,19 +90,10 @@ class Adaptive(Algorithm):
         np.abs(self.last, out=self.nominal)
 
     def do_step(self, tick, limit):
-        ex, sl, dt = self.ex, self.slaves, self.tb.dt
-        Y = ex.Y["Real"]
         h = min(self.h, limit)
-        t = self.tb.time(tick)
-        hs = h * dt
-        for group in self.sequence:
-            for i in group:
-                ex.push(i, t)
-            for i in group:
-                sl[i].do_step(t, hs)
-            for i in group:
-                ex.pull(i)
-        d = relative_change(Y, self.idx, self.last, self.nominal, self.atol, self.rtol)
+        hs = h * self.tb.dt
+        step_groups(self.ex, self.slaves, self.groups, self.tb.time(tick), hs)
+        d = relative_change(self.ex.Y["Real"], self.idx, self.last, self.nominal, self.atol, self.rtol)
         st = self.stats
         st["steps"] += 1
         st["smallest_step"] = hs if st["smallest_step"] is None else min(st["smallest_step"], hs)

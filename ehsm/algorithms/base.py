@@ -167,6 +167,26 @@ def dependency_order(system) -> list[int]:
     return order
 
 
+def coupling_groups(coupling: str, plan: Plan, n: int) -> list[tuple[int, ...]]:
+    """Slaves stepped together by :func:`step_groups`: all in one group (``"jacobi"``) or one group per slave in
+    the plan's order (``"gauss-seidel"``)."""
+    if coupling == "gauss-seidel":
+        return [(i,) for i in plan.order]
+    return [tuple(range(n))]
+
+
+def step_groups(exchange: Exchange, slaves, groups, t: float, h: float) -> None:
+    """Step the groups one after another from t over h: the slaves of a group read the outputs published before
+    the group (Jacobi inside it) and publish theirs after it (Gauss-Seidel between groups)."""
+    for group in groups:
+        for i in group:
+            exchange.push(i, t)
+        for i in group:
+            slaves[i].do_step(t, h)
+        for i in group:
+            exchange.pull(i)
+
+
 def make_plan(system, exchange: Exchange) -> Plan:
     names = list(system.components)
     order = dependency_order(system)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import AlgorithmError
-from .base import Algorithm
+from .base import Algorithm, step_groups
 
 
 class Iterative(Algorithm):
@@ -89,12 +89,7 @@ class Iterative(Algorithm):
             try:
                 while True:
                     it += 1
-                    for i in members:
-                        ex.push(i, t)
-                    for i in members:
-                        sl[i].do_step(t, h)
-                    for i in members:
-                        ex.pull(i)
+                    step_groups(ex, sl, (members,), t, h)
                     np.take(Y, src, out=new)
                     res = self._residual(new, prev, work)
                     if res <= 1.0:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import SlaveError
-from .base import Algorithm
+from .base import Algorithm, coupling_groups, step_groups
 from .gauss_seidel import GaussSeidel
 from .jacobi import Jacobi
 
@@ -59,6 +59,7 @@ class VariableStep(Algorithm):
             self.notes.append(reason)
             return
         self.h = self.h0
+        self.groups = coupling_groups(self.coupling, plan, len(slaves))
         hmax = self.max_step if self.max_step is not None else 64 * self.initial_step
         self.hmax = _pow2_floor(max(2, int(round(hmax / timebase.dt))))
         self.ycouple = plan.coupled_real
@@ -67,20 +68,7 @@ class VariableStep(Algorithm):
         self.Y0 = {t: y.copy() for t, y in exchange.Y.items()}
 
     def _sub(self, t, h):
-        ex, sl = self.ex, self.slaves
-        if self.coupling == "gauss-seidel":
-            for i in self.plan.order:
-                ex.push(i, t)
-                sl[i].do_step(t, h)
-                ex.pull(i)
-            return
-        n = len(sl)
-        for i in range(n):
-            ex.push(i, t)
-        for i in range(n):
-            sl[i].do_step(t, h)
-        for i in range(n):
-            ex.pull(i)
+        step_groups(self.ex, self.slaves, self.groups, t, h)
 
     def _restore(self, states):
         for s, st in zip(self.slaves, states):
