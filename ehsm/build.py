@@ -102,28 +102,15 @@ def build_all(out: Path, names, extra_files: dict[str, list[Path]] | None = None
 
 def build_fmu(script: Path, out: Path, extra_files=()) -> Path:
     """Build one FMU from its pythonfmu script, bundling the packages, extra files and its documentation."""
-    import shutil
-
     from pythonfmu.builder import FmuBuilder, get_model_class
 
     script = Path(script)
     if not script.exists():
         raise BuildError(f"no script {script}")
+    make_importable(script, extra_files)
     with tempfile.TemporaryDirectory(prefix="ehsm_build_") as tmp:
         tmp = Path(tmp)
-        staged = []
-        for pkg in BUNDLED_PACKAGES:
-            dest = tmp / "bundle" / pkg
-            shutil.copytree(ROOT / pkg, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi",
-                                                                             "*.nbc"))
-            staged.append(dest)
-        for extra in extra_files:
-            staged.append(Path(extra))
-        for extra in extra_files:
-            if Path(extra).suffix == ".py" and str(Path(extra).parent) not in sys.path:
-                sys.path.insert(0, str(Path(extra).parent))
-        if str(script.parent) not in sys.path:
-            sys.path.insert(0, str(script.parent))
+        staged = stage_bundle(tmp) + [Path(e) for e in extra_files]
         model_class = get_model_class(script)
         doc_dir = tmp / "documentation"
         doc_dir.mkdir()
@@ -134,25 +121,52 @@ def build_fmu(script: Path, out: Path, extra_files=()) -> Path:
                                          **BUILD_OPTIONS))
 
 
-def check_model_description(path: Path) -> list[str]:
-    """Problems found by fmpy's validator plus the checks fmpy does not make (units on every Real)."""
+def make_importable(script: Path, extra_files=()) -> None:
+    """Put the folders of the script and of its extra Python files on sys.path (the declaration imports them)."""
+    for folder in [str(Path(e).parent) for e in extra_files if Path(e).suffix == ".py"] + [str(Path(script).parent)]:
+        if folder not in sys.path:
+            sys.path.insert(0, folder)
+
+
+def stage_bundle(tmp: Path) -> list[Path]:
+    """Copy the packages every FMU bundles (BUNDLED_PACKAGES, without caches) into tmp/bundle; the copies."""
+    import shutil
+
+    staged = []
+    for pkg in BUNDLED_PACKAGES:
+        dest = tmp / "bundle" / pkg
+        shutil.copytree(ROOT / pkg, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
+        staged.append(dest)
+    return staged
+
+
+def common_problems(path: Path):
+    """fmpy's validator, then the checks of both FMI versions fmpy does not make: ``(problems, model
+    description)``; the description is None when fmpy's validator already found problems."""
     from fmpy import read_model_description
     from fmpy.validation import validate_fmu
 
     problems = [f"fmpy validate: {p}" for p in validate_fmu(str(path))]
     if problems:
-        return problems
+        return problems, None
     md = read_model_description(str(path))
+    state = "FMUState" if md.fmiVersion.startswith("3") else "FMUstate"
     for v in md.modelVariables:
-        if v.type == "Real" and not v.unit:
-            problems.append(f"variable {v.name} has no unit")
         if v.causality == "output" and v.initial not in ("calculated", None):
             problems.append(f"output {v.name} has initial={v.initial}")
     if md.coSimulation is None or not md.coSimulation.canGetAndSetFMUstate or \
             not md.coSimulation.canSerializeFMUstate:
-        problems.append("canGetAndSetFMUstate / canSerializeFMUstate not set")
+        problems.append(f"canGetAndSet{state} / canSerialize{state} not set")
     if md.defaultExperiment is None or md.defaultExperiment.stepSize is None:
         problems.append("no DefaultExperiment stepSize")
+    return problems, md
+
+
+def check_model_description(path: Path) -> list[str]:
+    """Problems found by fmpy's validator plus the checks fmpy does not make (units on every Real, ...)."""
+    problems, md = common_problems(path)
+    if md is not None:
+        problems += [f"variable {v.name} has no unit" for v in md.modelVariables if v.type == "Real" and not v.unit]
     return problems
 
 

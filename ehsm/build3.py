@@ -19,7 +19,6 @@ capability flags and a DefaultExperiment step; then the smoke run of :mod:`ehsm.
 from __future__ import annotations
 
 import ast
-import shutil
 import tempfile
 from pathlib import Path
 
@@ -85,31 +84,21 @@ class {name}(SubsystemSlave3, Fmi3Slave):
 
 def build_fmu3(script: Path, out: Path, extra_files=()) -> Path:
     """Build the FMI 3.0 FMU of one fmu_src script, bundling the packages, extra files and its documentation."""
-    import sys
-
     from pythonfmu.builder import get_model_class
     from pythonfmu3.builder import FmuBuilder
 
     from ehsm_fmi.docs import index_html
 
-    from .build import BUNDLED_PACKAGES, ROOT, BuildError
+    from .build import BuildError, make_importable, stage_bundle
 
     script = Path(script)
     if not script.exists():
         raise BuildError(f"no script {script}")
-    for folder in {str(Path(e).parent) for e in extra_files if Path(e).suffix == ".py"} | {str(script.parent)}:
-        if folder not in sys.path:
-            sys.path.insert(0, folder)
+    make_importable(script, extra_files)
     declaration = get_model_class(script)
     with tempfile.TemporaryDirectory(prefix="ehsm_build3_") as tmp:
         tmp = Path(tmp)
-        staged = []
-        for pkg in BUNDLED_PACKAGES:
-            dest = tmp / "bundle" / pkg
-            shutil.copytree(ROOT / pkg, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi",
-                                                                             "*.nbc"))
-            staged.append(dest)
-        staged += [Path(e) for e in extra_files]
+        staged = stage_bundle(tmp) + [Path(e) for e in extra_files]
         entry = tmp / "entry" / f"{script.stem}{ENTRY_SUFFIX}.py"
         entry.parent.mkdir()
         entry.write_text(entry_script(declaration, script), encoding="utf-8")
@@ -122,13 +111,11 @@ def build_fmu3(script: Path, out: Path, extra_files=()) -> Path:
 
 def check_model_description3(path: Path) -> list[str]:
     """Problems found by fmpy's validator plus the checks it does not make (units on every Float64, ...)."""
-    from fmpy import read_model_description
-    from fmpy.validation import validate_fmu
+    from .build import common_problems
 
-    problems = [f"fmpy validate: {p}" for p in validate_fmu(str(path))]
-    if problems:
+    problems, md = common_problems(path)
+    if md is None:
         return problems
-    md = read_model_description(str(path))
     if md.fmiVersion != "3.0":
         problems.append(f"fmiVersion is {md.fmiVersion}, expected 3.0")
     defined = {u.name for u in md.unitDefinitions}
@@ -137,14 +124,7 @@ def check_model_description3(path: Path) -> list[str]:
             problems.append(f"variable {v.name} is {v.type}, expected Float64")
         elif not v.unit or v.unit not in defined:
             problems.append(f"variable {v.name} has no unit defined in UnitDefinitions (unit {v.unit!r})")
-        if v.causality == "output" and v.initial not in ("calculated", None):
-            problems.append(f"output {v.name} has initial={v.initial}")
     for u in md.outputs:
         if u.dependencies is None:
             problems.append(f"output {u.variable.name} has no dependencies attribute")
-    if md.coSimulation is None or not md.coSimulation.canGetAndSetFMUstate or \
-            not md.coSimulation.canSerializeFMUstate:
-        problems.append("canGetAndSetFMUState / canSerializeFMUState not set")
-    if md.defaultExperiment is None or md.defaultExperiment.stepSize is None:
-        problems.append("no DefaultExperiment stepSize")
     return problems

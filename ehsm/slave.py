@@ -381,20 +381,25 @@ class FmuSlave(Slave):
             self._dead = True
         raise SlaveError(SlaveFailure(self.name, function, self.time, int(status), log), detail)
 
+    def _unpacked(self, fmu_class):
+        """The extracted FMU (SHA-256 cache), its model description and fmpy's ``fmu_class`` on it."""
+        from fmpy import read_model_description
+
+        directory = extract_cached(self.fmu_path, self.info.sha256 or None)
+        md = read_model_description(str(directory / "modelDescription.xml"), validate=False)
+        fmu = fmu_class(guid=md.guid, unzipDirectory=str(directory), modelIdentifier=md.coSimulation.modelIdentifier,
+                        instanceName=self.name)
+        return directory, md, fmu
+
     def instantiate(self) -> None:
         from fmpy.fmi2 import FMU2Slave
 
-        from .errors import SlaveFailure as _F
         LOGBOOK.clear(self.name)
         try:
-            directory = extract_cached(self.fmu_path, self.info.sha256 or None)
-            from fmpy import read_model_description
-            md = read_model_description(str(directory / "modelDescription.xml"), validate=False)
-            self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(directory),
-                                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+            _, _, self._fmu = self._unpacked(FMU2Slave)
             self._fmu.instantiate(callbacks=LOGBOOK.callbacks_structure(), loggingOn=self.logging_on)
         except Exception as exc:
-            raise SlaveError(_F(self.name, "fmi2Instantiate", self.time, 3, LOGBOOK.take(self.name)),
+            raise SlaveError(SlaveFailure(self.name, "fmi2Instantiate", self.time, 3, LOGBOOK.take(self.name)),
                              str(exc)) from None
         self._c = self._fmu.component
         self._fn = self._fmu._functions
@@ -517,15 +522,11 @@ class Fmu3Slave(FmuSlave):
         self._flags = self._flag_refs = None
 
     def instantiate(self) -> None:
-        from fmpy import read_model_description
         from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3ValueReference
 
         LOGBOOK.clear(self.name)
         try:
-            directory = extract_cached(self.fmu_path, self.info.sha256 or None)
-            md = read_model_description(str(directory / "modelDescription.xml"), validate=False)
-            self._fmu = FMU3Slave(guid=md.guid, unzipDirectory=str(directory),
-                                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+            directory, md, self._fmu = self._unpacked(FMU3Slave)
             # fmpy's instantiate makes a logger per instance; this one shares the logbook's, which the instance
             # environment routes to this slave's messages
             resources = os.path.join(str(directory), "resources") + os.path.sep

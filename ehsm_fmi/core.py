@@ -409,7 +409,7 @@ class SubsystemCore:
             obj = json.loads(state.decode("utf-8"))
         except Exception as exc:  # noqa: BLE001
             return {"invalid": f"cannot deserialize the state: {type(exc).__name__}: {exc}"}
-        return obj if isinstance(obj, dict) else {"invalid": f"cannot deserialize the state: not an object"}
+        return obj if isinstance(obj, dict) else {"invalid": "cannot deserialize the state: not an object"}
 
 
 def _remember(plans: dict, key: tuple, plan: tuple) -> tuple:
