@@ -5,10 +5,11 @@ Syntax (the project's standard): symbols joined with ``.``, at most one ``/``, a
 after a symbol (``m3``, ``s-1``), parentheses allowed around the part after ``/``; ``1`` is dimensionless.
 Everything after the ``/`` is the denominator: ``W/m2.K`` reads W/(m2.K). A symbol is an exact unit name
 (``Pa``, ``min``, ``mol``, ``cd``) or a decimal prefix followed by one (``mA``, ``mm``, ``kPa``, ``us``); exact names
-win, so ``min`` is the minute and ``cd`` the candela.
+win, so ``min`` is the minute and ``cd`` the candela. ``degC`` (offset 273.15 K) stands only on its own.
 
 :func:`parse_unit` returns a :class:`Unit`: the exponents of the FMI base units kg m s A K mol cd rad and the factor
-to them (value in base units = factor * value in the unit). The radian is kept as a base unit, as FMI allows, so
+to them (value in base units = factor * value in the unit + offset). The master reads the unit strings of any FMU
+with this grammar too (:mod:`ehsm.units`). The radian is kept as a base unit, as FMI allows, so
 that rad/s and 1/s stay distinguishable.
 """
 from __future__ import annotations
@@ -50,6 +51,8 @@ _UNITS: dict[str, tuple[float, tuple[int, ...]]] = {
     "h": (3600.0, (0, 0, 1, 0, 0, 0, 0, 0)),
     "rpm": (2.0 * math.pi / 60.0, (0, 0, -1, 0, 0, 0, 0, 1)),
 }
+_OFFSET_UNITS = {"degC": (1.0, (0, 0, 0, 0, 1, 0, 0, 0), 273.15)}
+"""Units with an offset (name -> factor, exponents, offset): not prefixed, powered or combined."""
 _PREFIXES = {"p": 1e-12, "n": 1e-9, "u": 1e-6, "\u00b5": 1e-6, "m": 1e-3, "c": 1e-2, "d": 1e-1,
              "k": 1e3, "M": 1e6, "G": 1e9}
 _FACTOR = re.compile(r"^([A-Za-z\u00b5]+)(-?\d+)?$")
@@ -66,11 +69,14 @@ class Unit:
     name: str
     factor: float
     exponents: tuple[int, ...]
+    offset: float = 0.0
 
     def base_unit_attributes(self) -> dict[str, str]:
         attrib = {b: str(e) for b, e in zip(BASE, self.exponents) if e}
         if self.factor != 1.0:
             attrib["factor"] = repr(self.factor)
+        if self.offset != 0.0:
+            attrib["offset"] = repr(self.offset)
         return attrib
 
     def same_dimension(self, other: "Unit") -> bool:
@@ -83,6 +89,8 @@ def _symbol(sym: str, text: str) -> tuple[float, tuple[int, ...]]:
     if len(sym) > 1 and sym[0] in _PREFIXES and sym[1:] in _UNITS and sym[1:] not in ("kg",):
         factor, exps = _UNITS[sym[1:]]
         return _PREFIXES[sym[0]] * factor, exps
+    if sym in _OFFSET_UNITS:
+        raise UnitError(f"unit {text!r}: {sym!r} has an offset and cannot be prefixed, powered or combined")
     raise UnitError(f"unit {text!r}: unknown symbol {sym!r}")
 
 
@@ -109,6 +117,9 @@ def parse_unit(text: str) -> Unit:
     """Parse a unit string of the project's syntax (see the module docstring)."""
     if not isinstance(text, str) or not text or text != text.strip() or " " in text:
         raise UnitError(f"unit {text!r}: empty or contains blanks")
+    if text in _OFFSET_UNITS:
+        factor, exps, offset = _OFFSET_UNITS[text]
+        return Unit(text, factor, exps, offset)
     if text.count("/") > 1:
         raise UnitError(f"unit {text!r}: more than one '/'")
     num, _, den = text.partition("/")

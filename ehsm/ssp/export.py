@@ -37,7 +37,6 @@ from . import EHSM_ANNOTATION, EHSM_NS, FMU_TYPE, NS, OSP_ANNOTATION, OSP_NS, PA
 from .. import units as U
 from ..errors import Problem, ScenarioError
 
-BASE_UNIT_ATTRS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")  # the order of ehsm.units.BASE
 ANNOTATED_SECTIONS = ("title", "description", "inputs", "events", "recording", "plots", "bonds", "quality")
 """Scenario tables carried whole (as JSON) in the org.ehsm.experiment annotation."""
 COMPONENT_EXTRAS = ("step_multiple", "dependencies")
@@ -238,7 +237,7 @@ class _Plan:
             exps, factor, offset = self.units[unit]
             u = etree.SubElement(parent, _tag("ssc", "Unit"), name=unit)
             bu = etree.SubElement(u, _tag("ssc", "BaseUnit"))
-            for attr, e in zip(BASE_UNIT_ATTRS, exps):
+            for attr, e in zip(U.BASE, exps):
                 if e:
                     bu.set(attr, str(int(e)))
             if factor != 1.0:
