@@ -17,6 +17,9 @@ interpolated between recorded points. A metric that does not exist for the signa
   (a fraction: 0.2 is 20 %).
 - ``settling_time``: from ``start`` to the time after which ``|y - yf| <= band |yf - y0|`` holds to the end
   (``band`` 0.02).
+
+Crossing, rise, overshoot and settling are those of :mod:`ehsm.metrics` (the figures' step metrics) with the
+steady value ``yf`` as the target.
 """
 from __future__ import annotations
 
@@ -24,6 +27,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from .. import metrics as shared
 
 OPTIONS = {
     "steady": ("window",),
@@ -128,71 +133,38 @@ def value_at(t, y, time) -> float:
     return float(np.interp(time, t, y))
 
 
-def _first_crossing(t, y, level, start) -> float:
-    """First time >= start where y reaches level, linearly interpolated; NaN if it never does."""
-    k0 = int(np.searchsorted(t, start - 1e-12))
-    ts, d = t[k0:], y[k0:] - level
-    if len(ts) == 0:
-        return math.nan
-    if d[0] == 0:
-        return float(ts[0])
-    s = np.sign(d)
-    hit = np.nonzero(s[1:] != s[0])[0]
-    if len(hit) == 0:
-        return math.nan
-    j = hit[0]
-    return float(ts[j] + (ts[j + 1] - ts[j]) * d[j] / (d[j] - d[j + 1]))
-
-
 def crossing_time(t, y, level, start=None) -> float:
-    return _first_crossing(t, y, level, t[0] if start is None else start) if len(t) else math.nan
+    try:
+        return shared.crossing_time(t, y, level, start)
+    except ValueError:              # too few or non-finite samples, nothing after start: the metric does not exist
+        return math.nan
 
 
-def _y0(t, y, start):
-    return float(np.interp(start, t, y))
+def _step(t, y, start, window, **options) -> shared.StepMetrics | None:
+    """The step metrics of :mod:`ehsm.metrics` for the response from ``start``, measured against its steady value
+    ``yf`` (the sweep has no set point); None where they do not exist (``yf == y0``, too few samples)."""
+    if len(t) < 2:
+        return None
+    try:
+        return shared.step_metrics(t, y, target=steady(t, y, window), t_step=t[0] if start is None else start,
+                                   **options)
+    except ValueError:
+        return None
 
 
 def rise_time(t, y, start=None, window=None, low=0.1, high=0.9) -> float:
-    if len(t) < 2:
-        return math.nan
-    start = t[0] if start is None else start
-    y0, yf = _y0(t, y, start), steady(t, y, window)
-    if yf == y0:
-        return math.nan
-    t_lo = _first_crossing(t, y, y0 + low * (yf - y0), start) if low > 0 else start
-    t_hi = _first_crossing(t, y, y0 + high * (yf - y0), start)
-    return t_hi - t_lo
+    m = _step(t, y, start, window, low=low, high=high)
+    return math.nan if m is None else m.rise_time
 
 
 def overshoot(t, y, start=None, window=None) -> float:
-    if len(t) < 2:
-        return math.nan
-    start = t[0] if start is None else start
-    y0, yf = _y0(t, y, start), steady(t, y, window)
-    if yf == y0:
-        return math.nan
-    s = 1.0 if yf > y0 else -1.0
-    sel = t >= start - 1e-12
-    return max(0.0, float(np.max(s * (y[sel] - yf))) / abs(yf - y0))
+    m = _step(t, y, start, window)
+    return math.nan if m is None else m.overshoot
 
 
 def settling_time(t, y, start=None, window=None, band=0.02) -> float:
-    if len(t) < 2:
-        return math.nan
-    start = t[0] if start is None else start
-    y0, yf = _y0(t, y, start), steady(t, y, window)
-    if yf == y0:
-        return math.nan
-    k0 = int(np.searchsorted(t, start - 1e-12))
-    ts, e = t[k0:], np.abs(y[k0:] - yf) - band * abs(yf - y0)
-    out = np.nonzero(e > 0)[0]
-    if len(out) == 0:
-        return 0.0
-    j = out[-1]
-    if j == len(ts) - 1:
-        return math.nan
-    tc = ts[j] + (ts[j + 1] - ts[j]) * e[j] / (e[j] - e[j + 1])
-    return float(tc - start)
+    m = _step(t, y, start, window, band=band)
+    return math.nan if m is None else m.settling_time
 
 
 FUNCTIONS = {"steady": steady, "mean": mean, "rms": rms, "integral": integral, "value_at": value_at,
