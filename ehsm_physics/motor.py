@@ -445,10 +445,6 @@ class BentAxisMotor(LinesFollowingTheStep, Subsystem):
         p[P_CT] = 0.5 * values["rho"] * (values["Re_cr"] * values["nu"] / values["Cd"]) ** 2 * math.pi / 4.0
         return p
 
-    def __init__(self, **overrides: float):
-        self._h_last = 0.0
-        super().__init__(**overrides)
-
     def initial_state(self) -> np.ndarray:
         x = np.full(N_STATES, self.values["p_c0"])
         x[S_THETA] = self.values["theta_0"]
