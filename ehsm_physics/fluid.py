@@ -179,3 +179,39 @@ def tlm_orifice_flow(K, c1, Z1, c2, Z2, dp_t):
             return q_new
         q = q_new
     return q
+
+
+@njit(cache=True)
+def clearance_channel_resistance(mu, width, gap, length):
+    """Laminar resistance (Pa.s/m3) of a clearance channel of gap ``gap``, width ``width`` (the circumference of an
+    annulus whose gap is much smaller than its radius) and flow length ``length``: plane Poiseuille flow,
+    q = width gap^3 dp / (12 mu length) (Merritt, Hydraulic Control Systems, ch. 4: leakage of a concentric annular
+    clearance). 0 for a channel of no length; infinite (returned as inf) for a closed gap."""
+    if length <= 0.0:
+        return 0.0
+    if gap <= 0.0:
+        return math.inf
+    return 12.0 * mu * length / (width * gap * gap * gap)
+
+
+@njit(cache=True)
+def series_orifice_flow(K, dp, dp_t, R):
+    """Flow (m3/s) through the regularised orifice (K, dp_t) in series with a linear resistance R (Pa.s/m3):
+    q = f(dp - R q), solved like :func:`tlm_orifice_flow` (the same equation with c1 - c2 = dp, Z1 + Z2 = R)."""
+    if R <= 0.0:
+        return orifice_flow(K, dp, dp_t)
+    if not R < math.inf:
+        return 0.0
+    return tlm_orifice_flow(K, dp, R, 0.0, 0.0, dp_t)
+
+
+@njit(cache=True)
+def series_orifice_flow_dp(K, dp, dp_t, R, q):
+    """dq/d(dp) of :func:`series_orifice_flow` at its solution q: g / (1 + R g), g the orifice's slope at its own
+    pressure drop dp - R q."""
+    if R <= 0.0:
+        return orifice_flow_dp(K, dp, dp_t)
+    if not R < math.inf:
+        return 0.0
+    g = orifice_flow_dp(K, dp - R * q, dp_t)
+    return g / (1.0 + R * g)

@@ -25,9 +25,11 @@ Equation groups (compiled kernels below, one per group):
   at speed v adds at most v/(e omega), omega = sqrt(K_stop/M_s) = 7.1e5 rad/s: 0.26 um at 0.5 m/s (the pilot
   flow limits the spool to about 0.45 m/s). |x| therefore stays below x_max + 0.3 um.
 - Main stage (eqs 14-15, defect 7): lands b: P->A, a: A->T, c: P->B, d: B->T; b and d open for x >= 0. Open
-  land area w sqrt(x^2 + c^2), closed land w c (radial-clearance leakage), each an annular slot of that height
-  (w = pi d_s, the full circumference) with hydraulic diameter 2 sqrt(x^2 + c^2), resp. 2 c, so that a closed
-  land leaks laminar (Merritt's critical-centre leakage, fluid.py). Q_A = Q_b - Q_a into line A,
+  land area w sqrt(x^2 + c^2), an annular slot of that height (w = pi d_s, the full circumference) with
+  hydraulic diameter 2 sqrt(x^2 + c^2). A closed land leaks through the radial clearance: its entry, a slot of
+  height c (area w c, D_h = 2 c: laminar at null, Merritt's critical-centre leakage, fluid.py), in series with
+  the laminar clearance channel along the overlap L = sqrt(x^2 + c^2) - c (resistance 12 mu L / (w c^3)), so that
+  the leak falls as the overlap grows (Merritt's leakage of an overlapped land). Q_A = Q_b - Q_a into line A,
   Q_B = Q_d - Q_c out of line B.
 
 Port solve (TLM, Q-type): with the spool position and the pilot pressures given, the four port pressures solve
@@ -57,8 +59,9 @@ from numba import njit
 
 from . import integrator
 from .component import StepError, Subsystem, Variable
-from .fluid import (P_VAPOUR_GAUGE, area_orifice_flow, cavitation_clamp, effective_bulk_modulus, fluid_params,
-                    orifice_flow, orifice_flow_dp, slot_hydraulic_diameter, transition_pressure_dh)
+from .fluid import (P_VAPOUR_GAUGE, area_orifice_flow, cavitation_clamp, clearance_channel_resistance,
+                    effective_bulk_modulus, fluid_params, orifice_flow, orifice_flow_dp, series_orifice_flow,
+                    series_orifice_flow_dp, slot_hydraulic_diameter, transition_pressure_dh)
 from .params import Constraint, ParameterError, ParameterSet, nonnegative, positive
 from .tlm import Port
 
@@ -241,16 +244,20 @@ ehsv_advance = integrator.sdirk2_stepper(ehsv_rhs)
 
 # --- main stage: eqs 14-15, defect 7 --------------------------------------------------------------------------
 @njit(cache=True)
-def land_coefficients(x, p, K, dpt):
-    """Orifice coefficients K (m3/(s.Pa^0.5)) and transition pressures dpt (Pa) of lands [b, a, c, d].
+def land_coefficients(x, p, K, dpt, R):
+    """Orifice coefficients K (m3/(s.Pa^0.5)), transition pressures dpt (Pa) and series channel resistances R
+    (Pa.s/m3) of lands [b, a, c, d].
 
     b: P->A, a: A->T, c: P->B, d: B->T. For x >= 0 lands b, d are open, annular slots of height sqrt(x^2 + c^2)
-    (area w sqrt(x^2 + c^2)), and a, c leak through the clearance, height c (area w c) (eq 14); mirrored for
-    x < 0 (eq 15). Hydraulic diameter of a slot: twice its height (fluid.slot_hydraulic_diameter).
+    (area w sqrt(x^2 + c^2)), R = 0; a, c are closed: the clearance's entry, a slot of height c (area w c) (eq 14),
+    in series with the laminar channel of the clearance along the overlap L = sqrt(x^2 + c^2) - c (the open land's
+    opening beyond the clearance: |x| - c far from null, x^2/(2c) at null, so the land law stays smooth in x);
+    mirrored for x < 0 (eq 15). Hydraulic diameter of a slot: twice its height (fluid.slot_hydraulic_diameter).
     """
     w = p[I_W]
     c = p[I_C]
     h_open = math.sqrt(x * x + c * c)
+    overlap = x * x / (h_open + c) if h_open > 0.0 else 0.0
     if x >= 0.0:
         h_bd, h_ac = h_open, c
     else:
@@ -267,6 +274,15 @@ def land_coefficients(x, p, K, dpt):
     dpt[LAND_D] = t_bd
     dpt[LAND_A] = t_ac
     dpt[LAND_C] = t_ac
+    r_closed = clearance_channel_resistance(rho * nu, w, c, overlap) if c > 0.0 else 0.0
+    if x >= 0.0:
+        r_bd, r_ac = 0.0, r_closed
+    else:
+        r_bd, r_ac = r_closed, 0.0
+    R[LAND_B] = r_bd
+    R[LAND_D] = r_bd
+    R[LAND_A] = r_ac
+    R[LAND_C] = r_ac
 
 
 @njit(cache=True)
@@ -279,21 +295,22 @@ def main_stage_flows(x, p_P, p_T, p_A, p_B, p):
     """
     K = np.empty(4)
     dpt = np.empty(4)
-    land_coefficients(x, p, K, dpt)
+    R = np.empty(4)
+    land_coefficients(x, p, K, dpt, R)
     pP = cavitation_clamp(p_P)
     pT = cavitation_clamp(p_T)
     pA = cavitation_clamp(p_A)
     pB = cavitation_clamp(p_B)
-    Qb = orifice_flow(K[LAND_B], pP - pA, dpt[LAND_B])
-    Qa = orifice_flow(K[LAND_A], pA - pT, dpt[LAND_A])
-    Qc = orifice_flow(K[LAND_C], pP - pB, dpt[LAND_C])
-    Qd = orifice_flow(K[LAND_D], pB - pT, dpt[LAND_D])
+    Qb = series_orifice_flow(K[LAND_B], pP - pA, dpt[LAND_B], R[LAND_B])
+    Qa = series_orifice_flow(K[LAND_A], pA - pT, dpt[LAND_A], R[LAND_A])
+    Qc = series_orifice_flow(K[LAND_C], pP - pB, dpt[LAND_C], R[LAND_C])
+    Qd = series_orifice_flow(K[LAND_D], pB - pT, dpt[LAND_D], R[LAND_D])
     return Qb - Qa, Qd - Qc, Qb + Qc, Qa + Qd
 
 
 # --- TLM port solve ---------------------------------------------------------------------------------------------
 @njit(cache=True)
-def _port_eval(pr, K, dpt, K0, dpt0, K5, dpt5, P1, P2, P3, q, jac):
+def _port_eval(pr, K, dpt, R, K0, dpt0, K5, dpt5, P1, P2, P3, q, jac):
     """Port flows q (from the valve into the C-side nodes) at port pressures pr, and dq/dp into ``jac``."""
     for k in range(4):
         q[k] = 0.0
@@ -309,8 +326,8 @@ def _port_eval(pr, K, dpt, K0, dpt0, K5, dpt5, P1, P2, P3, q, jac):
         else:
             n_from, n_to = PORT_B, PORT_T
         dp = pr[n_from] - pr[n_to]
-        f = orifice_flow(K[land], dp, dpt[land])
-        g = orifice_flow_dp(K[land], dp, dpt[land])
+        f = series_orifice_flow(K[land], dp, dpt[land], R[land])
+        g = series_orifice_flow_dp(K[land], dp, dpt[land], R[land], f)
         q[n_from] -= f
         q[n_to] += f
         jac[n_from, n_from] -= g
@@ -357,7 +374,8 @@ def port_solve(xs, c, Z, p, guess, p_out, q_out):
     """
     K = np.empty(4)
     dpt = np.empty(4)
-    land_coefficients(xs[S_X], p, K, dpt)
+    R = np.empty(4)
+    land_coefficients(xs[S_X], p, K, dpt, R)
     K0, dpt0, K5, dpt5 = p[I_K0], p[I_DPT0], p[I_K5], p[I_DPT5]
     P1 = cavitation_clamp(xs[S_P1])
     P2 = cavitation_clamp(xs[S_P2])
@@ -382,7 +400,7 @@ def port_solve(xs, c, Z, p, guess, p_out, q_out):
     jt = np.empty((4, 4))
     iterations = 0
     for _active in range(5):
-        _port_eval(pr, K, dpt, K0, dpt0, K5, dpt5, P1, P2, P3, q, jac)
+        _port_eval(pr, K, dpt, R, K0, dpt0, K5, dpt5, P1, P2, P3, q, jac)
         converged = not (free[0] or free[1] or free[2] or free[3])
         while not converged:
             iterations += 1
@@ -412,7 +430,7 @@ def port_solve(xs, c, Z, p, guess, p_out, q_out):
             lam = 1.0
             for k in range(4):
                 pt[k] = pr[k] + d[k]
-            _port_eval(pt, K, dpt, K0, dpt0, K5, dpt5, P1, P2, P3, qt, jt)
+            _port_eval(pt, K, dpt, R, K0, dpt0, K5, dpt5, P1, P2, P3, qt, jt)
             g1 = _directional_gradient(pt, c, Z, free, qt, d)
             if not small and g0 < 0.0 and g1 > -0.5 * g0:
                 lo, g_lo, hi, g_hi = 0.0, g0, 1.0, g1
@@ -421,7 +439,7 @@ def port_solve(xs, c, Z, p, guess, p_out, q_out):
                     lam = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
                     for k in range(4):
                         pt[k] = pr[k] + lam * d[k]
-                    _port_eval(pt, K, dpt, K0, dpt0, K5, dpt5, P1, P2, P3, qt, jt)
+                    _port_eval(pt, K, dpt, R, K0, dpt0, K5, dpt5, P1, P2, P3, qt, jt)
                     g = _directional_gradient(pt, c, Z, free, qt, d)
                     if abs(g) <= -0.5 * g0:
                         break
@@ -451,7 +469,7 @@ def port_solve(xs, c, Z, p, guess, p_out, q_out):
                 cavitating = True
         if not cavitating:
             break
-    _port_eval(pr, K, dpt, K0, dpt0, K5, dpt5, P1, P2, P3, q, jac)
+    _port_eval(pr, K, dpt, R, K0, dpt0, K5, dpt5, P1, P2, P3, q, jac)
     for k in range(4):
         p_out[k] = pr[k]
         q_out[k] = q[k]

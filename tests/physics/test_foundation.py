@@ -122,6 +122,43 @@ def test_tlm_orifice_matches_hopsan_closed_form_when_turbulent():
     assert q == pytest.approx(hopsan, rel=1e-8)
 
 
+def test_clearance_channel_is_merritts_concentric_annulus():
+    # Merritt ch. 4: laminar leakage of a concentric annular clearance of diameter d, radial gap c, length L:
+    # q = pi d c^3 dp / (12 mu L) (c << d); the channel resistance is its inverse with w = pi d.
+    mu, d, c, L, dp = 867.0 * 32e-6, 5e-3, 3e-6, 2e-4, 35e5
+    R = fluid.clearance_channel_resistance(mu, math.pi * d, c, L)
+    assert dp / R == pytest.approx(math.pi * d * c ** 3 * dp / (12.0 * mu * L), rel=1e-14)
+    assert fluid.clearance_channel_resistance(mu, math.pi * d, c, 0.0) == 0.0
+    assert fluid.clearance_channel_resistance(mu, math.pi * d, 0.0, L) == math.inf
+
+
+@pytest.mark.parametrize("R_ratio", [0.0, 0.1, 1.0, 10.0, 1e3])
+@pytest.mark.parametrize("dp_ratio", [-1e5, -10.0, 1e-3, 10.0, 1e5])
+def test_series_orifice_and_resistance(R_ratio, dp_ratio):
+    # q = f(dp - R q): the orifice sees what the resistance leaves. dp in units of the orifice's transition
+    # pressure and R in units of its laminar resistance sqrt(dp_t)/K, so that every regime is met. Reference: the
+    # same equation bracketed by scipy's brentq (the kernel uses safeguarded Newton), to 1e-12.
+    from scipy.optimize import brentq
+    dp, R = dp_ratio * DPT, R_ratio * math.sqrt(DPT) / K
+    q = fluid.series_orifice_flow(K, dp, DPT, R)
+    q_open = fluid.orifice_flow(K, dp, DPT)
+    reference = brentq(lambda v: v - fluid.orifice_flow(K, dp - R * v, DPT), min(0.0, q_open), max(0.0, q_open),
+                       xtol=1e-30, rtol=1e-14)
+    assert q == pytest.approx(reference, rel=1e-12)
+    # both laminar (|dp| << dp_t): resistances add, q = dp / (sqrt(dp_t)/K + R), to (dp/dp_t)^2/4 = 2.5e-7
+    if abs(dp_ratio) <= 1e-3:
+        assert q == pytest.approx(dp / (math.sqrt(DPT) / K + R), rel=1e-6)
+    # slope g / (1 + R g) at the orifice's own drop, against a central difference (the law is smooth)
+    h = 1e-5 * abs(dp)
+    fd = (fluid.series_orifice_flow(K, dp + h, DPT, R) - fluid.series_orifice_flow(K, dp - h, DPT, R)) / (2 * h)
+    assert fluid.series_orifice_flow_dp(K, dp, DPT, R, q) == pytest.approx(fd, rel=1e-6)
+
+
+def test_series_with_closed_channel_is_closed():
+    assert fluid.series_orifice_flow(K, 90e5, DPT, math.inf) == 0.0
+    assert fluid.series_orifice_flow_dp(K, 90e5, DPT, math.inf, 0.0) == 0.0
+
+
 def test_bulk_modulus_falls_towards_vacuum_only():
     B = 1.5e9
     assert fluid.effective_bulk_modulus(B, 0.0) == B

@@ -67,10 +67,34 @@ def land_flow(h, dp):
     return K * dp / (dp * dp + land_transition(h) ** 2) ** 0.25
 
 
-def no_load_flow(x, p_s):
-    """Q_A (m3/s) with A = B = p_s/2: the open land (height sqrt(x^2 + c^2)) less the closed land's leak
-    (height c)."""
-    return land_flow(math.hypot(x, V["c"]), 0.5 * p_s) - land_flow(V["c"], 0.5 * p_s)
+def overlap_resistance(x):
+    """Laminar resistance (Pa.s/m3) of the closed land's clearance channel: plane Poiseuille flow in the gap c
+    around w over the overlap L = sqrt(x^2 + c^2) - c, 12 mu L / (w c^3)."""
+    c = V["c"]
+    return 12.0 * MU * (math.hypot(x, c) - c) / (V["w"] * c ** 3)
+
+
+def closed_land_flow(x, dp, transition=land_transition):
+    """Leak (m3/s) of the closed land at spool position x: the clearance entry (a slot of height c) in series
+    with the overlap channel, q = f(dp - R q) solved by bracketing."""
+    c, R = V["c"], overlap_resistance(x)
+    K = V["Cd"] * V["w"] * c * math.sqrt(2.0 / V["rho"])
+    dpt = transition(c)
+
+    def f(d):
+        return K * d / (d * d + dpt * dpt) ** 0.25
+
+    if R == 0.0:
+        return f(dp)
+    return brentq(lambda q: q - f(dp - R * q), 0.0, f(dp), xtol=1e-22, rtol=1e-15)
+
+
+def no_load_flow(x, p_s, transition=land_transition):
+    """Q_A (m3/s) with A = B = p_s/2: the open land (height sqrt(x^2 + c^2)) less the closed land's leak."""
+    h = math.hypot(x, V["c"])
+    K = V["Cd"] * V["w"] * h * math.sqrt(2.0 / V["rho"])
+    dp, dpt = 0.5 * p_s, transition(h)
+    return K * dp / (dp * dp + dpt * dpt) ** 0.25 - closed_land_flow(x, dp, transition)
 
 
 def merritt_null_leakage(p_s):
@@ -211,15 +235,18 @@ def test_rated_flow_at_70_bar_valve_drop():
     y = settled(10e-3, 70e5)
     x = y["x"]
     # Analytic at the model's own stroke: the open land b, a slot of height sqrt(x^2 + c^2) (transition 1 kPa,
-    # so turbulent to (dp_t/dp)^2/4 = 2e-8), less the leak of the closed land a, a slot of height c (transition
-    # 48 bar: at 35 bar its leak is 23 % below the turbulent value). Tolerance 1e-6 (port solve 1e-12, transient
+    # so turbulent to (dp_t/dp)^2/4 = 2e-8), less the leak of the closed land a (the clearance entry, a slot of
+    # height c, in series with the channel along the overlap). Tolerance 1e-6 (port solve 1e-12, transient
     # residue 1e-7 of the stroke).
     q_analytic = no_load_flow(x, 70e5)
     assert y["A_q"] == pytest.approx(q_analytic, rel=1e-6)
     assert y["B_q"] == pytest.approx(-q_analytic, rel=1e-6)
-    # Catalogue: about 9.8 L/min at 10 mA and 70 bar valve drop. Moog specifies rated flow to +-10 %; the model
-    # is below it by the stroke shortfall (about 1.4 % at 70 bar) and the closed-land leak (about 1.1 %): 5 %.
-    assert y["A_q"] * L_PER_MIN == pytest.approx(9.8, rel=0.05)
+    # Catalogue: about 9.8 L/min at 10 mA and 70 bar valve drop (Moog specifies rated flow to +-10 %). The model
+    # is below it by its stroke shortfall against K_i i/(K_S L_S), 1.4 % at 70 bar (armature deflection, jet
+    # torque, finite pilot gain); the closed land's leak is 1e-4 of the flow: tolerance 3 %.
+    nominal = V["K_i"] * 10e-3 / (V["K_S"] * V["L_S"])
+    assert 0.01 < 1.0 - x / nominal < 0.02
+    assert y["A_q"] * L_PER_MIN == pytest.approx(9.8, rel=0.03)
 
 
 def test_no_load_flow_scales_with_sqrt_supply():
@@ -238,26 +265,31 @@ def test_no_load_flow_scales_with_sqrt_supply():
         assert ratio == pytest.approx(expected, rel=2e-5)
 
 
+def round_land_transition(h):
+    """Transition pressure (Pa) of a land of height h taken, as before issue 22, on the round hole of its area
+    (D = sqrt(4 w h / pi))."""
+    return transition_pressure_dh(V["Cd"], round_hydraulic_diameter(V["w"] * h), V["rho"], V["nu"], V["Re_cr"])
+
+
 @pytest.mark.parametrize("p_s", [50e5, 70e5, 100e5, 200e5])
-def test_far_from_null_flows_change_only_by_the_closed_land_leak(p_s):
-    # Issue 22: the laminar transition moved from the round hole of each orifice's area to its own hydraulic
-    # diameter. Far from null (10 mA, no load) that changes the closed land only: its transition went from 3 kPa
-    # to 48 bar, while the open land stays turbulent (transition 46 Pa -> 1 kPa against 25-100 bar). Compared with
-    # the fully turbulent leak k (h - c) the flow rises, by less than the whole leak share c / (h - c) = 1.5 %,
-    # and by exactly the analytic change of the leak (tolerance 1e-6 of the flow, the steady-state tolerance).
+def test_far_from_null_flows_do_not_depend_on_the_laminar_transition(p_s):
+    # Issue 22: far from null (10 mA, no load) the flow is the open land's, turbulent whether its transition is
+    # taken on D_h = 2 h (1 kPa) or on the round hole of its area (46 Pa), against 25-100 bar across the land; the
+    # closed land, overlapped by 0.2 mm (67 c), leaks through its clearance channel 1 % of its null leak, about
+    # 1e-4 of the flow (measured 1.1e-4 at 50 bar to 2.1e-4 at 200 bar; bound 3e-4). So the flow does not move
+    # with the transition choice: measured 1e-6 to 2e-6 of the flow, bound 5e-6 (the issue asked for 0.3 %).
     y = settled(10e-3, p_s)
-    x, c = y["x"], V["c"]
-    h = math.hypot(x, c)
-    k = V["Cd"] * V["w"] * math.sqrt(2.0 * (0.5 * p_s) / V["rho"])
-    q_turbulent_leak = k * (h - c)
-    shift = y["A_q"] / q_turbulent_leak - 1.0
-    assert 0.0 < shift < c / (h - c)
-    assert shift == pytest.approx((k * c - land_flow(c, 0.5 * p_s)) / q_turbulent_leak, abs=1e-6)
-    # The issue's "unchanged within 0.3 %" holds from 100 bar supply up (0.22 % at 100 bar, 0.07 % at 200 bar);
-    # below, each closed land sees less than its 48 bar transition and the shift is larger (0.35 % at the
-    # 70 bar rated-flow point, 0.48 % at 50 bar): the closed land's leak keeps its null value at any overlap.
-    if p_s >= 100e5:
-        assert shift < 3e-3
+    x = y["x"]
+    assert y["A_q"] == pytest.approx(no_load_flow(x, p_s), rel=1e-6)
+    assert y["B_q"] == pytest.approx(-no_load_flow(x, p_s), rel=1e-6)
+    assert no_load_flow(x, p_s, transition=round_land_transition) == pytest.approx(y["A_q"], rel=5e-6)
+    assert 0.0 < closed_land_flow(x, 0.5 * p_s) < 3e-4 * y["A_q"]
+    # Before the overlap channel the closed land kept its null leak at any overlap (1.5 % of the flow, turbulent
+    # on the round-hole transition): the channel, not the transition, is what moved the far-from-null flow.
+    K_c = V["Cd"] * V["w"] * V["c"] * math.sqrt(2.0 / V["rho"])
+    dp, dpt = 0.5 * p_s, round_land_transition(V["c"])
+    old_leak = K_c * dp / (dp * dp + dpt * dpt) ** 0.25
+    assert 0.01 < old_leak / y["A_q"] < 0.02
 
 
 def spool_null_leakage(p_s):
@@ -299,28 +331,44 @@ def blocked_load_pressure(x, p_s, p):
     return p_A - p_B
 
 
+def laminar_blocked_load_ratio(x):
+    """p_L / p_s of the blocked load when every land is laminar (Merritt's leakage model, conductances in series
+    adding as resistances): land b, a slot of height h_o = sqrt(x^2 + c^2), conductance k h_o^2 (k = 4 Cd^2 w /
+    (Re_cr mu), the laminar limit on D_h = 2 h); land a, the entry k c^2 in series with the overlap channel
+    w c^3 / (12 mu L), L = h_o - c, i.e. k c^2 / (1 + beta L / c) with beta = 48 Cd^2 / Re_cr. With
+    g = 1 / (1 + beta L / c) and u = x / c: p_A / p_s = (1 + u^2) / (1 + u^2 + g), so
+    p_L / p_s = (1 + u^2 - g) / (1 + u^2 + g) (odd in x). Without the channel (beta = 0): x^2 / (x^2 + 2 c^2)."""
+    c = V["c"]
+    u = x / c
+    g = 1.0 / (1.0 + 48.0 * V["Cd"] ** 2 / V["Re_cr"] * (math.hypot(u, 1.0) - 1.0))
+    return math.copysign((1.0 + u * u - g) / (1.0 + u * u + g), x)
+
+
 def test_pressure_sensitivity_at_null_is_that_of_laminar_leakage():
-    # Blocked load near null. With laminar leakage through slots whose conductance grows as w h^2 (Merritt's
-    # pi w h^2 / (32 mu), and the laminar limit of this law on D_h = 2 h), land b (height h_o = sqrt(x^2 + c^2))
-    # against land a (height c) gives p_A/p_s = h_o^2 / (h_o^2 + c^2), so
-    #     p_L / p_s = x^2 / (x^2 + 2 c^2),   largest slope 3 sqrt(6)/16 p_s/c = 0.459 p_s/c at x = c sqrt(2/3).
-    # On D_h = 2 h the regularised law depends on h^2 dp alone (K ~ h, dp_t ~ 1/h^2), so this holds through the
-    # transition at any supply: tolerance 1e-8 (bracketing to 1e-9 Pa).
+    # Blocked load near null at 1 bar supply, where every land is laminar: each land's flow is its laminar limit
+    # times (1 + r^2)^(-1/4), r = dp/dp_t <= 0.5 bar / 4.8 bar for the lands here, so the ratio differs from the
+    # all-laminar prediction by O(r^2/4) (measured 1.1e-5 at 1 bar, 4.3e-5 at 2 bar: quadratic in p_s):
+    # tolerance 3e-5.
     valve = ServoValve()
     c = V["c"]
-    for p_s in (20e5, 200e5):
-        for x in (0.5 * c, c * math.sqrt(2.0 / 3.0), 3.0 * c, -c):
-            assert blocked_load_pressure(x, p_s, valve.p) / p_s == pytest.approx(
-                math.copysign(x * x / (x * x + 2.0 * c * c), x), rel=1e-8)
+    for x in (0.5 * c, c * math.sqrt(2.0 / 3.0), 3.0 * c, -c):
+        predicted = laminar_blocked_load_ratio(x)
+        assert blocked_load_pressure(x, 1e5, valve.p) / 1e5 == pytest.approx(predicted, rel=3e-5)
+        assert (blocked_load_pressure(x, 2e5, valve.p) / 2e5 / predicted - 1.0) == pytest.approx(
+            4.0 * (blocked_load_pressure(x, 1e5, valve.p) / 1e5 / predicted - 1.0), rel=0.02)
+    # At null the overlap L = x^2/(2c) raises the curvature from 1/2 to (1 + beta/2)/2 = 0.872: p_L/p_s = 0.872
+    # (x/c)^2 (at x = 1e-3 c: tolerance 1e-4, the next order (x/c)^2 and the r^2 above).
+    x = 1e-3 * c
+    beta = 48.0 * V["Cd"] ** 2 / V["Re_cr"]
+    assert blocked_load_pressure(x, 1e5, valve.p) / 1e5 / (x / c) ** 2 == pytest.approx((1 + beta / 2) / 2, rel=1e-4)
     # Against Merritt's pressure sensitivity K_p0 = 32 mu Cd sqrt(p_s/rho) / (pi c^2) (his opening land a
-    # turbulent orifice of area w x, so K_p0 ~ sqrt(p_s); here it is a clearance slot too, so the slope ~ p_s):
-    # the same order of magnitude at 200 bar (measured 1.05): tolerance a factor 2.
+    # turbulent orifice of area w x, so K_p0 ~ sqrt(p_s)), at 200 bar where the lands are in their transition:
+    # the largest slope (near x = 0.7 c) is of the same order (measured 1.45): tolerance a factor 2.
     p_s = 200e5
-    x0, dx = c * math.sqrt(2.0 / 3.0), 1e-3 * c
+    x0, dx = 0.7 * c, 1e-3 * c
     slope = (blocked_load_pressure(x0 + dx, p_s, valve.p) - blocked_load_pressure(x0 - dx, p_s, valve.p)) / (2 * dx)
-    assert slope == pytest.approx(3.0 * math.sqrt(6.0) / 16.0 * p_s / c, rel=1e-5)
     k_p0 = 32.0 * MU * V["Cd"] * math.sqrt(p_s / V["rho"]) / (math.pi * c * c)
-    assert 0.5 < slope / k_p0 < 2.0
+    assert 1.0 < slope / k_p0 < 2.0
 
 
 def test_model_doc_quotes_the_current_figures():
@@ -332,22 +380,25 @@ def test_model_doc_quotes_the_current_figures():
     def dpt(d_h):
         return transition_pressure_dh(V["Cd"], d_h, V["rho"], V["nu"], V["Re_cr"])
 
-    def e(value):
-        return f"{value:.1e}".replace("e+", "e")
+    def e(value, digits=1):
+        mantissa, exponent = f"{value:.{digits}e}".split("e")
+        return f"{mantissa}e{int(exponent)}"
 
     x_rated = settled(10e-3, 200e5)["x"]
     h_rated = math.hypot(x_rated, c)
     q = {p_s: spool_null_leakage(p_s) for p_s in (5e5, 10e5, 100e5, 200e5)}
     p_s = 200e5
-    x0, dx = c * math.sqrt(2.0 / 3.0), 1e-3 * c
+    x0, dx = 0.7 * c, 1e-3 * c
     valve = ServoValve()
     slope = (blocked_load_pressure(x0 + dx, p_s, valve.p) - blocked_load_pressure(x0 - dx, p_s, valve.p)) / (2 * dx)
     k_p0 = 32.0 * MU * V["Cd"] * math.sqrt(p_s / V["rho"]) / (math.pi * c * c)
-    shifts = []
-    for p_s in (70e5, 200e5):
-        y = settled(10e-3, p_s)
-        k = V["Cd"] * w * math.sqrt(p_s / V["rho"])
-        shifts.append(100.0 * (y["A_q"] / (k * (math.hypot(y["x"], c) - c)) - 1.0))
+    beta = 48.0 * V["Cd"] ** 2 / V["Re_cr"]
+    y70, y200 = settled(10e-3, 70e5), settled(10e-3, 200e5)
+    share70 = closed_land_flow(y70["x"], 35e5) / y70["A_q"]
+    share200 = closed_land_flow(y200["x"], 100e5) / y200["A_q"]
+    transition_shift = abs(no_load_flow(y70["x"], 70e5, round_land_transition) / y70["A_q"] - 1.0)
+    old_leak = closed_land_flow(0.0, 35e5, round_land_transition) / y70["A_q"]
+    nominal = V["K_i"] * 10e-3 / (V["K_S"] * V["L_S"])
     delta = math.sqrt(8.0 * math.pi) / 32.0
     figures = [
         f"{dpt(round_hydraulic_diameter(1e-6)):.0f} Pa at 1e-6 m2, {dpt(round_hydraulic_diameter(2e-5)):.0f} Pa at",
@@ -365,8 +416,16 @@ def test_model_doc_quotes_the_current_figures():
         f"exponent {math.log(q[200e5] / q[100e5]) / math.log(2.0):.2f} between 100 and 200 bar",
         f"{q[5e5] / merritt_null_leakage(5e5):.2f} (laminar limit) to "
         f"{q[200e5] / merritt_null_leakage(200e5):.2f} (200 bar) times Merritt's",
-        f"({e(slope)} Pa/m at 200 bar", f"gives {e(k_p0)} Pa/m there",
-        f"{shifts[0]:.2f} % at the 70 bar rated-flow point, {shifts[1]:.2f} % at 200 bar",
+        f"x = {x_rated * 1e3:.2f} mm = {x_rated / c:.0f} c, R = {e(overlap_resistance(x_rated))} Pa s/m3",
+        f"{e(share70)} of the net flow at the 70 bar rated-flow point, {e(share200)} at 200 bar",
+        f"moves it by {e(transition_shift, 0)}",
+        f"70 bar valve drop: {y70['A_q'] * L_PER_MIN:.2f} L/min",
+        f"stroke is {100 * (1 - y70['x'] / nominal):.1f} % short",
+        f"kept its null leak at any overlap, {100 * old_leak:.1f} % of the flow",
+        f"beta = 48 Cd^2 / Re_cr = {beta:.3f}",
+        f"(1 + beta/2)/2 (x/c)^2 = {(1 + beta / 2) / 2:.3f} (x/c)^2, {1 + beta / 2:.2f} times",
+        f"x = 0.7 c is {e(slope)} Pa/m, {slope / k_p0:.2f} times Merritt's",
+        f"(pi r_c^2) = {e(k_p0)} Pa/m",
     ]
     for figure in figures:
         assert figure in text, figure
