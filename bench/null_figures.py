@@ -6,7 +6,8 @@ Prints, for the physics as it stands in the checkout it is run from:
    several supply pressures, its local exponent n = d ln Q / d ln p_s, and Merritt's laminar critical-centre
    leakage Q_M = pi c^2 w p_s / (32 mu) at the same clearance and supply;
 2. the blocked-load pressure sensitivity: the largest slope d p_L / dx of p_L(x) = p_A - p_B with Q_A = Q_B = 0,
-   against Merritt's K_p0 = 32 mu Cd sqrt(p_s/rho) / (pi c^2);
+   against the all-laminar prediction with the overlap channel (docs/model.md) and Merritt's
+   K_p0 = 32 mu Cd sqrt(p_s/rho) / (pi c^2);
 3. the settled null line pressure at 200 bar (spool centred, the line's valve leakage in balance with the leakage
    of the four chambers a line feeds at theta_m = 0) and the valve's total draw at null (spool and pilot);
 4. closed-loop step metrics of both controllers on the monolithic reference model (scipy Radau), in three set-ups:
@@ -71,6 +72,15 @@ def pressure_sensitivity(valve: sv.ServoValve, p_s: float) -> tuple[float, float
     return float(slope[k]), float(xs[k])
 
 
+def laminar_sensitivity(v: dict) -> float:
+    """Largest slope of the all-laminar blocked-load curve p_L/p_s = (1 + u^2 - g)/(1 + u^2 + g), u = x/c,
+    g = 1/(1 + beta (sqrt(1 + u^2) - 1)), beta = 48 Cd^2/Re_cr (docs/model.md, the overlapped land), in 1/c."""
+    beta = 48.0 * v["Cd"] ** 2 / v["Re_cr"]
+    u = np.linspace(1e-4, 10.0, 200001)
+    g = 1.0 / (1.0 + beta * (np.hypot(u, 1.0) - 1.0))
+    return float(np.gradient((1.0 + u * u - g) / (1.0 + u * u + g), u).max())
+
+
 def settled_null_line_pressure(valve: sv.ServoValve, motor: mot.BentAxisMotor, p_s: float) -> float:
     """Line pressure at null: valve leakage into the line = leakage of the chambers the line feeds (4 at theta_m
     = 0: pistons at 40, 80, 120, 160 deg on A; the one at 0 deg is at dead centre)."""
@@ -124,11 +134,12 @@ def main(argv=None) -> int:
         prev = (p_s, q)
 
     print("2. blocked-load pressure sensitivity, max d p_L/dx")
+    lam = laminar_sensitivity(v)
     for p_s in (20e5, 200e5):
         s, x_at = pressure_sensitivity(valve, p_s)
         kp0 = 32.0 * v["rho"] * v["nu"] * v["Cd"] * math.sqrt(p_s / v["rho"]) / (math.pi * v["c"] ** 2)
         print(f"   p_s = {p_s / 1e5:5g} bar: model {s:.4e} Pa/m at x = {x_at * 1e6:.3f} um; "
-              f"laminar geometry 0.459 p_s/c = {0.4593 * p_s / v['c']:.4e}; Merritt K_p0 = {kp0:.4e} Pa/m")
+              f"all-laminar lands {lam:.3f} p_s/c = {lam * p_s / v['c']:.4e}; Merritt K_p0 = {kp0:.4e} Pa/m")
 
     p0 = settled_null_line_pressure(valve, motor, 200e5)
     valve.set_inputs({"P_c": 200e5, "T_c": 0.0, "A_c": p0, "B_c": p0})
