@@ -20,8 +20,9 @@ def tune():
 
 def test_tuned_pdpi_meets_its_constraints_and_beats_the_pid(tune):
     # Constraints as in the tuning (overshoot <= 2 %, line pressures >= 10 bar); the claims: ITAE at least 5 times
-    # smaller (the tuning found about 10), shorter settling, smaller error at the end of the 0.3 s horizon, rise
-    # time no more than 10 % longer. Radau at rtol 1e-6, the search tolerance.
+    # smaller (the tuning found 7.3), shorter settling, smaller error at the end of the 0.3 s horizon. Not claimed:
+    # the rise time; the PID rises faster (10 ms against 14 ms) because it overshoots by 16 %, which the PD-PI may
+    # not. Radau at rtol 1e-6, the search tolerance.
     g = pdpi_gains()
     pdpi = tune.evaluate("PDPI", g)
     pid = tune.evaluate("PID", PID_GAINS)
@@ -29,7 +30,10 @@ def test_tuned_pdpi_meets_its_constraints_and_beats_the_pid(tune):
     assert pdpi["itae"] < pid["itae"] / 5
     assert pdpi["settling_time"] < pid["settling_time"]
     assert abs(pdpi["steady_state_error"]) < abs(pid["steady_state_error"])
-    assert pdpi["rise_time"] < 1.1 * pid["rise_time"]
+    # the gains written in the scenario are the tuning log's choice (the report shows that log)
+    import json
+    chosen = json.loads((ROOT / "docs" / "validation" / "tune_pdpi.json").read_text())["chosen"]
+    assert {k: g[k] for k in chosen} == chosen
     # the PI stage is the paper's (K_pi = Kp); the default scenario carries the same gains
     assert g["K_pi"] == 21.0 and g["K_fb"] == PID_GAINS["K_fb"]
     import tomllib
