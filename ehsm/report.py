@@ -566,15 +566,25 @@ current is a constant speed). Against the monolithic reference: largest angle er
         if not self.need(*keys, "ref_pid_long"):
             return
         rows = []
+        metrics = {}
+        # valve-motor velocity gain: the reference's no-load speed at 200 bar and 10 mA (the Fig. 17 run) per mA
+        kv_key = "ref17_p200_i10"
+        if self.ok(kv_key):
+            tv = col(self.R[kv_key], "time")
+            w_rated = float(np.mean(col(self.R[kv_key], "omega")[tv >= tv[-1] - 0.01]))
+        else:
+            w_rated = math.nan
+        k_v = w_rated / 10.0
         fig, ax = self.plt.subplots(1, 2, figsize=(9, 3.8))
         for k, key in zip(KFB_GRID, keys):
             r = self.R[key]
             t, th, i = col(r, "time"), col(r, "theta"), col(r, "i")
             m = step_metrics(t, th, 1.0, T_STEP_CL, y0=0.0, window=0.02)
+            metrics[k] = m
             pmin = min(col(r, "p_A").min(), col(r, "p_B").min())
             late = t > t[-1] - 0.05
             cycle = np.ptp(i[late]) > 0.5 * 0.02
-            rows.append([f"{k:g}", f"{21 * k * 55.5:.0f}", fmt(m.rise_time * 1e3, "{:.1f}"),
+            rows.append([f"{k:g}", fmt(21 * k * k_v, "{:.0f}"), fmt(m.rise_time * 1e3, "{:.1f}"),
                          fmt(m.overshoot * 100, "{:.1f}"), fmt(m.settling_time * 1e3, "{:.0f}"),
                          fmt(m.steady_state_error, "{:.4f}") if not cycle else "limit cycle",
                          f"{pmin / 1e5:.1f}", f"{np.abs(i).max() * 1e3:.2f}"])
@@ -604,14 +614,18 @@ current is a constant speed). Against the monolithic reference: largest angle er
         ax[1].legend()
         self.image(_save(fig, self.figdir, "pid_scaling.png"), "feedback scaling study")
         e_long = float(e[-1])
-        self.add("""
+        self.add(f"""
 The paper gives Kp = 21, Ki = 5, Kd = 0 without units. The controllers compute e = K_fb (theta_ref - theta) and
 i = Kp e + Ki int e dt in mA, so K_fb is the one free choice. Reference-model study (1 rad set-point step,
 constant 200 bar supply, horizon 0.3 s; the loop gain is Kp K_fb K_v with the valve-motor velocity gain
-K_v = 555 rad/s / 10 mA = 55.5 rad/(s.mA)):
+K_v = {w_rated:.0f} rad/s / 10 mA = {k_v:.1f} rad/(s.mA), the reference's no-load speed at 200 bar and 10 mA of the
+Fig. 17 runs below):
 """)
         self.add(table(["K_fb", "loop gain [1/s]", "rise time [ms]", "overshoot [%]", "settling 2 % [ms]",
                         "error at 0.3 s [rad]", "min line pressure [bar]", "peak current [mA]"], rows))
+        m10, m08, m12 = metrics[0.1], metrics[0.08], metrics[0.12]
+        ln_mp = math.log(max(m10.overshoot, 1e-12))
+        zeta = -ln_mp / math.sqrt(math.pi ** 2 + ln_mp ** 2)
         self.add(f"""
 **Chosen: K_fb = 0.1.** Read literally (K_fb = 1: error in rad, current in mA) the loop gain is about 1200 1/s,
 more than twice the hydraulic natural frequency of the motor (about 500 rad/s, lightly damped): the loop falls into
@@ -620,13 +634,13 @@ valve-controlled motor, loop gain below 2 zeta_h omega_h, puts a well-damped loo
 K_fb ~ 0.1. Physically K_fb = 0.1 is the loop closed on the angle of the launcher the motor drives through a 10:1
 reduction (the motor positions a rocket launcher, paper section 2.4.1; the controller sees the load angle in rad,
 e = (theta_ref - theta) / 10 in motor angle), equivalently a position transducer of gain 0.1 per rad of motor
-angle. With it the paper's gains give the response of Fig. 14: a rise time of about 11 ms, one overshoot of
-about 11 % (damping ratio about 0.6) and no oscillation; K_fb = 0.08 removes the overshoot but is slower, 0.12 and
-above overshoot by 20 % or more and pull the lines toward cavitation. The literal reading is kept as its own
-scenario.
+angle. With it the paper's gains give the response of Fig. 14: a rise time of {m10.rise_time * 1e3:.0f} ms, one
+overshoot of {m10.overshoot:.0%} (the damping ratio of a second-order step with that overshoot: {zeta:.2f}) and no
+oscillation; K_fb = 0.08 overshoots by {m08.overshoot:.0%} and is slower, 0.12 and above overshoot by
+{m12.overshoot:.0%} or more and pull the lines toward cavitation. The literal reading is kept as its own scenario.
 
 **The residual error.** The motor integrates, so the P action alone removes most of the error; what is left
-(about 2 % after 0.3 s) is held by the leakage asymmetry of the chambers (at standstill a different number of
+({abs(m10.steady_state_error):.1%} of the step after 0.3 s) is held by the leakage asymmetry of the chambers (at standstill a different number of
 chambers leaks from line A than from line B, and the valve must pass that difference, which takes a current,
 i.e. an error) and it is removed by the integral action at the integral time Kp / Ki = 4.2 s: the right panel
 shows the error decaying as exp(-t / 4.2 s) to {e_long:.1e} rad at 12 s. "Zero steady-state error" therefore
@@ -752,11 +766,18 @@ the angle error in rad; definitions in `ehsm/metrics.py`):
         self.add(table(["controller", "rise time [ms]", "overshoot", "settling [ms]", "error at 0.3 s [rad]",
                         "IAE [rad.s]", "ITAE [rad.s2]"], rows))
         a, b = ms["PID, co-simulation"], ms["PD-PI, co-simulation"]
+        rise = b.rise_time / a.rise_time
+        if abs(rise - 1.0) <= 0.1:
+            rise_words = f"the rise time is about the same ({a.rise_time * 1e3:.1f} against {b.rise_time * 1e3:.1f} ms)"
+        else:
+            why = ", which gets there sooner by overshooting" if rise > 1.0 else ""
+            rise_words = (f"the rise time is {'longer' if rise > 1.0 else 'shorter'} ({b.rise_time * 1e3:.1f} against "
+                          f"{a.rise_time * 1e3:.1f} ms for the PID{why})")
         self.add(f"""
 **Where the PD-PI beats the PID** (as the paper claims): overshoot {a.overshoot:.1%} -> {b.overshoot:.1%},
 settling time {fmt(a.settling_time * 1e3, '{:.0f}')} -> {fmt(b.settling_time * 1e3, '{:.0f}')} ms, error at 0.3 s
 {a.steady_state_error:.4f} -> {b.steady_state_error:.1e} rad, ITAE {a.itae:.2e} -> {b.itae:.2e} (a factor
-{a.itae / b.itae:.0f}); the rise time is the same ({a.rise_time * 1e3:.1f} against {b.rise_time * 1e3:.1f} ms):
+{a.itae / b.itae:.0f}); {rise_words}:
 the PD stage's lead (K_dc) damps the hydraulic mode that makes the PID overshoot, and the larger integral gain
 of the PI stage removes the leakage error in tens of milliseconds instead of seconds. Said plainly: a series
 PD-PI is a PID with a filtered derivative (equivalent Kp = K_pc K_pi + K_dc K_ii =
