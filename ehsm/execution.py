@@ -8,11 +8,14 @@ completed step.
 from __future__ import annotations
 
 import bisect
+import math
 import signal
 import threading
 import time
 from dataclasses import dataclass
 from math import isfinite
+
+import numpy as np
 
 from . import algorithms as algs
 from .errors import AlgorithmError, SlaveError, SlaveFailure
@@ -96,7 +99,13 @@ class ExecutionResult:
 
 
 class Execution:
-    def __init__(self, system, observers=(), algorithm: algs.Algorithm | None = None):
+    """``checkpoints``: a :class:`~ehsm.checkpoint.Schedule` of checkpoints to write (``checkpoint_meta(tick, t,
+    reason)`` gives their identity, :func:`ehsm.checkpoint.metadata`); ``resume``: a
+    :class:`~ehsm.checkpoint.Checkpoint` to continue from, with ``fork`` (component -> {variable: value}) set at
+    its time, before the scenario's events there."""
+
+    def __init__(self, system, observers=(), algorithm: algs.Algorithm | None = None, checkpoints=None,
+                 checkpoint_meta=None, resume=None, fork: dict | None = None):
         self.system = system
         self.observers = list(observers)
         exp = system.experiment
@@ -109,6 +118,16 @@ class Execution:
         self.tick = 0
         self.interrupted = False
         self.watchdog = Watchdog(exp.call_timeout) if getattr(exp, "call_timeout", None) else None
+        self.schedule = checkpoints if checkpoints is not None and checkpoints.active else None
+        self.checkpoint_meta = checkpoint_meta
+        self.resume_from = resume
+        self.fork = dict(fork or {})
+        self.checkpoint_due = False
+        """Set (by the wall-time timer) to write a checkpoint after the step that is running."""
+        self.checkpoints_written: list = []
+        self._events_applied = 0
+        self._periodic_file = None
+        self._last_ckpt_tick = -1
 
     def observed(self):
         s = self.system
@@ -160,9 +179,13 @@ class Execution:
             s.exit_initialization()
 
     def _apply_event(self, ev):
+        self._events_applied += 1
+        self._set(ev.assignments)
+
+    def _set(self, assignments):
         names = list(self.system.components)
         by_comp = {}
-        for ref, value in ev.assignments.items():
+        for ref, value in assignments.items():
             by_comp.setdefault(ref.component, {})[ref.variable] = value
         for comp, values in by_comp.items():
             self.slaves[names.index(comp)].set_values(values)
@@ -190,6 +213,138 @@ class Execution:
             if phase is not None:
                 phase(text)
 
+    # --- checkpoints ----------------------------------------------------------------------------------------------
+    def capture(self, reason: str):
+        """A :class:`~ehsm.checkpoint.Checkpoint` of the run at the current communication point (between two
+        steps): every slave's serialized state, the exchange, the algorithm's and the observers' state."""
+        from .checkpoint import Checkpoint, pack
+
+        arrays: dict = {}
+        states: dict[str, bytes] = {}
+        for s in self.slaves:
+            st = s.get_state()
+            try:
+                states[s.name] = s.serialize_state(st)
+            finally:
+                s.free_state(st)
+        slaves = {s.name: {"warnings": list(getattr(s, "warnings", [])), "logged": list(s.logged_warnings())}
+                  for s in self.slaves}
+        master = {"tick": self.tick, "events_applied": self._events_applied,
+                  "exchange": pack({t: y for t, y in self.exchange.Y.items()}, arrays, "exchange/"),
+                  "algorithm": {"name": self.algorithm.name,
+                                "state": pack(self.algorithm.checkpoint_state(), arrays, "algorithm/")},
+                  "observers": {ob.checkpoint_key: pack(ob.checkpoint_state(), arrays, f"{ob.checkpoint_key}/")
+                                for ob in self.observers if ob.checkpoint_key},
+                  "slaves": slaves}
+        meta = self.checkpoint_meta(self.tick, self.time, reason) if self.checkpoint_meta else {
+            "tick": self.tick, "time": self.time, "reason": reason}
+        meta["master"] = master
+        return Checkpoint(meta, arrays, states)
+
+    def _restore(self, ckpt) -> int:
+        """Take up a checkpoint after initialisation; returns how many of the scenario's events it had applied."""
+        from .checkpoint import CheckpointError, unpack
+
+        m = ckpt.meta["master"]
+        if m["algorithm"]["name"] != self.algorithm.name:
+            raise CheckpointError(f"the checkpoint is of a run with algorithm {m['algorithm']['name']!r}, not "
+                                  f"{self.algorithm.name!r}")
+        if float(ckpt.meta["time"]) != self.timebase.time(int(m["tick"])) or not 0 <= int(m["tick"]) < \
+                self.timebase.n_ticks:
+            raise CheckpointError(f"the checkpoint's time {ckpt.meta['time']!r} s is not a communication point "
+                                  f"before the stop time of this run's time base")
+        for s in self.slaves:
+            if s.name not in ckpt.fmu_states:
+                raise CheckpointError(f"the checkpoint holds no state of component '{s.name}'")
+            try:
+                st = s.deserialize_state(ckpt.fmu_states[s.name])
+                try:
+                    s.set_state(st)
+                finally:
+                    s.free_state(st)
+            except SlaveError as exc:
+                raise CheckpointError(f"component '{s.name}' cannot restore its state from the checkpoint: "
+                                      f"{str(exc).splitlines()[0]}") from None
+            s.time = float(ckpt.meta["time"])
+            saved = m["slaves"].get(s.name, {})
+            if hasattr(s, "warnings"):
+                s.warnings[:] = saved.get("warnings", [])
+            s.restore_logged_warnings(*saved.get("logged", (0, [])))
+        for t, y in unpack(m["exchange"], ckpt.arrays).items():
+            if t not in self.exchange.Y or self.exchange.Y[t].shape != y.shape:
+                raise CheckpointError(f"the checkpoint's {t} exchange ({y.shape[0]} values) does not match this "
+                                      "system's")
+            np.copyto(self.exchange.Y[t], y)
+        self.algorithm.restore_state(unpack(m["algorithm"]["state"], ckpt.arrays))
+        m["observers"] = {k: unpack(v, ckpt.arrays) for k, v in m["observers"].items()}
+        self.tick = int(m["tick"])
+        self.time = self.timebase.time(self.tick)
+        self._events_applied = int(m["events_applied"])
+        return self._events_applied
+
+    def _write_checkpoint(self, reason: str):
+        """Write a checkpoint into the schedule's folder; a failure to write is noted and the run goes on."""
+        from .checkpoint import file_name, write
+
+        try:
+            path = write(self.schedule.folder / file_name(self.time), self.capture(reason))
+        except (OSError, SlaveError) as exc:
+            self.algorithm.notes.append(f"t = {self.time:.9g} s: cannot write a checkpoint: "
+                                        f"{getattr(exc, 'strerror', None) or exc}")
+            return None
+        self.checkpoints_written.append(path)
+        return path
+
+    def _checkpoint_ticks(self, after: int) -> int:
+        """The first tick after ``after`` at which the schedule wants a checkpoint (n_ticks + 1: none)."""
+        sch, tb = self.schedule, self.timebase
+        cands = [tb.tick_at_or_after(t) for t in sch.at]
+        if sch.every:
+            j = math.floor(tb.time(after) / sch.every + 1e-9) + 1
+            cands.append(tb.tick_at_or_after(j * sch.every))
+        return min((k for k in cands if k > after), default=tb.n_ticks + 1)
+
+    def _start_checkpoints(self, tick: int) -> int:
+        if self.schedule is None:
+            return self.timebase.n_ticks + 1
+        if self.schedule.every_wall:
+            self._wall_stop = threading.Event()
+            period, stop = self.schedule.every_wall, self._wall_stop
+
+            def due():
+                while not stop.wait(period):
+                    self.checkpoint_due = True
+
+            self._wall_thread = threading.Thread(target=due, name="ehsm-checkpoint-timer", daemon=True)
+            self._wall_thread.start()
+        return self._checkpoint_ticks(tick)
+
+    def _stop_wall_timer(self) -> None:
+        stop = getattr(self, "_wall_stop", None)
+        if stop is not None:
+            stop.set()
+            self._wall_thread.join()
+            self._wall_stop = None
+
+    def _scheduled_checkpoint(self, tick: int) -> int:
+        """Write the checkpoint due at ``tick``: one named by its time for a ``--checkpoint-at`` time, and a
+        periodic one that replaces the previous periodic file. Returns the next scheduled tick."""
+        sch, tb = self.schedule, self.timebase
+        explicit = any(tb.tick_at_or_after(t) <= tick for t in sch.at) and \
+            any(tb.tick_at_or_after(t) > self._last_ckpt_tick for t in sch.at)
+        path = self._write_checkpoint("at" if explicit else "periodic")
+        self.checkpoint_due = False
+        if path is not None and not explicit:
+            if self._periodic_file is not None and self._periodic_file != path:
+                try:
+                    self._periodic_file.unlink()
+                    self.checkpoints_written.remove(self._periodic_file)
+                except (OSError, ValueError):
+                    pass
+            self._periodic_file = path
+        self._last_ckpt_tick = tick
+        return self._checkpoint_ticks(tick)
+
     def run(self) -> ExecutionResult:
         wall0 = time.perf_counter()
         tb, alg, sysm = self.timebase, self.algorithm, self.system
@@ -209,24 +364,35 @@ class Execution:
             self._initialize()
             alg.initialize(0)
             events = [(tb.tick_at_or_after(e.time), e) for e in sysm.events]
-            while events and events[0][0] == 0:
-                self._apply_event(events.pop(0)[1])
+            n, tick = tb.n_ticks, 0
+            if self.resume_from is not None:
+                del events[:self._restore(self.resume_from)]
+                tick = self.tick
+            else:
+                while events and events[0][0] == 0:
+                    self._apply_event(events.pop(0)[1])
             breaks = sorted({tb.tick_at_or_after(b) for i in sysm.inputs for b in i.signal.breakpoints()}
                             | {k for k, _ in events} | {tb.n_ticks})
             stops = []
             for c in sysm.experiment.stop_when:
                 _, idx = self.exchange.index[c.variable]
                 stops.append((c, c.compile(self.exchange.Y[self.exchange.index[c.variable][0]], idx)))
+            saved = self.resume_from.meta["master"]["observers"] if self.resume_from is not None else {}
             for ob in self.observers:
-                ob.start(self)
+                if self.resume_from is not None:
+                    ob.resume(self, saved.get(ob.checkpoint_key) if ob.checkpoint_key else None)
+                else:
+                    ob.start(self)
                 started.append(ob)
+            if self.fork:
+                self._set(self.fork)
             step_obs = tuple(ob.step_complete for ob in self.observers)
             Yr = self.exchange.Y["Real"]
             self._check_finite(Yr)
-            n, tick = tb.n_ticks, 0
             next_event = events[0][0] if events else n + 1
-            bi = bisect.bisect_right(breaks, 0)
+            bi = bisect.bisect_right(breaks, tick)
             next_break = breaks[bi]
+            next_ckpt = self._start_checkpoints(tick)
             do_step, time_of = alg.do_step, tb.time
             while tick < n:
                 if tick >= next_event:
@@ -251,7 +417,15 @@ class Execution:
                         break
                 if self.interrupted:
                     status, reason = "interrupted", f"interrupted (SIGINT) at t = {t:.9g} s"
+                    if self.schedule is not None and self.schedule.on_interrupt and tick < n:
+                        self._write_checkpoint("interrupt")
                     break
+                if (tick >= next_ckpt or self.checkpoint_due) and tick < n:
+                    next_ckpt = self._scheduled_checkpoint(tick)
+                    if self.schedule.halt_after_last and next_ckpt > n and not self.schedule.every \
+                            and not self.schedule.every_wall:
+                        status, reason = "stopped", f"checkpoint written at t = {t:.9g} s (the run ends there)"
+                        break
         except SlaveError as exc:
             if wd is not None:
                 wd.disarm()
@@ -270,6 +444,7 @@ class Execution:
             status, reason, message = "failed", f"t = {self.time:.9g} s: {exc}", str(exc)
             error = {"timeout": True, "call_timeout": wd.timeout if wd else None, "time": self.time}
         finally:
+            self._stop_wall_timer()
             if wd is not None:
                 wd.disarm()
             for ob in started:

@@ -9,8 +9,6 @@ Scenario files reach it with ``model = "ehsm.mock:linear"`` and an ``[components
 """
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 from scipy.linalg import expm
 
@@ -30,7 +28,8 @@ class LinearSlave(Slave):
 
     def __init__(self, name: str, A=(), B=(), C=(), D=(), x0=(), inputs=(), outputs=(), states=None,
                  units=None, fail_at: float | None = None, can_get_set_state: bool = True,
-                 can_variable_step: bool = True, declare_dependencies: bool = True, bias=None):
+                 can_variable_step: bool = True, declare_dependencies: bool = True, bias=None,
+                 can_serialize_state: bool = True):
         nu, ny = len(inputs), len(outputs)
         nx = len(x0)
         self.A, self.B = _matrix(A, nx, nx), _matrix(B, nx, nu)
@@ -51,8 +50,8 @@ class LinearSlave(Slave):
                      for k, (n, c, vv) in enumerate(zip(names, caus, var))}
         deps = {o: (tuple(inputs[j] for j in range(nu) if self.D[i, j] != 0) if declare_dependencies else None)
                 for i, o in enumerate(outputs)}
-        self.info = ModelInfo(f"LinearSlave[{name}]", f"mock-{name}", variables, deps, can_get_set_state, False,
-                              can_variable_step, {}, "ehsm.mock", "ehsm.mock:linear", "")
+        self.info = ModelInfo(f"LinearSlave[{name}]", f"mock-{name}", variables, deps, can_get_set_state,
+                              can_serialize_state, can_variable_step, {}, "ehsm.mock", "ehsm.mock:linear", "")
         self._iu = slice(0, nu)
         self._iy = slice(nu, nu + ny)
         self._ix = slice(nu + ny, nu + ny + nx)
@@ -132,12 +131,19 @@ class LinearSlave(Slave):
     def free_state(self, state) -> None: pass
 
     def serialize_state(self, state) -> bytes:
-        import pickle
-        return pickle.dumps(copy.deepcopy(state))
+        """The state as float64 bytes: time, then x, then every variable's value."""
+        if not self.info.can_serialize_state:
+            self._fail("fmi2SerializeFMUstate", 3, "canSerializeFMUstate is false")
+        return np.concatenate([[state[2]], state[0], state[1]]).astype(np.float64).tobytes()
 
     def deserialize_state(self, data: bytes):
-        import pickle
-        return pickle.loads(data)
+        if not self.info.can_serialize_state:
+            self._fail("fmi2DeSerializeFMUstate", 3, "canSerializeFMUstate is false")
+        flat = np.frombuffer(data, dtype=np.float64)
+        nx, nv = len(self.x), len(self.values)
+        if flat.shape != (1 + nx + nv,):
+            self._fail("fmi2DeSerializeFMUstate", 3, f"a state of {flat.size} values, expected {1 + nx + nv}")
+        return (flat[1:1 + nx].copy(), flat[1 + nx:].copy(), float(flat[0]))
 
 
 def linear(name: str, **options) -> LinearSlave:

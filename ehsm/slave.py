@@ -243,6 +243,11 @@ class Slave:
         """(count, messages) of the warnings (and worse) the model logged since it was instantiated."""
         return 0, []
 
+    def restore_logged_warnings(self, count: int, messages: list[str]) -> None:
+        """Take up what :meth:`logged_warnings` returned when a checkpoint was written, in place of what the
+        resumed run's own initialisation logged (the checkpoint's list has the first run's): the log of a resumed
+        run is that of the whole run."""
+
     def set_values(self, values: dict[str, object]) -> None:
         """Set variables by name (not for the hot path): parameters, start values, event assignments."""
         for vtype in VALUE_TYPES:
@@ -556,6 +561,10 @@ class FmuSlave(Slave):
 
     def logged_warnings(self) -> tuple[int, list[str]]:
         return LOGBOOK.logged_warnings(self.name)
+
+    def restore_logged_warnings(self, count: int, messages: list[str]) -> None:
+        LOGBOOK.warning_counts[self.name] = int(count)
+        LOGBOOK.warnings[self.name] = list(messages)
 
 
 class Fmu3Slave(FmuSlave):

@@ -93,6 +93,15 @@ class Adaptive(Algorithm):
         self.ex.Y["Real"].take(self.idx, out=self.last)
         np.abs(self.last, out=self.nominal)
 
+    def checkpoint_state(self):
+        return {**super().checkpoint_state(), "h": self.h, "last": self.last.copy(), "nominal": self.nominal.copy()}
+
+    def restore_state(self, state):
+        super().restore_state(state)
+        self.h = int(state["h"])
+        np.copyto(self.last, state["last"])
+        np.copyto(self.nominal, state["nominal"])
+
     def do_step(self, tick, limit):
         h = min(self.h, limit)
         hs = h * self.tb.dt

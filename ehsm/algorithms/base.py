@@ -9,6 +9,8 @@ Contract of an :class:`Algorithm` (the execution calls, in this order):
    ``limit`` ticks and return the number of ticks advanced. On return, ``exchange.Y`` holds the outputs at the
    new communication point (a slow slave of a multirate run holds its last value: sample and hold).
 4. ``stats`` (a dict of counters: steps, rollbacks, iterations, ...) is read by the observers at any time.
+5. ``checkpoint_state()`` / ``restore_state(state)`` between two steps: everything the scheme carries from one step
+   to the next, so that a run resumed from a checkpoint takes the same steps as one that was never stopped.
 
 Time is an integer tick count; ``t = start + tick * dt`` is recomputed, never accumulated.
 """
@@ -244,3 +246,14 @@ class Algorithm:
 
     def do_step(self, tick: int, limit: int) -> int:
         raise NotImplementedError
+
+    def checkpoint_state(self) -> dict:
+        """What the algorithm carries from one step to the next (JSON values and numpy arrays), for a checkpoint
+        (:mod:`ehsm.checkpoint`): the counters and notes here; a scheme with more state adds it."""
+        return {"stats": dict(self.stats), "notes": list(self.notes)}
+
+    def restore_state(self, state: dict) -> None:
+        """Take up the state :meth:`checkpoint_state` returned (after :meth:`setup` and :meth:`initialize`)."""
+        self.stats.clear()
+        self.stats.update(state["stats"])
+        self.notes[:] = state["notes"]

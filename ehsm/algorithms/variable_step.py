@@ -86,6 +86,15 @@ class VariableStep(Algorithm):
             return self.fallback.initialize(tick)
         return super().initialize(tick)
 
+    def checkpoint_state(self):
+        state = super().checkpoint_state()
+        return state if self.fallback is not None else {**state, "h": self.h}
+
+    def restore_state(self, state):
+        super().restore_state(state)
+        if self.fallback is None:
+            self.h = int(state["h"])
+
     def do_step(self, tick, limit):
         if self.fallback is not None:
             return self.fallback.do_step(tick, limit)

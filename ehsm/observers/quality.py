@@ -72,8 +72,25 @@ def quality_summary(bonds: list[dict]) -> str:
 
 
 class BondMonitor(Observer):
+    checkpoint_key = "bonds"
+    ACCOUNTS = ("Es0", "Ea", "Eb", "Eres_abs", "Pmax", "Presmax", "Pa", "Pb", "Es_last", "Eabs", "Ecres_abs")
+    """The running energy accounts: what a checkpoint keeps so that quality.json of a resumed run is the same."""
+
     def __init__(self, bonds):
         self.bonds = list(bonds)
+
+    def checkpoint_state(self) -> dict:
+        return {"t": self.t, **{k: np.array(getattr(self, k), float) for k in self.ACCOUNTS}}
+
+    def resume(self, execution, state):
+        from ..checkpoint import CheckpointError
+
+        self.start(execution)
+        if state is None or any(np.shape(state[k]) != np.shape(getattr(self, k)) for k in self.ACCOUNTS):
+            raise CheckpointError("the checkpoint's bond accounts do not match this scenario's bonds")
+        for k in self.ACCOUNTS:
+            setattr(self, k, np.array(state[k], float))
+        self.t = state["t"]
 
     def start(self, execution):
         ex = execution.exchange

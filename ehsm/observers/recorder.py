@@ -40,7 +40,13 @@ class Recorder(Observer):
         """Set when the streamed CSV could not be written (a full disk): streaming stops, the file keeps the
         complete rows written before, the run goes on (every row stays in memory)."""
 
+    checkpoint_key = "recorder"
+
     def start(self, execution):
+        self._open(execution)
+        self._store(execution.timebase.time(0))
+
+    def _open(self, execution):
         ex = execution.exchange
         cols: dict[str, tuple[list[int], list[int]]] = {}
         for k, name in enumerate(self.variables):
@@ -63,7 +69,29 @@ class Recorder(Observer):
                 csv.writer(header).writerow(["time"] + self.variables)
                 self._pending = header.getvalue().encode("utf-8")
                 self._flush()
-        self._store(execution.timebase.time(0))
+
+    def checkpoint_state(self) -> dict:
+        """The recorder's position: the rows so far (a resumed run writes the whole record), the decimation
+        counter and the time of the last row."""
+        return {"variables": list(self.variables), "decimation": self.decimation, "count": self._count,
+                "last_t": self._last_t, "rows": self.data.copy()}
+
+    def resume(self, execution, state):
+        from ..checkpoint import CheckpointError
+
+        if state is None or state["variables"] != self.variables or state["decimation"] != self.decimation:
+            raise CheckpointError("the checkpoint recorded other variables or another decimation than this "
+                                  "run's recording section")
+        self._open(execution)
+        rows = state["rows"]
+        if len(rows) > len(self.buf):
+            self.buf = np.zeros((len(rows) + self.chunk, len(self.variables) + 1))
+        self.buf[:len(rows)] = rows
+        self.n = len(rows)
+        self._count = int(state["count"])
+        self._last_t = state["last_t"]
+        if self._file is not None:
+            self._flush()
 
     def _store(self, t):
         if self.n == len(self.buf):

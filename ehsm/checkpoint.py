@@ -1,0 +1,273 @@
+"""Checkpoints: a running system saved in one versioned file, resumed bit for bit or forked (docs/checkpoints.md).
+
+A checkpoint holds, at one communication point: every FMU's serialized state (fmi2SerializeFMUstate), the master's
+own state (time tick, events applied, the exchange buffers, the algorithm's state such as the adaptive step and
+its running nominal values, its counters and notes), the observers' state (the recorder's rows and decimation
+counter, the bond monitor's energy accounts), the FMU log counts, and what it belongs to: the scenario file's
+SHA-256, the overrides it ran with and every FMU's SHA-256. Input signals are functions of time, so the tick is
+their position; a line delay lives in the FMU that owns the line, so its state is the FMU's.
+
+File layout (format 1, little endian)::
+
+    magic    8 bytes   b"EHSMCKPT"
+    format   u32       FORMAT (a reader refuses a larger number: the file is from a newer ehsm)
+    header   u64       length of the header (UTF-8 JSON)
+    body     u64       length of the body (the binary sections, concatenated)
+    sha256   32 bytes  of header + body (a damaged or truncated file is refused)
+    header, body
+
+The header names every section of the body (offset, length; numpy arrays with dtype and shape). Files are
+written atomically (temporary file in the same folder, fsync, rename): a checkpoint is complete or absent.
+"""
+from __future__ import annotations
+
+import datetime
+import hashlib
+import json
+import os
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import EhsmError
+
+MAGIC = b"EHSMCKPT"
+FORMAT = 1
+_PREAMBLE = struct.Struct("<8sIQQ32s")
+SUFFIX = ".ckpt"
+
+
+class CheckpointError(EhsmError):
+    """A checkpoint that cannot be used: damaged, truncated, of a newer format, of another scenario or other
+    FMUs, or of a state an FMU cannot restore. ``ehsm run`` exits 2 with the message."""
+
+
+@dataclass
+class Checkpoint:
+    """What a checkpoint file holds: ``meta`` (JSON: identity, time, master and observer state, with arrays
+    referenced by name), ``arrays`` (numpy arrays by name) and ``fmu_states`` (component -> serialized bytes)."""
+
+    meta: dict
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    fmu_states: dict[str, bytes] = field(default_factory=dict)
+
+    @property
+    def time(self) -> float:
+        return float(self.meta["time"])
+
+    @property
+    def tick(self) -> int:
+        return int(self.meta["tick"])
+
+
+def encode(ckpt: Checkpoint) -> bytes:
+    """The file's bytes."""
+    sections, body, offset = {}, [], 0
+    for kind, items in (("array", ckpt.arrays), ("fmu", ckpt.fmu_states)):
+        for name, value in items.items():
+            if kind == "array":
+                a = np.ascontiguousarray(value)
+                data = a.tobytes()
+                sections[f"array/{name}"] = {"offset": offset, "length": len(data), "dtype": a.dtype.str,
+                                             "shape": list(a.shape)}
+            else:
+                data = bytes(value)
+                sections[f"fmu/{name}"] = {"offset": offset, "length": len(data)}
+            body.append(data)
+            offset += len(data)
+    header = json.dumps({"meta": ckpt.meta, "sections": sections}, sort_keys=True).encode("utf-8")
+    payload = header + b"".join(body)
+    return _PREAMBLE.pack(MAGIC, FORMAT, len(header), offset, hashlib.sha256(payload).digest()) + payload
+
+
+def decode(data: bytes, source: str = "checkpoint") -> Checkpoint:
+    """A checkpoint from its bytes; :class:`CheckpointError` naming what is wrong otherwise."""
+    if len(data) < len(MAGIC) or data[:len(MAGIC)] != MAGIC:
+        raise CheckpointError(f"{source}: not an ehsm checkpoint (it does not start with {MAGIC!r})")
+    if len(data) < _PREAMBLE.size:
+        raise CheckpointError(f"{source}: truncated: {len(data)} bytes, shorter than the {_PREAMBLE.size}-byte "
+                              "preamble")
+    _, version, nh, nb, digest = _PREAMBLE.unpack_from(data)
+    if version > FORMAT:
+        raise CheckpointError(f"{source}: checkpoint format {version} is newer than this ehsm reads (format "
+                              f"{FORMAT}); resume it with the ehsm version that wrote it or a later one")
+    if version < 1:
+        raise CheckpointError(f"{source}: unknown checkpoint format {version}")
+    payload = data[_PREAMBLE.size:]
+    if len(payload) < nh + nb:
+        raise CheckpointError(f"{source}: truncated: {len(data)} bytes of the {_PREAMBLE.size + nh + nb} its "
+                              "preamble announces (the file was cut, e.g. copied while being written)")
+    if len(payload) > nh + nb:
+        raise CheckpointError(f"{source}: damaged: {len(payload) - nh - nb} bytes after the end its preamble "
+                              "announces")
+    if hashlib.sha256(payload).digest() != digest:
+        raise CheckpointError(f"{source}: damaged: the SHA-256 of its content does not match the one recorded "
+                              "when it was written")
+    try:
+        header = json.loads(payload[:nh].decode("utf-8"))
+        body = payload[nh:]
+        arrays, states = {}, {}
+        for key, s in header["sections"].items():
+            kind, _, name = key.partition("/")
+            chunk = body[s["offset"]:s["offset"] + s["length"]]
+            if kind == "array":
+                arrays[name] = np.frombuffer(chunk, dtype=np.dtype(s["dtype"])).reshape(s["shape"]).copy()
+            else:
+                states[name] = bytes(chunk)
+        return Checkpoint(header["meta"], arrays, states)
+    except (ValueError, KeyError, TypeError) as exc:
+        raise CheckpointError(f"{source}: damaged: cannot read its header ({type(exc).__name__}: {exc})") from None
+
+
+def write(path: Path, ckpt: Checkpoint) -> Path:
+    """Write atomically: a temporary file beside ``path``, flushed to disk, renamed into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = encode(ckpt)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def read(path: Path) -> Checkpoint:
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise CheckpointError(f"cannot read the checkpoint {path}: {exc.strerror or exc}") from None
+    return decode(data, str(path))
+
+
+def file_name(t: float) -> str:
+    """The file of a checkpoint at simulated time t: ``t<time>.ckpt`` (9 significant digits)."""
+    return f"t{t:.9g}{SUFFIX}"
+
+
+def identity(system, overrides: dict | None) -> dict:
+    """What a checkpoint belongs to: the scenario file (path, SHA-256), the overrides it ran with, every
+    component's model (FMU SHA-256, or the in-process factory) and the data files' SHA-256."""
+    comps = {}
+    for name, c in system.components.items():
+        comps[name] = {"model": c.info.name, "sha256": c.info.sha256 or None,
+                       "source": str(c.fmu) if c.fmu else c.info.source, "parameters": _jsonable(c.parameters)}
+    return {"scenario": {"path": str(Path(system.path).resolve()), "sha256": system.sha256,
+                         "overrides": _jsonable(overrides or {})},
+            "components": comps, "data_files": dict(system.data_files)}
+
+
+def pack(value, arrays: dict, prefix: str):
+    """``value`` (dicts, lists, JSON scalars, numpy arrays and scalars) as JSON, its arrays moved into ``arrays``
+    under names starting with ``prefix`` and replaced by ``{"$array": name}``."""
+    if isinstance(value, np.ndarray):
+        name = f"{prefix}{len(arrays)}"
+        arrays[name] = value.copy()
+        return {"$array": name}
+    if isinstance(value, dict):
+        return {str(k): pack(v, arrays, prefix) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [pack(v, arrays, prefix) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def unpack(value, arrays: dict):
+    """The inverse of :func:`pack`."""
+    if isinstance(value, dict):
+        if set(value) == {"$array"}:
+            try:
+                return arrays[value["$array"]]
+            except KeyError:
+                raise CheckpointError(f"damaged: the array {value['$array']!r} is missing") from None
+        return {k: unpack(v, arrays) for k, v in value.items()}
+    if isinstance(value, list):
+        return [unpack(v, arrays) for v in value]
+    return value
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def check_identity(ckpt: Checkpoint, system, source: str, same_overrides: dict | None = None) -> None:
+    """Refuse a checkpoint of another scenario, other FMUs or other data files (by SHA-256); with
+    ``same_overrides``, also one that ran with other overrides (a resume continues the same run)."""
+    mine = identity(system, same_overrides)
+    theirs = ckpt.meta.get("identity", {})
+    problems = []
+    sc = theirs.get("scenario", {})
+    if sc.get("sha256") != mine["scenario"]["sha256"]:
+        problems.append(f"it is a checkpoint of another scenario: {sc.get('path')} (SHA-256 "
+                        f"{str(sc.get('sha256'))[:12]}...), not {mine['scenario']['path']} (SHA-256 "
+                        f"{mine['scenario']['sha256'][:12]}...)")
+    comps = theirs.get("components", {})
+    if sorted(comps) != sorted(mine["components"]):
+        problems.append(f"its components {sorted(comps)} are not the scenario's {sorted(mine['components'])}")
+    else:
+        for name, c in mine["components"].items():
+            if comps[name].get("sha256") != c["sha256"] or comps[name].get("model") != c["model"]:
+                problems.append(f"component '{name}': the checkpoint was taken with another FMU ({comps[name].get('source')}, "
+                                f"SHA-256 {str(comps[name].get('sha256'))[:12]}...) than {c['source']} (SHA-256 "
+                                f"{str(c['sha256'])[:12]}...)")
+    if theirs.get("data_files", {}) != mine["data_files"]:
+        problems.append("the scenario's data files (input tables) differ from the checkpoint's (SHA-256)")
+    if same_overrides is not None and sc.get("overrides", {}) != mine["scenario"]["overrides"]:
+        problems.append(f"it ran with the overrides {json.dumps(sc.get('overrides', {}))}, not "
+                        f"{json.dumps(mine['scenario']['overrides'])} (use --from CHECKPOINT --set ... for a branch)")
+    if problems:
+        raise CheckpointError(f"{source}: refused: " + "; ".join(problems))
+
+
+def metadata(system, overrides, tick: int, t: float, reason: str) -> dict:
+    from . import __version__
+
+    return {"format": FORMAT, "ehsm_version": __version__, "reason": reason,
+            "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "tick": int(tick), "time": float(t),
+            "experiment": {"start": system.experiment.start, "stop": system.experiment.stop,
+                           "step": system.experiment.step, "algorithm": system.experiment.algorithm},
+            "identity": identity(system, overrides)}
+
+
+@dataclass
+class Schedule:
+    """When a run writes checkpoints: at the first communication point at or after each of ``at`` (simulated
+    seconds), every ``every`` simulated seconds, every ``every_wall`` seconds of wall time, and on SIGINT when
+    ``on_interrupt``. Files go to ``folder``; a periodic checkpoint replaces the previous periodic one. With
+    ``halt_after_last`` (and no periodic checkpoints) the run ends, status ``stopped``, once the last ``at``
+    checkpoint is written: the shared prefix of a forked sweep."""
+
+    folder: Path
+    at: tuple[float, ...] = ()
+    every: float | None = None
+    every_wall: float | None = None
+    on_interrupt: bool = False
+    halt_after_last: bool = False
+
+    @property
+    def active(self) -> bool:
+        return bool(self.at) or self.every is not None or self.every_wall is not None or self.on_interrupt
+
+
+__all__ = ["Checkpoint", "CheckpointError", "FORMAT", "MAGIC", "Schedule", "check_identity", "decode", "encode",
+           "file_name", "identity", "metadata", "pack", "read", "unpack", "write"]
