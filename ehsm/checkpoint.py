@@ -77,7 +77,7 @@ def encode(ckpt: Checkpoint) -> bytes:
                 sections[f"fmu/{name}"] = {"offset": offset, "length": len(data)}
             body.append(data)
             offset += len(data)
-    header = json.dumps({"meta": ckpt.meta, "sections": sections}, sort_keys=True).encode("utf-8")
+    header = json.dumps({"meta": ckpt.meta, "sections": sections}).encode("utf-8")
     payload = header + b"".join(body)
     return _PREAMBLE.pack(MAGIC, FORMAT, len(header), offset, hashlib.sha256(payload).digest()) + payload
 

@@ -16,6 +16,7 @@ are on disk), 2 the scenario is invalid, 130 interrupted (SIGINT; the partial re
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import signal
@@ -192,9 +193,11 @@ def _json(path: Path, data) -> Path:
     return _atomic(path, lambda tmp: tmp.write_text(text))
 
 
-def _execute(system, progress, handle_sigint: bool, stream: Path | None = None):
+def _execute(system, progress, handle_sigint: bool, stream: Path | None = None, checkpoints=None,
+             checkpoint_meta=None, resume=None, fork=None):
     """Run the system; ``progress``: False, True, or the Progress observer that already reported earlier phases;
-    ``stream``: the CSV the recorder writes while the run goes."""
+    ``stream``: the CSV the recorder writes while the run goes; ``checkpoints``, ``checkpoint_meta``, ``resume``,
+    ``fork``: as :class:`~ehsm.execution.Execution` takes them."""
     from .execution import Execution
     from .observers import BondMonitor, Progress, Recorder
 
@@ -203,7 +206,7 @@ def _execute(system, progress, handle_sigint: bool, stream: Path | None = None):
     if progress is True:
         progress = Progress()
     obs = [rec] + ([bonds] if bonds else []) + ([progress] if progress else [])
-    ex = Execution(system, obs)
+    ex = Execution(system, obs, checkpoints=checkpoints, checkpoint_meta=checkpoint_meta, resume=resume, fork=fork)
     old = None
     if handle_sigint:
         def on_sigint(signum, frame):
@@ -222,12 +225,40 @@ def _execute(system, progress, handle_sigint: bool, stream: Path | None = None):
 
 def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None = None, models=None,
                  progress: bool | None = None, step_halving: bool | None = None,
-                 handle_sigint: bool = False, yes: bool = False) -> RunResult:
+                 handle_sigint: bool = False, yes: bool = False, checkpoints: dict | None = None,
+                 resume=None, start_from=None) -> RunResult:
     """Validate and run a scenario, write results, manifest, quality report (and plots) into ``out_dir``
     (default ``results/<scenario name>``). Raises :class:`~ehsm.errors.ScenarioError` for an invalid scenario;
-    a run that fails returns a RunResult with status ``failed`` and everything up to the failure on disk."""
+    a run that fails returns a RunResult with status ``failed`` and everything up to the failure on disk.
+
+    Checkpoints (docs/checkpoints.md): ``checkpoints`` = {"at": times, "every": s, "every_wall": s,
+    "on_interrupt": bool, "halt_after_last": bool} writes them into ``<out>/checkpoints``; ``resume`` (a checkpoint
+    file or :class:`~ehsm.checkpoint.Checkpoint`) continues the run it was taken from (``path`` may be None: the
+    checkpoint's scenario), bit for bit; ``start_from`` runs a branch from it with ``overrides`` applied at its time
+    (tunable parameters and input signals only). Both raise :class:`~ehsm.checkpoint.CheckpointError` for a
+    checkpoint they refuse."""
+    from .checkpoint import CheckpointError
     from .observers import Progress, build_manifest, compare_runs
     from .observers.quality import THRESHOLDS, VERDICTS
+
+    ckpt, ckpt_source, new_overrides = None, None, None
+    if resume is not None and start_from is not None:
+        raise CheckpointError("--resume continues a run and --from branches from one: give one of them")
+    if resume is not None or start_from is not None:
+        ckpt, ckpt_source = _read_checkpoint(resume if resume is not None else start_from)
+        stored = ckpt.meta.get("identity", {}).get("scenario", {})
+        if path is None:
+            path = stored.get("path")
+        if resume is not None and overrides:
+            raise CheckpointError(f"{ckpt_source}: --resume continues the run as it was checkpointed (overrides "
+                                  f"{json.dumps(stored.get('overrides', {}))}); to change something from there, "
+                                  f"use --from CHECKPOINT --set KEY=VALUE")
+        new_overrides = dict(overrides or {})
+        overrides = {**stored.get("overrides", {}), **new_overrides}
+    if path is None:
+        from .errors import Problem, ScenarioError
+        raise ScenarioError([Problem("ehsm run", "SCENARIO", "no scenario given (a scenario file, or --resume "
+                                                             "CHECKPOINT)")])
 
     out = Path(out_dir) if out_dir is not None else Path("results") / Path(path).stem
     if out.exists() and not out.is_dir():
@@ -242,17 +273,32 @@ def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None 
         progress = Progress()
         progress.phase(f"reading {path}")
     stage = _stage(out)
+    fork, fork_info = None, None
     try:
         system = _load_system(path, overrides, models, stage)
         if not yes:
             _check_scale(system)
+        schedule = _schedule(checkpoints, system, stage, ckpt)
+        if ckpt is not None:
+            from .checkpoint import check_identity
+            check_identity(ckpt, system, ckpt_source, overrides if resume is not None else None)
+            _check_restorable(system, f"{ckpt_source}: refused")
+            if start_from is not None:
+                fork, fork_info = _fork_changes(ckpt, ckpt_source, system, new_overrides, path, models, stage)
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         if progress:
             progress.finish(None)   # stops listening to numba's compilations
         raise
     csv_stream = stage / "results.csv" if "csv" in system.recording.formats else None
-    ex, result, rec, bonds = _execute(system, progress, handle_sigint, csv_stream)
+    from .checkpoint import metadata
+
+    try:
+        ex, result, rec, bonds = _execute(system, progress, handle_sigint, csv_stream, schedule,
+                                          lambda tick, t, why: metadata(system, overrides, tick, t, why), ckpt, fork)
+    except CheckpointError as exc:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise CheckpointError(f"{ckpt_source}: refused: {exc}") from None
     out_final = out
     out = stage
     files: dict[str, Path] = {}
@@ -292,6 +338,10 @@ def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None 
     manifest = build_manifest(system, result, settings, overrides)
     manifest["line_delays"] = list(system.line_delays)
     manifest["fmu_warnings"] = {name: count for name, (count, _) in fmu_warnings.items()}
+    manifest["checkpoints"] = {"written": [str(Path(p).relative_to(stage)) for p in ex.checkpoints_written],
+                               "resumed_from": None if ckpt is None else {
+                                   "file": ckpt_source, "time": ckpt.time, "tick": ckpt.tick,
+                                   "mode": "resume" if resume is not None else "branch", "branch": fork_info}}
     status, reason, message = result.status, result.reason, result.message
     if write_errors:
         manifest["write_errors"] = list(write_errors)
@@ -321,11 +371,120 @@ def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None 
                 f"the results could not all be written ({write_errors[0]})"
     final = _publish(stage, out_final, status in ("completed", "stopped"))
     files = {k: final / Path(f).name for k, f in files.items()}
+    for k, p in enumerate(ex.checkpoints_written):
+        files[f"checkpoint{k}"] = final / Path(p).relative_to(stage)
     if final != out_final:
         message = (message + "\n" if message else "") + \
             f"the earlier results in {out_final} are kept; this run's are in {final}"
     return RunResult(status, reason, final, files, rec, quality, manifest, result.error, message,
                      {name: count for name, (count, _) in fmu_warnings.items()})
+
+
+def _read_checkpoint(source):
+    """(checkpoint, name for messages) from a file or a :class:`~ehsm.checkpoint.Checkpoint` (or its bytes, as a
+    sweep ships it to its workers)."""
+    from .checkpoint import Checkpoint, decode, read
+
+    if isinstance(source, Checkpoint):
+        return source, "the checkpoint"
+    if isinstance(source, (bytes, bytearray)):
+        return decode(bytes(source), "the checkpoint"), "the checkpoint"
+    return read(Path(source)), str(source)
+
+
+def _check_restorable(system, what: str) -> None:
+    """Refuse, before running, checkpoints with a component whose model cannot save and restore its state."""
+    from .checkpoint import CheckpointError
+
+    bad = [f"component '{n}' ({c.info.name}) cannot " + ("get and set its state (canGetAndSetFMUstate = false)"
+           if not c.info.can_get_set_state else "serialize its state (canSerializeFMUstate = false)")
+           for n, c in system.components.items() if not (c.info.can_get_set_state and c.info.can_serialize_state)]
+    if bad:
+        raise CheckpointError(f"{what}: " + "; ".join(bad))
+
+
+def _schedule(options: dict | None, system, stage: Path, ckpt):
+    """The checkpoint schedule of ``options`` (None when no checkpoint is asked for), checked against the run:
+    times inside it, positive periods, every component able to serialize its state."""
+    from .checkpoint import Schedule
+    from .errors import Problem, ScenarioError
+
+    if not options:
+        return None
+    exp = system.experiment
+    begin = ckpt.time if ckpt is not None else exp.start
+    at = tuple(sorted(float(t) for t in options.get("at") or ()))
+    problems = [Problem("--checkpoint-at", f"{t:g}", f"not inside the run ({begin:g} s, {exp.stop:g} s): a checkpoint "
+                        "is written at the first communication point at or after it and before the stop time")
+                for t in at if not begin < t < exp.stop]
+    for key, name in (("every", "--checkpoint-every"), ("every_wall", "--checkpoint-every-wall")):
+        v = options.get(key)
+        if v is not None and not (v > 0 and math.isfinite(v)):
+            problems.append(Problem(name, f"{v}", "expected a positive number of seconds"))
+    if problems:
+        raise ScenarioError(problems)
+    sch = Schedule(stage / "checkpoints", at, options.get("every"), options.get("every_wall"),
+                   bool(options.get("on_interrupt")), bool(options.get("halt_after_last")))
+    if not sch.active:
+        return None
+    _check_restorable(system, "no checkpoint can be written")
+    return sch
+
+
+FORKABLE = "tunable parameters (causality parameter, variability tunable), inputs no connection or signal drives, " \
+           "and input signals ([[inputs]])"
+
+
+def _fork_changes(ckpt, source: str, system, new_overrides: dict, path, models, stage: Path):
+    """What a branch from ``ckpt`` changes at its time: the assignments to set (VarRef -> value) and a summary
+    for the manifest. Only :data:`FORKABLE` may differ from the run the checkpoint was taken from; an input signal
+    that differs before the checkpoint's time is noted (the checkpoint run's values stand up to it)."""
+    from .errors import Problem, ScenarioError
+    from .system import VarRef
+
+    problems = []
+    for key in new_overrides:
+        parts = key.split(".")
+        if key == "inputs" or (len(parts) == 4 and parts[0] == "components" and parts[2] == "parameters"):
+            continue
+        problems.append(Problem("--set", key, f"fixed at the checkpoint's time ({ckpt.time:.9g} s): a branch can "
+                                              f"change {FORKABLE}"))
+    driven = {str(c.dst) for c in system.connections} | {str(i.target) for i in system.inputs}
+    prefix = ckpt.meta["identity"]["components"]
+    fork, changed = {}, {}
+    for name, comp in system.components.items():
+        before = prefix[name].get("parameters", {})
+        for var, value in comp.parameters.items():
+            if var in before and json.dumps(before[var]) == json.dumps(value):
+                continue
+            v = comp.info.variables[var]
+            ref = f"{name}.{var}"
+            tunable = v.causality == "parameter" and v.variability == "tunable"
+            if not (tunable or (v.causality == "input" and ref not in driven)):
+                problems.append(Problem("--set", f"components.{name}.parameters.{var}",
+                                        f"'{ref}' has causality {v.causality}, variability {v.variability}: it "
+                                        f"cannot change at the checkpoint's time ({ckpt.time:.9g} s); a branch can "
+                                        f"change {FORKABLE}"))
+                continue
+            fork[VarRef(name, var)] = value
+            changed[ref] = {"before": before.get(var), "after": value}
+    if problems:
+        raise ScenarioError(problems)
+    differ = []
+    if any(k == "inputs" for k in new_overrides):
+        prefix_system = _load_system(path, ckpt.meta["identity"]["scenario"]["overrides"], models, stage)
+        old = {str(i.target): i.signal for i in prefix_system.inputs}
+        from .algorithms import TimeBase, tick_length
+        exp = system.experiment
+        dt = tick_length(exp)
+        tb = TimeBase(exp.start, dt, int(round((exp.stop - exp.start) / dt)))
+        for i in system.inputs:
+            sig = old.get(str(i.target))
+            first = next((tb.time(k) for k in range(ckpt.tick) if sig is None or sig(tb.time(k)) != i.signal(tb.time(k))),
+                         None)
+            if first is not None:
+                differ.append({"input": str(i.target), "first_difference_s": first})
+    return fork, {"changed_parameters": changed, "inputs_differing_before": differ}
 
 
 def _load_system(path, overrides, models, out: Path):
@@ -366,9 +525,18 @@ def _step_halving(path, system, overrides, models, rec, out, compare_runs) -> di
     return out
 
 
+def _times(text: str) -> list[float]:
+    import argparse
+
+    try:
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected times in s separated by commas, e.g. 0.05,0.1; got {text!r}")
+
+
 def add_arguments(parser) -> None:
-    parser.add_argument("scenario", help="scenario file (TOML, scenarios/README.md) or SSP package (.ssp, "
-                                         "docs/ssp.md)")
+    parser.add_argument("scenario", nargs="?", help="scenario file (TOML, scenarios/README.md) or SSP package "
+                                                    "(.ssp, docs/ssp.md); with --resume, the checkpoint's")
     parser.add_argument("--out", metavar="DIR", help="output folder (default results/<scenario name>)")
     parser.add_argument("--plot", action="store_true", help="write PNG plots of the [[plots]] of the scenario")
     parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
@@ -382,6 +550,22 @@ def add_arguments(parser) -> None:
                         "results above 1 GB")
     parser.add_argument("--fmu-dir", metavar="DIR",
                         help="take every FMU from DIR (same file names), e.g. dist/fmi3 for the FMI 3.0 build")
+    ck = parser.add_argument_group("checkpoints (docs/checkpoints.md)")
+    ck.add_argument("--checkpoint-at", metavar="T[,T...]", type=_times, action="extend", default=[],
+                    help="write a checkpoint at the first communication point at or after each simulated time T "
+                         "(s) into <out>/checkpoints/t<T>.ckpt")
+    ck.add_argument("--checkpoint-every", metavar="S", type=float,
+                    help="write a checkpoint every S seconds of simulated time (each replaces the previous one)")
+    ck.add_argument("--checkpoint-every-wall", metavar="S", type=float,
+                    help="write a checkpoint every S seconds of wall time (each replaces the previous one)")
+    ck.add_argument("--checkpoint-on-interrupt", action="store_true",
+                    help="on SIGINT (Ctrl-C), write a checkpoint at the last complete step before exiting")
+    ck.add_argument("--resume", metavar="CHECKPOINT",
+                    help="continue the run a checkpoint was taken from; the results are those of the run never "
+                         "stopped, bit for bit (no --set: use --from)")
+    ck.add_argument("--from", dest="start_from", metavar="CHECKPOINT",
+                    help="run a branch from a checkpoint of SCENARIO, with the --set changes (tunable parameters, "
+                         "input signals) applied at its time")
 
 
 def _parse_overrides(items) -> dict:
@@ -404,24 +588,31 @@ def _parse_overrides(items) -> dict:
 
 
 def run(args) -> int:
+    from .checkpoint import CheckpointError
     from .errors import EhsmError, ScenarioError
 
     try:
         overrides = _parse_overrides(args.set)
         if args.step is not None:
             overrides["experiment.step"] = args.step
-        if getattr(args, "fmu_dir", None):
+        if getattr(args, "fmu_dir", None) and args.scenario:
             from .system import fmu_dir_overrides
             overrides = {**fmu_dir_overrides(args.scenario, args.fmu_dir), **overrides}
         if not args.progress and not sys.stderr.isatty():
-            print(f"ehsm run: running {args.scenario} (no terminal: add --progress for progress lines)",
+            what = args.scenario or f"the scenario of {args.resume}"
+            print(f"ehsm run: running {what} (no terminal: add --progress for progress lines)",
                   file=sys.stderr, flush=True)
+        checkpoints = {"at": args.checkpoint_at, "every": args.checkpoint_every,
+                       "every_wall": args.checkpoint_every_wall, "on_interrupt": args.checkpoint_on_interrupt}
         res = run_scenario(args.scenario, args.out, args.plot, overrides,
                            progress=True if args.progress else None,
                            step_halving=True if args.step_halving else None, handle_sigint=True,
-                           yes=args.yes)
+                           yes=args.yes, checkpoints=checkpoints, resume=args.resume, start_from=args.start_from)
     except ScenarioError as exc:
         print(f"ehsm run: invalid scenario\n{exc}", file=sys.stderr)
+        return 2
+    except CheckpointError as exc:
+        print(f"ehsm run: {exc}", file=sys.stderr)
         return 2
     except EhsmError as exc:
         print(f"ehsm run: {exc}", file=sys.stderr)
@@ -439,5 +630,8 @@ def run(args) -> int:
         print(line, file=stream)
     if res.message and res.status in ("failed", "interrupted"):
         print(res.message, file=sys.stderr)
+    written = [f for k, f in res.files.items() if k.startswith("checkpoint")]
+    for f in written:
+        print(f"checkpoint {f}", file=stream)
     print(f"results in {res.out_dir}", file=stream)
     return res.exit_code
