@@ -256,6 +256,7 @@ class Execution:
         for s in self.slaves:
             if s.name not in ckpt.fmu_states:
                 raise CheckpointError(f"the checkpoint holds no state of component '{s.name}'")
+            logged = s.logged_warnings()[0]
             try:
                 st = s.deserialize_state(ckpt.fmu_states[s.name])
                 try:
@@ -265,6 +266,11 @@ class Execution:
             except SlaveError as exc:
                 raise CheckpointError(f"component '{s.name}' cannot restore its state from the checkpoint: "
                                       f"{str(exc).splitlines()[0]}") from None
+            # an FMU may log an error and still return OK from fmi2SetFMUstate (pythonfmu does): its log decides
+            errors = [m for m in s.logged_warnings()[1][logged:] if m.startswith(("[ERROR]", "[FATAL]", "[DISCARD]"))]
+            if errors:
+                raise CheckpointError(f"component '{s.name}' cannot restore its state from the checkpoint: "
+                                      f"{errors[0]}")
             s.time = float(ckpt.meta["time"])
             saved = m["slaves"].get(s.name, {})
             if hasattr(s, "warnings"):

@@ -253,8 +253,10 @@ def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None 
             raise CheckpointError(f"{ckpt_source}: --resume continues the run as it was checkpointed (overrides "
                                   f"{json.dumps(stored.get('overrides', {}))}); to change something from there, "
                                   f"use --from CHECKPOINT --set KEY=VALUE")
-        new_overrides = dict(overrides or {})
-        overrides = {**stored.get("overrides", {}), **new_overrides}
+        before = stored.get("overrides", {})
+        new_overrides = {k: v for k, v in (overrides or {}).items()
+                         if k not in before or json.dumps(before[k]) != json.dumps(v)}
+        overrides = {**before, **new_overrides}
     if path is None:
         from .errors import Problem, ScenarioError
         raise ScenarioError([Problem("ehsm run", "SCENARIO", "no scenario given (a scenario file, or --resume "

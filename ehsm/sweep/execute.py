@@ -4,6 +4,8 @@ existing scheduler; resume from the status files on disk; gather the table and d
 Output folder::
 
     sweep.json            the spec, the variants (run id -> values) and the scenario fingerprint
+    fork/                 a forked sweep's shared prefix (sweep.fork_at): its results, status.json and the
+                          checkpoint every variant continues from
     summary.csv           one row per variant: run id, status, factor values, metrics, error (summary.parquet
                           too when pyarrow is installed)
     runs/<run id>/        that run's results.csv, manifest.json, quality.json, warnings.txt, error.json, status.json
@@ -75,12 +77,50 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
         yield client
 
 
-def _fingerprint(system) -> str:
-    """What a finished run's results depend on besides the override values: the scenario text, the FMUs and
-    the data files. A run finished under another fingerprint is rerun."""
+def _fingerprint(system, fork_at: float | None = None) -> str:
+    """What a finished run's results depend on besides the override values: the scenario text, the FMUs, the
+    data files and the fork time of a forked sweep. A run finished under another fingerprint is rerun."""
     parts = [system.sha256] + sorted(f"{n}:{c.info.sha256}" for n, c in system.components.items())
     parts += sorted(f"{k}:{v}" for k, v in system.data_files.items())
+    if fork_at is not None:
+        parts.append(f"fork_at:{fork_at!r}")
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()
+
+
+def _check_fork(spec: SweepSpec, system) -> list[Problem]:
+    """A forked sweep may vary only what can change at the fork time: tunable parameters, undriven inputs and
+    input signals; the fork time must be inside the run and every component able to serialize its state."""
+    file, problems = str(spec.path), []
+    exp = system.experiment
+    if not exp.start < spec.fork_at < exp.stop:
+        problems.append(Problem(file, "sweep.fork_at", f"expected a time inside the run ({exp.start:g} s, "
+                                                       f"{exp.stop:g} s), got {spec.fork_at:g}"))
+    driven = {str(c.dst) for c in system.connections} | {str(i.target) for i in system.inputs}
+    for k, f in enumerate(spec.factors):
+        if f.key is None:
+            continue
+        parts = f.key.split(".")
+        if len(parts) != 4 or parts[0] != "components" or parts[2] != "parameters":
+            problems.append(Problem(file, f"sweep.factors[{k}].key", f"'{f.key}' is fixed at the fork "
+                                    f"(sweep.fork_at = {spec.fork_at:g} s): a forked sweep can vary tunable "
+                                    "parameters (components.<name>.parameters.<name>) and input signals only"))
+            continue
+        comp = system.components.get(parts[1])
+        v = comp.info.variables.get(parts[3]) if comp is not None else None
+        if v is None:
+            continue  # reported by the validation of the scenario
+        ref = f"{parts[1]}.{parts[3]}"
+        if not ((v.causality == "parameter" and v.variability == "tunable")
+                or (v.causality == "input" and ref not in driven)):
+            problems.append(Problem(file, f"sweep.factors[{k}].key", f"'{ref}' has causality {v.causality}, "
+                                    f"variability {v.variability}: it cannot change at the fork (sweep.fork_at = "
+                                    f"{spec.fork_at:g} s); a forked sweep can vary tunable parameters and input "
+                                    "signals only"))
+    for n, c in system.components.items():
+        if not (c.info.can_get_set_state and c.info.can_serialize_state):
+            problems.append(Problem(file, "sweep.fork_at", f"component '{n}' ({c.info.name}) cannot serialize its "
+                                    "state (canGetAndSetFMUstate and canSerializeFMUstate), so no checkpoint"))
+    return problems
 
 
 def _prepare(spec: SweepSpec) -> tuple[str, dict, object]:
@@ -103,10 +143,12 @@ def _prepare(spec: SweepSpec) -> tuple[str, dict, object]:
                                     f"no variable '{m.variable}' in the system"))
         elif m.variable not in recorded and m.variable not in missing:
             missing.append(m.variable)
+    if spec.fork_at is not None:
+        problems += _check_fork(spec, system)
     if problems:
         raise ScenarioError(problems)
     extra = {"recording.variables": recorded + missing} if missing else {}
-    return _fingerprint(system), extra, system
+    return _fingerprint(system, spec.fork_at), extra, system
 
 
 def _task(spec, v, runs: Path, extra: dict, fingerprint: str) -> dict:
@@ -154,7 +196,9 @@ def run_sweep(scenario, out_dir=None, *, workers: int | None = None, scheduler: 
     ran = []
     if todo:
         with (nullcontext(client) if client is not None else dask_client(workers, scheduler)) as c:
-            ran = _execute(c, spec, todo, runs, extra, fingerprint, progress, len(skipped))
+            checkpoint = _fork(c, spec, out.resolve() / "fork", extra, fingerprint) if spec.fork_at is not None \
+                else None
+            ran = _execute(c, spec, todo, runs, extra, fingerprint, progress, len(skipped), checkpoint)
     rows, columns = gather(spec, runs)
     files = write_table(rows, columns, out)
     if plots:
@@ -163,7 +207,35 @@ def run_sweep(scenario, out_dir=None, *, workers: int | None = None, scheduler: 
     return SweepResult(spec, out, rows, columns, ran, skipped, files)
 
 
-def _execute(client, spec, todo, runs, extra, fingerprint, progress, n_skipped) -> list[str]:
+def _fork(client, spec, folder: Path, extra: dict, fingerprint: str):
+    """The shared prefix of a forked sweep: the base scenario run once on a worker up to ``fork_at``, its
+    checkpoint in ``fork/``; reused when it was written under the same fingerprint. Returns the checkpoint's
+    bytes, scattered to every worker (a Dask future)."""
+    from ..checkpoint import CheckpointError, read
+    from .worker import run_prefix
+
+    st = read_status(folder)
+    ckpt = Path(st["checkpoint"]) if st and st.get("status") == "stopped" and st.get("fingerprint") == fingerprint \
+        and st.get("checkpoint") else None
+    if ckpt is not None:
+        try:
+            read(ckpt)
+        except CheckpointError:
+            ckpt = None
+    if ckpt is None:
+        task = {"scenario": str(spec.path), "folder": str(folder), "run_id": "fork", "values": {},
+                "overrides": dict(extra), "metrics": [], "fingerprint": fingerprint, "fork_at": spec.fork_at}
+        st = client.submit(run_prefix, task, key=f"ehsm-fork-{uuid.uuid4().hex[:8]}", pure=False,
+                           retries=0).result()
+        if st["status"] != "stopped" or not st.get("checkpoint"):
+            raise SweepError(f"the shared prefix up to sweep.fork_at = {spec.fork_at:g} s did not reach the fork "
+                             f"({st['status']}: {st.get('reason') or st.get('message')}); its results are in "
+                             f"{folder}")
+        ckpt = Path(st["checkpoint"])
+    return client.scatter(ckpt.read_bytes(), broadcast=True)
+
+
+def _execute(client, spec, todo, runs, extra, fingerprint, progress, n_skipped, checkpoint=None) -> list[str]:
     from distributed import as_completed
 
     from .progress import ProgressBar
@@ -172,7 +244,10 @@ def _execute(client, spec, todo, runs, extra, fingerprint, progress, n_skipped) 
     tasks = {}
     for v in todo:
         task = _task(spec, v, runs, extra, fingerprint)
-        fut = client.submit(run_variant, task, key=f"ehsm-run-{v.run_id}-{token}", pure=False, retries=0)
+        if checkpoint is not None:
+            task["fork_at"] = spec.fork_at
+        fut = client.submit(run_variant, task, checkpoint, key=f"ehsm-run-{v.run_id}-{token}", pure=False,
+                            retries=0)
         tasks[fut] = task
     bar = ProgressBar(len(todo), n_skipped) if progress else None
     ran = []

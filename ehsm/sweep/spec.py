@@ -22,7 +22,7 @@ from ..errors import Problem, ScenarioError
 from .metrics import METRIC_KINDS, Metric
 
 METHODS = ("grid", "random", "lhs")
-SWEEP_KEYS = ("method", "samples", "seed", "name", "factors", "metrics", "plots")
+SWEEP_KEYS = ("method", "samples", "seed", "name", "factors", "metrics", "plots", "fork_at")
 FACTOR_KEYS = ("key", "input", "field", "name", "values", "range", "num", "scale", "unit")
 PLOT_KEYS = ("x", "y", "group", "title", "file")
 
@@ -99,6 +99,9 @@ class SweepSpec:
     plots: list[SweepPlot]
     variants: list[Variant] = field(default_factory=list)
     raw: dict = field(default_factory=dict)
+    fork_at: float | None = None
+    """Forked sweep: the shared prefix runs once up to this time (s), every variant continues from its checkpoint
+    with its changes applied there (docs/checkpoints.md)."""
 
 
 def run_id(targets: dict) -> str:
@@ -304,6 +307,10 @@ def load_sweep(path: str | Path) -> SweepSpec:
         if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
             problems.append(Problem(file, "sweep.seed", f"method \"{method}\" needs seed = a non-negative integer "
                                     f"(reproducible samples), got {seed!r}"))
+    fork_at = s.get("fork_at")
+    if fork_at is not None and not (_is_num(fork_at) and math.isfinite(fork_at)):
+        problems.append(Problem(file, "sweep.fork_at", f"expected a time in s (a number), got {fork_at!r}"))
+        fork_at = None
     name = s.get("name", path.stem)
     if not isinstance(name, str) or not name or "/" in name:
         problems.append(Problem(file, "sweep.name", f"expected a folder name, got {name!r}"))
@@ -356,7 +363,8 @@ def load_sweep(path: str | Path) -> SweepSpec:
     if problems:
         raise ScenarioError(problems)
     spec = SweepSpec(path, name, method, samples if method != "grid" else None,
-                     seed if method != "grid" else None, factors, metrics, plots, raw=copy.deepcopy(s))
+                     seed if method != "grid" else None, factors, metrics, plots, raw=copy.deepcopy(s),
+                     fork_at=float(fork_at) if fork_at is not None else None)
     spec.variants = _variants(factors, method, spec.samples, spec.seed, inputs)
     ids = [v.run_id for v in spec.variants]
     if len(set(ids)) != len(ids):

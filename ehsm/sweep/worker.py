@@ -56,14 +56,23 @@ def read_status(folder: Path) -> dict | None:
     return st if isinstance(st, dict) and "status" in st else None
 
 
-def run_variant(task: dict) -> dict:
+def run_variant(task: dict, checkpoint: bytes | None = None) -> dict:
     """Run one variant (``task``: scenario, folder, run_id, values, overrides, metrics, fingerprint) and return
-    its status; never raises for a problem of the run itself (it is recorded in the status)."""
+    its status; never raises for a problem of the run itself (it is recorded in the status). With
+    ``checkpoint`` (a forked sweep's prefix), the variant continues from it with its changes applied there."""
     with _PROCESS_LOCK:
-        return _run(task)
+        return _run(task, checkpoint)
 
 
-def _run(task: dict) -> dict:
+def run_prefix(task: dict) -> dict:
+    """Run a forked sweep's shared prefix: the base scenario up to ``task["fork_at"]``, ending with a checkpoint
+    there (status ``stopped``, ``checkpoint``: its path)."""
+    with _PROCESS_LOCK:
+        return _run(task, None, {"at": [task["fork_at"]], "halt_after_last": True})
+
+
+def _run(task: dict, checkpoint: bytes | None = None, checkpoints: dict | None = None) -> dict:
+    from ..checkpoint import CheckpointError
     from ..errors import ScenarioError
     from ..runner import run_scenario
     from .metrics import summary
@@ -78,8 +87,14 @@ def _run(task: dict) -> dict:
     t0, c0 = time.perf_counter(), time.process_time()
     try:
         res = run_scenario(task["scenario"], folder, overrides=task["overrides"], progress=False,
-                           handle_sigint=False)
+                           handle_sigint=False, start_from=checkpoint, checkpoints=checkpoints)
         status.update(status=res.status, reason=res.reason, message=res.message, error=res.error)
+        if checkpoint is not None:
+            status["forked_at"] = res.manifest["checkpoints"]["resumed_from"]["time"]
+            status["fork"] = res.manifest["checkpoints"]["resumed_from"]["branch"]
+        written = [str(f) for k, f in res.files.items() if k.startswith("checkpoint")]
+        if written:
+            status["checkpoint"] = written[-1]
         rec = res.recorder
         if rec is not None and rec.n:
             status["final_time"] = float(rec.data[-1, 0])
@@ -87,6 +102,8 @@ def _run(task: dict) -> dict:
                 status["metrics"] = summary(rec.data, rec.variables, task["metrics"])
     except ScenarioError as exc:
         status.update(status="invalid", reason="invalid scenario for these values", message=str(exc))
+    except CheckpointError as exc:
+        status.update(status="invalid", reason="the fork's checkpoint was refused", message=str(exc))
     except Exception as exc:  # isolate the run: anything else is recorded, the sweep goes on
         status.update(status="error", reason=type(exc).__name__, message=f"{type(exc).__name__}: {exc}",
                       error={"traceback": traceback.format_exc()})
