@@ -266,6 +266,9 @@ class Execution:
             except SlaveError as exc:
                 raise CheckpointError(f"component '{s.name}' cannot restore its state from the checkpoint: "
                                       f"{str(exc).splitlines()[0]}") from None
+            except Exception as exc:  # noqa: BLE001 - a slave that breaks its contract is refused, not a crash
+                raise CheckpointError(f"component '{s.name}' cannot restore its state from the checkpoint: "
+                                      f"{type(exc).__name__}: {exc}") from None
             # an FMU may log an error and still return OK from fmi2SetFMUstate (pythonfmu does): its log decides
             errors = [m for m in s.logged_warnings()[1][logged:] if m.startswith(("[ERROR]", "[FATAL]", "[DISCARD]"))]
             if errors:

@@ -139,10 +139,10 @@ class LinearSlave(Slave):
     def deserialize_state(self, data: bytes):
         if not self.info.can_serialize_state:
             self._fail("fmi2DeSerializeFMUstate", 3, "canSerializeFMUstate is false")
-        flat = np.frombuffer(data, dtype=np.float64)
         nx, nv = len(self.x), len(self.values)
-        if flat.shape != (1 + nx + nv,):
-            self._fail("fmi2DeSerializeFMUstate", 3, f"a state of {flat.size} values, expected {1 + nx + nv}")
+        if len(data) != 8 * (1 + nx + nv):
+            self._fail("fmi2DeSerializeFMUstate", 3, f"a state of {len(data)} bytes, expected {8 * (1 + nx + nv)}")
+        flat = np.frombuffer(data, dtype=np.float64)
         return (flat[1:1 + nx].copy(), flat[1 + nx:].copy(), float(flat[0]))
 
 

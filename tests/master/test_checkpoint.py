@@ -1,0 +1,263 @@
+"""Checkpoints (issue 20): a run resumed from a checkpoint gives the results of the run never stopped, bit for bit
+(results.csv, results.mat, quality.json, the warning logs), for every algorithm on mock slaves, for the default
+scenario and an adaptive-step scenario on the real FMUs, after a SIGINT; every refusal exits 2 with its reason."""
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import struct
+import subprocess
+import sys
+import textwrap
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.io
+
+from ehsm.checkpoint import CheckpointError, decode, encode, read, unpack, write
+from ehsm.cli import main
+from ehsm.runner import run_scenario
+from master_helpers import oscillator
+
+ROOT = Path(__file__).resolve().parents[2]
+SAME_FILES = ("results.csv", "quality.json", "warnings.txt", "fmu_warnings.txt")
+ADAPTIVE = 'options = { rtol = 0.05, max_step = 0.064 }'
+
+
+def _osc(scenario, algorithm: str, stop: float = 1.0, extra: str = "", name: str = "osc.toml") -> Path:
+    return scenario(oscillator(algorithm, 0.001, stop, extra) + '\n[recording]\nvariables = ["a.y", "b.y"]\n'
+                    'formats = ["csv", "mat"]\n', name)
+
+
+def _same_results(a: Path, b: Path) -> None:
+    for f in SAME_FILES:
+        assert (a / f).read_bytes() == (b / f).read_bytes(), f
+    if not (a / "results.mat").exists():
+        assert not (b / "results.mat").exists()
+        return
+    ma, mb = scipy.io.loadmat(str(a / "results.mat")), scipy.io.loadmat(str(b / "results.mat"))
+    assert np.array_equal(ma["data"], mb["data"]) and np.array_equal(ma["time"], mb["time"])
+
+
+def _alg_state(path: Path) -> dict:
+    ck = read(path)
+    return unpack(ck.meta["master"]["algorithm"]["state"], ck.arrays)
+
+
+@pytest.mark.parametrize("algorithm,extra", [("jacobi", ""), ("gauss-seidel", ""), ("iterative", ""),
+                                             ("variable", ""), ("adaptive", ADAPTIVE)])
+def test_resume_is_bit_identical_for_every_algorithm(scenario, tmp_path, algorithm, extra):
+    path = _osc(scenario, algorithm, extra=extra)
+    whole = run_scenario(path, tmp_path / "whole", checkpoints={"at": [0.4137]})
+    assert whole.status == "completed"
+    ckpt = whole.files["checkpoint0"]
+    assert ckpt.parent == whole.out_dir / "checkpoints" and ckpt.is_file()
+    resumed = run_scenario(None, tmp_path / "resumed", resume=ckpt)
+    assert resumed.status == "completed"
+    assert resumed.manifest["checkpoints"]["resumed_from"]["time"] == read(ckpt).time >= 0.4137
+    _same_results(whole.out_dir, resumed.out_dir)
+    assert resumed.quality["counters"] == whole.quality["counters"]
+
+
+def test_adaptive_resume_mid_step_sequence(scenario, tmp_path):
+    """The checkpoint falls where the adaptive step has grown: it is taken at the first communication point at or
+    after the time asked for (the schedule is never changed), and the resumed run takes the same steps."""
+    path = _osc(scenario, "adaptive", stop=2.0, extra=ADAPTIVE)
+    whole = run_scenario(path, tmp_path / "whole", checkpoints={"at": [0.9001]})
+    state = _alg_state(whole.files["checkpoint0"])
+    assert state["h"] > 1 and read(whole.files["checkpoint0"]).time > 0.9001
+    assert whole.quality["counters"]["largest_step"] > whole.quality["counters"]["smallest_step"]
+    resumed = run_scenario(None, tmp_path / "resumed", resume=whole.files["checkpoint0"])
+    _same_results(whole.out_dir, resumed.out_dir)
+
+
+def test_periodic_checkpoints_keep_the_latest(scenario, tmp_path):
+    path = _osc(scenario, "jacobi")
+    res = run_scenario(path, tmp_path / "out", checkpoints={"at": [0.25], "every": 0.3})
+    names = sorted(p.name for p in (res.out_dir / "checkpoints").iterdir())
+    assert names == ["t0.25.ckpt", "t0.9.ckpt"], names    # 0.3 and 0.6 were replaced by 0.9
+    resumed = run_scenario(None, tmp_path / "resumed", resume=res.out_dir / "checkpoints" / "t0.9.ckpt")
+    _same_results(res.out_dir, resumed.out_dir)
+
+
+def test_wall_time_checkpoints(scenario, tmp_path):
+    path = _osc(scenario, "jacobi", stop=5.0)
+    res = run_scenario(path, tmp_path / "out", checkpoints={"every_wall": 0.05})
+    written = [k for k in res.files if k.startswith("checkpoint")]
+    assert len(written) == 1 and res.manifest["checkpoints"]["written"][0].startswith("checkpoints/t")
+    resumed = run_scenario(None, tmp_path / "resumed", resume=res.files[written[0]])
+    _same_results(res.out_dir, resumed.out_dir)
+
+
+def _default_overrides(stop=0.003):
+    return {"experiment.stop": stop}
+
+
+def test_default_scenario_resume_bit_identical(tmp_path):
+    """The default scenario (8 FMUs, TLM lines, bonds in quality.json) over its first 300 steps."""
+    scen = ROOT / "scenarios" / "default.toml"
+    whole = run_scenario(scen, tmp_path / "whole", overrides=_default_overrides(), checkpoints={"at": [0.00123]})
+    assert whole.status == "completed" and whole.quality["bonds"]
+    resumed = run_scenario(None, tmp_path / "resumed", resume=whole.files["checkpoint0"])
+    _same_results(whole.out_dir, resumed.out_dir)
+
+
+def test_adaptive_real_fmus_resume_mid_step_sequence(tmp_path):
+    """scenarios/launcher_two_planes.toml (adaptive step, Gauss-Seidel, lines following the step), with a
+    tolerance that lets the step grow while the supply charges; the checkpoint asked for at 0.04 s falls at 0.0402 s,
+    inside a step of 2 ticks."""
+    scen = ROOT / "scenarios" / "launcher_two_planes.toml"
+    ov = {"experiment.stop": 0.05, "experiment.options.rtol": 0.2}
+    whole = run_scenario(scen, tmp_path / "whole", overrides=ov, checkpoints={"at": [0.04]})
+    ck = whole.files["checkpoint0"]
+    assert _alg_state(ck)["h"] > 1 and read(ck).time > 0.04
+    resumed = run_scenario(None, tmp_path / "resumed", resume=ck)
+    _same_results(whole.out_dir, resumed.out_dir)
+
+
+def test_branch_with_a_tunable_parameter_equals_an_event_at_that_time(tmp_path):
+    """``--from CHECKPOINT --set`` of a tunable parameter is the run that changes it by an event at the
+    checkpoint's time; a fixed parameter is refused naming its variability."""
+    scen = ROOT / "scenarios" / "default.toml"
+    first = run_scenario(scen, tmp_path / "first", overrides=_default_overrides(), checkpoints={"at": [0.001]})
+    ck = first.files["checkpoint0"]
+    branch = run_scenario(scen, tmp_path / "branch", overrides={"components.pid.parameters.Kp": 30.0},
+                          start_from=ck)
+    event = run_scenario(scen, tmp_path / "event", overrides={
+        **_default_overrides(), "events": [{"time": read(ck).time, "set": {"pid.Kp": 30.0}}]})
+    assert (branch.out_dir / "results.csv").read_bytes() == (event.out_dir / "results.csv").read_bytes()
+    assert (branch.out_dir / "results.csv").read_bytes() != (first.out_dir / "results.csv").read_bytes()
+    assert branch.manifest["checkpoints"]["resumed_from"]["branch"]["changed_parameters"] == {
+        "pid.Kp": {"before": None, "after": 30.0}}
+    code, err = _cli(["run", str(scen), "--from", str(ck), "--set", "components.hps1.parameters.B=1.2e9",
+                      "--out", str(tmp_path / "refused")])
+    assert code == 2 and "'hps1.B' has causality parameter, variability fixed" in err
+
+
+def _cli(argv):
+    """``ehsm ARGV`` in this process: (exit status, what it wrote to stderr)."""
+    import contextlib
+    import io
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = main(list(argv))
+    return code, err.getvalue()
+
+
+def test_sigint_writes_a_checkpoint_and_resume_completes_the_run(scenario, tmp_path):
+    """``ehsm run --checkpoint-on-interrupt``: SIGINT mid-run exits 130 with a checkpoint of the last complete step,
+    and ``ehsm run --resume`` from it gives the uninterrupted run's files."""
+    path = _osc(scenario, "adaptive", stop=8.0, extra=ADAPTIVE.replace("0.064", "0.002"))
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "ehsm.cli", "run", str(path), "--out", str(out),
+                             "--checkpoint-on-interrupt"], cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    stream = out.with_name("run.partial") / "results.csv"      # written once the run is stepping
+    deadline = time.monotonic() + 60
+    while not stream.exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.01)
+    time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    ckpts = list((out / "checkpoints").glob("t*.ckpt"))
+    assert len(ckpts) == 1 and f"checkpoint {ckpts[0]}" in stderr
+    assert 0 < read(ckpts[0]).time < 8.0
+    code, err = _cli(["run", "--resume", str(ckpts[0]), "--out", str(tmp_path / "resumed")])
+    assert code == 0, err
+    whole = run_scenario(path, tmp_path / "whole")
+    _same_results(whole.out_dir, tmp_path / "resumed")
+
+
+def _refused(argv, *expected):
+    code, err = _cli(argv)
+    assert code == 2, err
+    for text in expected:
+        assert text in err, err
+    return err
+
+
+def test_refusals(scenario, tmp_path):
+    """Each checkpoint a run cannot continue from is refused, exit 2, with the reason."""
+    path = _osc(scenario, "jacobi", stop=0.2)
+    first = run_scenario(path, tmp_path / "first", checkpoints={"at": [0.1]})
+    ck = first.files["checkpoint0"]
+    data = ck.read_bytes()
+    out = ["--out", str(tmp_path / "refused")]
+    # another scenario
+    other = _osc(scenario, "jacobi", stop=0.3, name="other.toml")
+    _refused(["run", str(other), "--resume", str(ck), *out], "refused", "another scenario")
+    # damaged: one byte changed in the body
+    bad = tmp_path / "damaged.ckpt"
+    bad.write_bytes(data[:-20] + bytes([data[-20] ^ 0xFF]) + data[-19:])
+    _refused(["run", "--resume", str(bad), *out], "damaged", "SHA-256")
+    # truncated
+    cut = tmp_path / "cut.ckpt"
+    cut.write_bytes(data[:len(data) // 2])
+    _refused(["run", "--resume", str(cut), *out], "truncated")
+    # from a newer format
+    newer = tmp_path / "newer.ckpt"
+    newer.write_bytes(data[:8] + struct.pack("<I", 2) + data[12:])
+    _refused(["run", "--resume", str(newer), *out], "format 2 is newer")
+    # not a checkpoint at all
+    _refused(["run", "--resume", str(path), *out], "not an ehsm checkpoint")
+    # a state the slave cannot restore (the right checksum, the wrong bytes)
+    ckpt = read(ck)
+    ckpt.fmu_states["a"] = b"\x00" * 5
+    write(tmp_path / "state.ckpt", ckpt)
+    _refused(["run", "--resume", str(tmp_path / "state.ckpt"), *out], "component 'a' cannot restore its state")
+    # --resume continues the run as it was
+    _refused(["run", "--resume", str(ck), "--set", "experiment.stop=0.3", *out], "--from CHECKPOINT --set")
+    # a branch cannot change what is fixed at the checkpoint
+    _refused(["run", str(path), "--from", str(ck), "--set", "experiment.step=0.002", *out],
+             "[experiment.step]", "fixed at the checkpoint")
+    # a model that cannot serialize its state: no checkpoint is written, nothing runs
+    nostate = scenario(oscillator("jacobi", 0.001, 0.2).replace(
+        'outputs = ["y"] }\n    [components.b]', 'outputs = ["y"], can_serialize_state = false }\n    [components.b]'),
+        "nostate.toml")
+    _refused(["run", str(nostate), "--checkpoint-at", "0.1", *out], "component 'a'", "canSerializeFMUstate = false")
+    _refused(["run", str(path), "--checkpoint-at", "0.5", *out], "not inside the run")
+    assert not (tmp_path / "refused").exists() and not (tmp_path / "refused.partial").exists()
+
+
+def test_other_fmu_is_refused(tmp_path):
+    """A checkpoint taken with another build of an FMU (a different SHA-256) is refused naming the component."""
+    fmu = tmp_path / "PID.fmu"
+    shutil.copy(ROOT / "dist" / "PID.fmu", fmu)
+    scen = tmp_path / "pid.toml"
+    scen.write_text(textwrap.dedent("""
+        [experiment]
+        stop = 0.002
+        step = 1e-4
+        [components.pid]
+        fmu = "PID.fmu"
+        [[inputs]]
+        to = "pid.theta_ref"
+        signal = "step"
+        time = 0.0005
+        after = 1.0
+        [recording]
+        variables = ["pid.i"]
+    """))
+    first = run_scenario(scen, tmp_path / "first", checkpoints={"at": [0.001]})
+    with zipfile.ZipFile(fmu, "a") as z:
+        z.writestr("documentation/rebuilt.txt", "another build")
+    _refused(["run", "--resume", str(first.files["checkpoint0"]), "--out", str(tmp_path / "r")],
+             "component 'pid': the checkpoint was taken with another FMU")
+
+
+def test_format_round_trip_and_checks():
+    from ehsm.checkpoint import Checkpoint
+
+    ck = Checkpoint({"tick": 3, "time": 0.5, "x": [1.0, float("inf")]}, {"a": np.arange(6.0).reshape(2, 3)},
+                    {"fmu": b"\x00\x01"})
+    back = decode(encode(ck))
+    assert back.meta == ck.meta and back.fmu_states == ck.fmu_states
+    assert np.array_equal(back.arrays["a"], ck.arrays["a"]) and back.arrays["a"].shape == (2, 3)
+    with pytest.raises(CheckpointError, match="damaged"):
+        decode(encode(ck) + b"x")
