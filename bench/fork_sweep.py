@@ -1,0 +1,116 @@
+"""Forked against unforked sweep: wall time of the same variants with ``[sweep] fork_at`` and without (prints both,
+the ratio forked / unforked and the ideal ratio of the work alone).
+
+The sweep: ``--runs`` variants of the amplitude of a set-point step at the fork time, on the mock scenario of
+bench/sweep_throughput.py (a first-order lag coupled to an integrator, ``--stop`` s at 1 ms steps, CPU-bound). The
+unforked sweep runs every variant from t = 0; the forked one runs the prefix up to ``fork_at = --fork * stop`` once
+and every variant from its checkpoint. Ideal ratio, the work alone: ``(f + N (1 - f)) / N``. One Dask worker
+(the ratio is of the work, not of the parallelism), warmed up before the clock starts; the two sweeps alternate
+``--repeat`` times, each into a fresh folder, and the best of each is kept (the machine is shared). Each forked
+variant's results.csv is checked equal, byte for byte, to the unforked one's (the step is at the fork time, so the
+fork changes nothing before it).
+
+    .venv/bin/python bench/fork_sweep.py [--runs 8] [--stop 20] [--fork 0.5] [--repeat 2]
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+SCENARIO = """
+title = "benchmark: first-order lag coupled to an integrator, a set-point step at the fork time"
+connections = ["lag.y -> acc.u"]
+[experiment]
+stop = {stop}
+step = 0.001
+algorithm = "gauss-seidel"
+[components.lag]
+model = "ehsm.mock:linear"
+options = {{ A = [[-10.0]], B = [[10.0]], C = [[1.0]], x0 = [0.0], inputs = ["u"], outputs = ["y"] }}
+[components.acc]
+model = "ehsm.mock:linear"
+options = {{ A = [[0.0]], B = [[1.0]], C = [[1.0]], x0 = [0.0], inputs = ["u"], outputs = ["z"] }}
+[[inputs]]
+signal = "step"
+time = {fork_at}
+before = 1.0
+after = 1.0
+to = "lag.u"
+[recording]
+variables = ["lag.y", "acc.z"]
+decimation = 100
+[sweep]
+{fork}
+[[sweep.factors]]
+input = "lag.u"
+field = "after"
+name = "u"
+range = [0.5, 2.0]
+num = {runs}
+[[sweep.metrics]]
+name = "y_ss"
+kind = "steady"
+variable = "lag.y"
+"""
+
+
+def _warm():
+    import ehsm.mock  # noqa: F401
+    import ehsm.runner  # noqa: F401
+    import ehsm.sweep.worker  # noqa: F401
+    return os.getpid()
+
+
+def main() -> None:
+    from distributed import Client, LocalCluster
+
+    from ehsm.sweep import run_sweep
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=8)
+    ap.add_argument("--stop", type=float, default=20.0)
+    ap.add_argument("--fork", type=float, default=0.5, help="fork time as a fraction of the stop time")
+    ap.add_argument("--repeat", type=int, default=2)
+    args = ap.parse_args()
+    fork_at = round(args.fork * args.stop, 9)
+    with tempfile.TemporaryDirectory(prefix="ehsm-fork-bench-") as tmp:
+        tmp = Path(tmp)
+        paths = {}
+        for mode, fork in (("unforked", ""), ("forked", f"fork_at = {fork_at}")):
+            paths[mode] = tmp / f"{mode}.toml"
+            paths[mode].write_text(textwrap.dedent(SCENARIO.format(stop=args.stop, runs=args.runs, fork=fork,
+                                                                   fork_at=fork_at)))
+        print(f"cores {os.cpu_count()}, load average before (1/5/15 min): "
+              + " ".join(f"{x:.2f}" for x in os.getloadavg()))
+        best = {"unforked": float("inf"), "forked": float("inf")}
+        with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0",
+                          silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+            client.run(_warm)
+            for k in range(args.repeat):
+                for mode in ("unforked", "forked"):
+                    out = tmp / f"{mode}{k}"
+                    t0 = time.perf_counter()
+                    res = run_sweep(paths[mode], out, client=client, plots=False)
+                    dt = time.perf_counter() - t0
+                    assert res.ok and len(res.ran) == args.runs, res.counts()
+                    best[mode] = min(best[mode], dt)
+                    print(f"{mode:9s} #{k + 1}: {args.runs} variants in {dt:6.2f} s")
+            for row in res.rows:
+                a = (tmp / f"unforked{args.repeat - 1}" / "runs" / row["run_id"] / "results.csv").read_bytes()
+                b = (tmp / f"forked{args.repeat - 1}" / "runs" / row["run_id"] / "results.csv").read_bytes()
+                assert a == b, f"variant {row['run_id']}: the forked results differ from the unforked ones"
+        f, n = args.fork, args.runs
+        print(f"every forked variant's results.csv equals the unforked one's, byte for byte ({n} variants)")
+        print(f"wall-time ratio forked / unforked: {best['forked'] / best['unforked']:.3f} "
+              f"(best of {args.repeat}; ideal, the work alone: (f + N (1 - f)) / N = {(f + n * (1 - f)) / n:.3f} "
+              f"with f = {f:g}, N = {n})")
+        print("load average after (1/5/15 min): " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
+
+
+if __name__ == "__main__":
+    main()
