@@ -10,8 +10,13 @@ Output folder: ``results.csv`` / ``results.mat`` (recorded variables), ``manifes
 ``quality.json`` (coupling quality), ``warnings.txt`` (the master's), ``fmu_warnings.txt`` (every message of
 status Warning or worse the FMUs logged, counted in the manifest and summarised by ``ehsm run``), ``error.json`` on
 failure, ``<plot>.png`` with
-``--plot``. Exit status: 0 completed or stopped by a stop condition, 1 the run failed (the partial results
-are on disk), 2 the scenario is invalid, 130 interrupted (SIGINT; the partial results are on disk).
+``--plot``, ``checkpoints/*.ckpt`` with the checkpoint options. Exit status: 0 completed or stopped by a stop
+condition, 1 the run failed (the partial results are on disk), 2 the scenario is invalid or a checkpoint is refused,
+130 interrupted (SIGINT; the partial results are on disk, and a checkpoint with ``--checkpoint-on-interrupt``).
+
+Checkpoints (docs/checkpoints.md): ``--checkpoint-at``, ``--checkpoint-every``, ``--checkpoint-every-wall`` and
+``--checkpoint-on-interrupt`` write them; ``--resume CHECKPOINT`` continues a run bit for bit; ``SCENARIO --from
+CHECKPOINT --set ...`` runs a branch with tunable parameters or input signals changed at the checkpoint's time.
 """
 from __future__ import annotations
 
