@@ -339,8 +339,7 @@ class Execution:
         """Write the checkpoint due at ``tick``: one named by its time for a ``--checkpoint-at`` time, and a
         periodic one that replaces the previous periodic file. Returns the next scheduled tick."""
         sch, tb = self.schedule, self.timebase
-        explicit = any(tb.tick_at_or_after(t) <= tick for t in sch.at) and \
-            any(tb.tick_at_or_after(t) > self._last_ckpt_tick for t in sch.at)
+        explicit = any(self._last_ckpt_tick < tb.tick_at_or_after(t) <= tick for t in sch.at)
         path = self._write_checkpoint("at" if explicit else "periodic")
         self.checkpoint_due = False
         if path is not None and not explicit:
