@@ -225,8 +225,9 @@ def test_refusals(scenario, tmp_path):
     assert not (tmp_path / "refused").exists() and not (tmp_path / "refused.partial").exists()
 
 
-def test_other_fmu_is_refused(tmp_path):
-    """A checkpoint taken with another build of an FMU (a different SHA-256) is refused naming the component."""
+def test_fmu_refusals(tmp_path):
+    """A real FMU that refuses the state in a checkpoint, and a checkpoint taken with another build of an FMU (a
+    different SHA-256), are refused naming the component."""
     fmu = tmp_path / "PID.fmu"
     shutil.copy(ROOT / "dist" / "PID.fmu", fmu)
     scen = tmp_path / "pid.toml"
@@ -245,6 +246,12 @@ def test_other_fmu_is_refused(tmp_path):
         variables = ["pid.i"]
     """))
     first = run_scenario(scen, tmp_path / "first", checkpoints={"at": [0.001]})
+    # the FMU refuses a state that is not its own: pythonfmu returns OK and the FMU logs the error
+    ckpt = read(first.files["checkpoint0"])
+    ckpt.fmu_states["pid"] = b'{"format": 0}'
+    write(tmp_path / "foreign.ckpt", ckpt)
+    _refused(["run", "--resume", str(tmp_path / "foreign.ckpt"), "--out", str(tmp_path / "r")],
+             "component 'pid' cannot restore its state", "fmi2SetFMUstate failed")
     with zipfile.ZipFile(fmu, "a") as z:
         z.writestr("documentation/rebuilt.txt", "another build")
     _refused(["run", "--resume", str(first.files["checkpoint0"]), "--out", str(tmp_path / "r")],
