@@ -6,17 +6,22 @@ bench/sweep_throughput.py (a first-order lag coupled to an integrator, ``--stop`
 unforked sweep runs every variant from t = 0; the forked one runs the prefix up to ``fork_at = --fork * stop`` once
 and every variant from its checkpoint. Ideal ratio, the work alone: ``(f + N (1 - f)) / N``. One Dask worker
 (the ratio is of the work, not of the parallelism), warmed up before the clock starts; the two sweeps alternate
-``--repeat`` times, each into a fresh folder, and the best of each is kept (the machine is shared). Each forked
+``--repeat`` times, each into a fresh folder, and the median of the ratios of each pair is printed (the machine is
+shared); the CPU time of the runs (the variants' and the prefix's, from their status files) is printed beside, as
+it moves less than the wall time on a loaded machine. A forked variant still pays the fixed costs of a run (reading
+the scenario, writing its folder, a Dask task), so the ratio approaches the ideal as the runs get longer. Each forked
 variant's results.csv is checked equal, byte for byte, to the unforked one's (the step is at the fork time, so the
 fork changes nothing before it).
 
-    .venv/bin/python bench/fork_sweep.py [--runs 8] [--stop 20] [--fork 0.5] [--repeat 2]
+    .venv/bin/python bench/fork_sweep.py [--runs 8] [--stop 20] [--fork 0.5] [--repeat 3]
 """
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import os
+import statistics
 import tempfile
 import textwrap
 import time
@@ -75,7 +80,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=8)
     ap.add_argument("--stop", type=float, default=20.0)
     ap.add_argument("--fork", type=float, default=0.5, help="fork time as a fraction of the stop time")
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     fork_at = round(args.fork * args.stop, 9)
     with tempfile.TemporaryDirectory(prefix="ehsm-fork-bench-") as tmp:
@@ -87,7 +92,8 @@ def main() -> None:
                                                                    fork_at=fork_at)))
         print(f"cores {os.cpu_count()}, load average before (1/5/15 min): "
               + " ".join(f"{x:.2f}" for x in os.getloadavg()))
-        best = {"unforked": float("inf"), "forked": float("inf")}
+        wall = {"unforked": [], "forked": []}
+        cpu = {"unforked": [], "forked": []}
         with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0",
                           silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
             client.run(_warm)
@@ -98,17 +104,24 @@ def main() -> None:
                     res = run_sweep(paths[mode], out, client=client, plots=False)
                     dt = time.perf_counter() - t0
                     assert res.ok and len(res.ran) == args.runs, res.counts()
-                    best[mode] = min(best[mode], dt)
-                    print(f"{mode:9s} #{k + 1}: {args.runs} variants in {dt:6.2f} s")
+                    spent = sum(r["cpu_time_s"] for r in res.rows)
+                    if mode == "forked":
+                        spent += json.loads((out / "fork" / "status.json").read_text())["cpu_time_s"]
+                    wall[mode].append(dt)
+                    cpu[mode].append(spent)
+                    print(f"{mode:9s} #{k + 1}: {args.runs} variants in {dt:6.2f} s wall, {spent:6.2f} s CPU of runs")
             for row in res.rows:
                 a = (tmp / f"unforked{args.repeat - 1}" / "runs" / row["run_id"] / "results.csv").read_bytes()
                 b = (tmp / f"forked{args.repeat - 1}" / "runs" / row["run_id"] / "results.csv").read_bytes()
                 assert a == b, f"variant {row['run_id']}: the forked results differ from the unforked ones"
         f, n = args.fork, args.runs
         print(f"every forked variant's results.csv equals the unforked one's, byte for byte ({n} variants)")
-        print(f"wall-time ratio forked / unforked: {best['forked'] / best['unforked']:.3f} "
-              f"(best of {args.repeat}; ideal, the work alone: (f + N (1 - f)) / N = {(f + n * (1 - f)) / n:.3f} "
-              f"with f = {f:g}, N = {n})")
+        print(f"ideal ratio, the work alone: (f + N (1 - f)) / N = {(f + n * (1 - f)) / n:.3f} with f = {f:g}, "
+              f"N = {n}")
+        for name, d in (("wall-time", wall), ("CPU-time (runs only)", cpu)):
+            ratios = [a / b for a, b in zip(d["forked"], d["unforked"])]
+            print(f"{name} ratio forked / unforked: median {statistics.median(ratios):.3f} of "
+                  + ", ".join(f"{r:.3f}" for r in ratios))
         print("load average after (1/5/15 min): " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
 
 

@@ -270,7 +270,8 @@ class Execution:
                 raise CheckpointError(f"component '{s.name}' cannot restore its state from the checkpoint: "
                                       f"{type(exc).__name__}: {exc}") from None
             # an FMU may log an error and still return OK from fmi2SetFMUstate (pythonfmu does): its log decides
-            errors = [m for m in s.logged_warnings()[1][logged:] if m.startswith(("[ERROR]", "[FATAL]", "[DISCARD]"))]
+            errors = [line for line in s.logged_warnings()[1][logged:]
+                      if line.startswith(("[ERROR]", "[FATAL]", "[DISCARD]"))]
             if errors:
                 raise CheckpointError(f"component '{s.name}' cannot restore its state from the checkpoint: "
                                       f"{errors[0]}")
@@ -285,7 +286,7 @@ class Execution:
                                       "system's")
             np.copyto(self.exchange.Y[t], y)
         self.algorithm.restore_state(unpack(m["algorithm"]["state"], ckpt.arrays))
-        m["observers"] = {k: unpack(v, ckpt.arrays) for k, v in m["observers"].items()}
+        self._saved_observers = {k: unpack(v, ckpt.arrays) for k, v in m["observers"].items()}
         self.tick = int(m["tick"])
         self.time = self.timebase.time(self.tick)
         self._events_applied = int(m["events_applied"])
@@ -385,7 +386,7 @@ class Execution:
             for c in sysm.experiment.stop_when:
                 _, idx = self.exchange.index[c.variable]
                 stops.append((c, c.compile(self.exchange.Y[self.exchange.index[c.variable][0]], idx)))
-            saved = self.resume_from.meta["master"]["observers"] if self.resume_from is not None else {}
+            saved = self._saved_observers if self.resume_from is not None else {}
             for ob in self.observers:
                 if self.resume_from is not None:
                     ob.resume(self, saved.get(ob.checkpoint_key) if ob.checkpoint_key else None)
