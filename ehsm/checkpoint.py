@@ -229,7 +229,7 @@ def check_identity(ckpt: Checkpoint, system, source: str, same_overrides: dict |
                 problems.append(f"component '{name}': the checkpoint was taken with another FMU ({comps[name].get('source')}, "
                                 f"SHA-256 {str(comps[name].get('sha256'))[:12]}...) than {c['source']} (SHA-256 "
                                 f"{str(c['sha256'])[:12]}...)")
-    if theirs.get("data_files", {}) != mine["data_files"]:
+    if sorted(theirs.get("data_files", {}).values()) != sorted(mine["data_files"].values()):
         problems.append("the scenario's data files (input tables) differ from the checkpoint's (SHA-256)")
     if same_overrides is not None and sc.get("overrides", {}) != mine["scenario"]["overrides"]:
         problems.append(f"it ran with the overrides {json.dumps(sc.get('overrides', {}))}, not "

@@ -222,6 +222,7 @@ def test_refusals(scenario, tmp_path):
         "nostate.toml")
     _refused(["run", str(nostate), "--checkpoint-at", "0.1", *out], "component 'a'", "canSerializeFMUstate = false")
     _refused(["run", str(path), "--checkpoint-at", "0.5", *out], "not inside the run")
+    _refused(["run", *out], "no scenario given")
     assert not (tmp_path / "refused").exists() and not (tmp_path / "refused.partial").exists()
 
 
