@@ -1,17 +1,15 @@
-"""Checkpoints (issue 20): a run resumed from a checkpoint gives the results of the run never stopped, bit for bit
-(results.csv, results.mat, quality.json, the warning logs), for every algorithm on mock slaves, for the default
-scenario and an adaptive-step scenario on the real FMUs, after a SIGINT; every refusal exits 2 with its reason."""
+"""Checkpoints (issue 20) on mock slaves: a run resumed from a checkpoint gives the results of the run never
+stopped, bit for bit (results.csv, results.mat, quality.json, the warning logs), for every algorithm, with the
+adaptive step mid-sequence, after a SIGINT; every refusal exits 2 with its reason. The same on the project's FMUs:
+tests/scenarios/test_checkpoint_fmus.py."""
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import struct
 import subprocess
 import sys
-import textwrap
 import time
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -91,51 +89,6 @@ def test_wall_time_checkpoints(scenario, tmp_path):
     assert len(written) == 1 and res.manifest["checkpoints"]["written"][0].startswith("checkpoints/t")
     resumed = run_scenario(None, tmp_path / "resumed", resume=res.files[written[0]])
     _same_results(res.out_dir, resumed.out_dir)
-
-
-def _default_overrides(stop=0.003):
-    return {"experiment.stop": stop}
-
-
-def test_default_scenario_resume_bit_identical(tmp_path):
-    """The default scenario (8 FMUs, TLM lines, bonds in quality.json) over its first 300 steps."""
-    scen = ROOT / "scenarios" / "default.toml"
-    whole = run_scenario(scen, tmp_path / "whole", overrides=_default_overrides(), checkpoints={"at": [0.00123]})
-    assert whole.status == "completed" and whole.quality["bonds"]
-    resumed = run_scenario(None, tmp_path / "resumed", resume=whole.files["checkpoint0"])
-    _same_results(whole.out_dir, resumed.out_dir)
-
-
-def test_adaptive_real_fmus_resume_mid_step_sequence(tmp_path):
-    """scenarios/launcher_two_planes.toml (adaptive step, Gauss-Seidel, lines following the step), with a
-    tolerance that lets the step grow while the supply charges; the checkpoint asked for at 0.04 s falls at 0.0402 s,
-    inside a step of 2 ticks."""
-    scen = ROOT / "scenarios" / "launcher_two_planes.toml"
-    ov = {"experiment.stop": 0.05, "experiment.options.rtol": 0.2}
-    whole = run_scenario(scen, tmp_path / "whole", overrides=ov, checkpoints={"at": [0.04]})
-    ck = whole.files["checkpoint0"]
-    assert _alg_state(ck)["h"] > 1 and read(ck).time > 0.04
-    resumed = run_scenario(None, tmp_path / "resumed", resume=ck)
-    _same_results(whole.out_dir, resumed.out_dir)
-
-
-def test_branch_with_a_tunable_parameter_equals_an_event_at_that_time(tmp_path):
-    """``--from CHECKPOINT --set`` of a tunable parameter is the run that changes it by an event at the
-    checkpoint's time; a fixed parameter is refused naming its variability."""
-    scen = ROOT / "scenarios" / "default.toml"
-    first = run_scenario(scen, tmp_path / "first", overrides=_default_overrides(), checkpoints={"at": [0.001]})
-    ck = first.files["checkpoint0"]
-    branch = run_scenario(scen, tmp_path / "branch", overrides={"components.pid.parameters.Kp": 30.0},
-                          start_from=ck)
-    event = run_scenario(scen, tmp_path / "event", overrides={
-        **_default_overrides(), "events": [{"time": read(ck).time, "set": {"pid.Kp": 30.0}}]})
-    assert (branch.out_dir / "results.csv").read_bytes() == (event.out_dir / "results.csv").read_bytes()
-    assert (branch.out_dir / "results.csv").read_bytes() != (first.out_dir / "results.csv").read_bytes()
-    assert branch.manifest["checkpoints"]["resumed_from"]["branch"]["changed_parameters"] == {
-        "pid.Kp": {"before": None, "after": 30.0}}
-    code, err = _cli(["run", str(scen), "--from", str(ck), "--set", "components.hps1.parameters.B=1.2e9",
-                      "--out", str(tmp_path / "refused")])
-    assert code == 2 and "'hps1.B' has causality parameter, variability fixed" in err
 
 
 def _cli(argv):
@@ -224,39 +177,6 @@ def test_refusals(scenario, tmp_path):
     _refused(["run", str(path), "--checkpoint-at", "0.5", *out], "not inside the run")
     _refused(["run", *out], "no scenario given")
     assert not (tmp_path / "refused").exists() and not (tmp_path / "refused.partial").exists()
-
-
-def test_fmu_refusals(tmp_path):
-    """A real FMU that refuses the state in a checkpoint, and a checkpoint taken with another build of an FMU (a
-    different SHA-256), are refused naming the component."""
-    fmu = tmp_path / "PID.fmu"
-    shutil.copy(ROOT / "dist" / "PID.fmu", fmu)
-    scen = tmp_path / "pid.toml"
-    scen.write_text(textwrap.dedent("""
-        [experiment]
-        stop = 0.002
-        step = 1e-4
-        [components.pid]
-        fmu = "PID.fmu"
-        [[inputs]]
-        to = "pid.theta_ref"
-        signal = "step"
-        time = 0.0005
-        after = 1.0
-        [recording]
-        variables = ["pid.i"]
-    """))
-    first = run_scenario(scen, tmp_path / "first", checkpoints={"at": [0.001]})
-    # the FMU refuses a state that is not its own: pythonfmu returns OK and the FMU logs the error
-    ckpt = read(first.files["checkpoint0"])
-    ckpt.fmu_states["pid"] = b'{"format": 0}'
-    write(tmp_path / "foreign.ckpt", ckpt)
-    _refused(["run", "--resume", str(tmp_path / "foreign.ckpt"), "--out", str(tmp_path / "r")],
-             "component 'pid' cannot restore its state", "fmi2SetFMUstate failed")
-    with zipfile.ZipFile(fmu, "a") as z:
-        z.writestr("documentation/rebuilt.txt", "another build")
-    _refused(["run", "--resume", str(first.files["checkpoint0"]), "--out", str(tmp_path / "r")],
-             "component 'pid': the checkpoint was taken with another FMU")
 
 
 def test_format_round_trip_and_checks():

@@ -2,11 +2,11 @@
 checkpoint. Each variant's results equal the same variant run from t = 0, bit for bit: unchanged for a change
 that acts only after the fork (an input step at the fork time), and with the change made by an event at the fork
 time for a parameter (which a run from zero would otherwise have from the start). Resumable as any sweep; what
-cannot change at the fork is refused before anything runs."""
+cannot change at the fork is refused before anything runs (a fixed FMU parameter: tests/scenarios/
+test_checkpoint_fmus.py)."""
 from __future__ import annotations
 
 import json
-import textwrap
 import tomllib
 from pathlib import Path
 
@@ -17,7 +17,6 @@ from ehsm.runner import run_scenario
 from ehsm.sweep import run_sweep
 from sweep_helpers import lag
 
-ROOT = Path(__file__).resolve().parents[2]
 FORK_AT = 0.05
 FORKED = f"""
 [sweep]
@@ -76,21 +75,3 @@ def test_what_cannot_change_at_the_fork_is_refused(scenario, tmp_path):
                         .replace("values = [0.0, 0.25]", "values = [0.001, 0.002]")))
     with pytest.raises(ScenarioError, match=r"'experiment.step' is fixed at the fork"):
         run_sweep(path, tmp_path / "x", plots=False)
-    fmu = ROOT / "dist" / "HPS.fmu"
-    hps = scenario(textwrap.dedent(f"""
-        [experiment]
-        stop = 0.01
-        step = 1e-4
-        [components.hps]
-        fmu = "{fmu}"
-        [recording]
-        variables = ["hps.p"]
-        [sweep]
-        fork_at = 0.005
-        [[sweep.factors]]
-        key = "components.hps.parameters.B"
-        values = [1.0e9, 1.2e9]
-    """), "hps.toml")
-    with pytest.raises(ScenarioError, match=r"'hps.B' has causality parameter, variability fixed: it cannot change "
-                                            r"at the fork"):
-        run_sweep(hps, tmp_path / "y", plots=False)
