@@ -13,7 +13,12 @@ the scenario, writing its folder, a Dask task), so the ratio approaches the idea
 variant's results.csv is checked equal, byte for byte, to the unforked one's (the step is at the fork time, so the
 fork changes nothing before it).
 
+With ``--default``, the sweep is the default scenario on the FMUs in dist/ (scenarios/default.toml, its first
+``--stop`` s, 0.1 by default): ``--runs`` amplitudes of the PID axis' set-point step at 0.05 s, forked at 0.05 s,
+the end of the 50 ms in which the supply and the lines charge from rest (the case issue 20 starts from).
+
     .venv/bin/python bench/fork_sweep.py [--runs 8] [--stop 20] [--fork 0.5] [--repeat 3]
+    .venv/bin/python bench/fork_sweep.py --default [--runs 4] [--stop 0.1] [--repeat 1]
 """
 from __future__ import annotations
 
@@ -64,6 +69,35 @@ variable = "lag.y"
 """
 
 
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_SWEEP = """
+[sweep]
+{fork}
+[[sweep.factors]]
+input = "pid.theta_ref"
+field = "after"
+name = "theta_ref"
+range = [0.5, 2.0]
+num = {runs}
+[[sweep.metrics]]
+name = "theta_end"
+kind = "steady"
+variable = "motor1.theta"
+"""
+
+
+def default_scenario(stop: float, runs: int, fork: str) -> str:
+    """scenarios/default.toml with absolute FMU paths, stopped at ``stop``, with a sweep of the PID set point."""
+    import tomllib
+
+    text = (ROOT / "scenarios" / "default.toml").read_text()
+    for name in {Path(c["fmu"]).name for c in tomllib.loads(text)["components"].values()}:
+        text = text.replace(f'"../dist/{name}"', f'"{ROOT / "dist" / name}"')
+    text = text.replace("stop = 0.35", f"stop = {stop}")
+    assert f"stop = {stop}" in text
+    return text + textwrap.dedent(DEFAULT_SWEEP.format(fork=fork, runs=runs))
+
+
 def _warm():
     import ehsm.mock  # noqa: F401
     import ehsm.runner  # noqa: F401
@@ -77,18 +111,27 @@ def main() -> None:
     from ehsm.sweep import run_sweep
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=8)
-    ap.add_argument("--stop", type=float, default=20.0)
-    ap.add_argument("--fork", type=float, default=0.5, help="fork time as a fraction of the stop time")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--default", action="store_true", help="the default scenario on the FMUs of dist/")
+    ap.add_argument("--runs", type=int)
+    ap.add_argument("--stop", type=float)
+    ap.add_argument("--fork", type=float, help="fork time as a fraction of the stop time (mock sweep)")
+    ap.add_argument("--repeat", type=int)
     args = ap.parse_args()
-    fork_at = round(args.fork * args.stop, 9)
+    if args.default:
+        args.runs, args.stop, args.repeat = args.runs or 4, args.stop or 0.1, args.repeat or 1
+        fork_at = 0.05
+        args.fork = fork_at / args.stop
+    else:
+        args.runs, args.stop, args.repeat = args.runs or 8, args.stop or 20.0, args.repeat or 3
+        args.fork = 0.5 if args.fork is None else args.fork
+        fork_at = round(args.fork * args.stop, 9)
     with tempfile.TemporaryDirectory(prefix="ehsm-fork-bench-") as tmp:
         tmp = Path(tmp)
         paths = {}
         for mode, fork in (("unforked", ""), ("forked", f"fork_at = {fork_at}")):
             paths[mode] = tmp / f"{mode}.toml"
-            paths[mode].write_text(textwrap.dedent(SCENARIO.format(stop=args.stop, runs=args.runs, fork=fork,
+            paths[mode].write_text(default_scenario(args.stop, args.runs, fork) if args.default else
+                                   textwrap.dedent(SCENARIO.format(stop=args.stop, runs=args.runs, fork=fork,
                                                                    fork_at=fork_at)))
         print(f"cores {os.cpu_count()}, load average before (1/5/15 min): "
               + " ".join(f"{x:.2f}" for x in os.getloadavg()))
