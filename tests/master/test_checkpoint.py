@@ -189,3 +189,19 @@ def test_format_round_trip_and_checks():
     assert np.array_equal(back.arrays["a"], ck.arrays["a"]) and back.arrays["a"].shape == (2, 3)
     with pytest.raises(CheckpointError, match="damaged"):
         decode(encode(ck) + b"x")
+
+
+def test_a_checkpoint_that_cannot_be_written_does_not_stop_the_run(scenario, tmp_path, monkeypatch):
+    """A full disk at a checkpoint: noted in warnings.txt, no file left behind, the run completes."""
+    import errno
+
+    import ehsm.checkpoint as checkpoint
+
+    def full(path, ckpt):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(checkpoint, "write", full)
+    res = run_scenario(_osc(scenario, "jacobi", stop=0.2), tmp_path / "out", checkpoints={"at": [0.1]})
+    assert res.status == "completed" and not [k for k in res.files if k.startswith("checkpoint")]
+    assert "cannot write a checkpoint: No space left on device" in (res.out_dir / "warnings.txt").read_text()
+    assert not (res.out_dir / "checkpoints").exists() or not any((res.out_dir / "checkpoints").iterdir())
