@@ -61,6 +61,19 @@ def test_resume_is_bit_identical_for_every_algorithm(scenario, tmp_path, algorit
     assert resumed.quality["counters"] == whole.quality["counters"]
 
 
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_multirate_resume_between_the_steps_of_a_slow_slave(scenario, tmp_path, algorithm):
+    """b steps every 3 base steps; the checkpoint falls inside its step, while the exchange holds its last
+    outputs (sample and hold) and its FMU is already at the end of the step."""
+    path = scenario(oscillator(algorithm, 0.001, 0.3).replace(
+        "[components.b]", "[components.b]\n    step_multiple = 3") + '\n[recording]\nvariables = ["a.y", "b.y"]\n'
+        'formats = ["csv", "mat"]\n')
+    whole = run_scenario(path, tmp_path / "whole", checkpoints={"at": [0.1005]})
+    assert read(whole.files["checkpoint0"]).tick % 3 != 0
+    resumed = run_scenario(None, tmp_path / "resumed", resume=whole.files["checkpoint0"])
+    _same_results(whole.out_dir, resumed.out_dir)
+
+
 def test_adaptive_resume_mid_step_sequence(scenario, tmp_path):
     """The checkpoint falls where the adaptive step has grown: it is taken at the first communication point at or
     after the time asked for (the schedule is never changed), and the resumed run takes the same steps."""
