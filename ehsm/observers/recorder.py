@@ -74,7 +74,7 @@ class Recorder(Observer):
         """The recorder's position: the rows so far (a resumed run writes the whole record), the decimation
         counter and the time of the last row."""
         return {"variables": list(self.variables), "decimation": self.decimation, "count": self._count,
-                "last_t": self._last_t, "rows": self.data.copy()}
+                "last_t": self._last_t, "rows": self.data}
 
     def resume(self, execution, state):
         from ..checkpoint import CheckpointError

@@ -140,6 +140,28 @@ def test_sigint_writes_a_checkpoint_and_resume_completes_the_run(scenario, tmp_p
     _same_results(whole.out_dir, tmp_path / "resumed")
 
 
+def test_after_a_kill_the_last_periodic_checkpoint_resumes(scenario, tmp_path):
+    """SIGKILL (a crash, a pre-emption) mid-run: the periodic checkpoints written so far are complete files in
+    ``<out>.partial/checkpoints`` (atomic writes), and the run resumed from the last one is the whole run."""
+    path = _osc(scenario, "adaptive", stop=8.0, extra=ADAPTIVE.replace("0.064", "0.002"))
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "ehsm.cli", "run", str(path), "--out", str(out),
+                             "--checkpoint-every", "0.5"], cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    folder = out.with_name("run.partial") / "checkpoints"
+    deadline = time.monotonic() + 60
+    while not (folder.is_dir() and list(folder.glob("t*.ckpt"))) and time.monotonic() < deadline \
+            and proc.poll() is None:
+        time.sleep(0.005)
+    proc.kill()
+    proc.wait(timeout=60)
+    ckpts = sorted(folder.glob("t*.ckpt"), key=lambda p: read(p).tick)   # each one complete, or read() raises
+    assert ckpts, list(folder.iterdir())
+    resumed = run_scenario(None, tmp_path / "resumed", resume=ckpts[-1])
+    whole = run_scenario(path, tmp_path / "whole")
+    _same_results(whole.out_dir, resumed.out_dir)
+
+
 def _refused(argv, *expected):
     code, err = _cli(argv)
     assert code == 2, err
