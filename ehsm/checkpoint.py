@@ -217,9 +217,14 @@ def check_identity(ckpt: Checkpoint, system, source: str, same_overrides: dict |
     problems = []
     sc = theirs.get("scenario", {})
     if sc.get("sha256") != mine["scenario"]["sha256"]:
-        problems.append(f"it is a checkpoint of another scenario: {sc.get('path')} (SHA-256 "
-                        f"{str(sc.get('sha256'))[:12]}...), not {mine['scenario']['path']} (SHA-256 "
-                        f"{mine['scenario']['sha256'][:12]}...)")
+        if sc.get("path") == mine["scenario"]["path"]:
+            problems.append(f"it is a checkpoint of another scenario: {sc.get('path')} changed since it was written "
+                            f"(SHA-256 {str(sc.get('sha256'))[:12]}... then, {mine['scenario']['sha256'][:12]}... "
+                            "now)")
+        else:
+            problems.append(f"it is a checkpoint of another scenario: {sc.get('path')} (SHA-256 "
+                            f"{str(sc.get('sha256'))[:12]}...), not {mine['scenario']['path']} (SHA-256 "
+                            f"{mine['scenario']['sha256'][:12]}...)")
     comps = theirs.get("components", {})
     if sorted(comps) != sorted(mine["components"]):
         problems.append(f"its components {sorted(comps)} are not the scenario's {sorted(mine['components'])}")
