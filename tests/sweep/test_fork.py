@@ -2,8 +2,8 @@
 checkpoint. Each variant's results equal the same variant run from t = 0, bit for bit: unchanged for a change
 that acts only after the fork (an input step at the fork time), and with the change made by an event at the fork
 time for a parameter (which a run from zero would otherwise have from the start). Resumable as any sweep; what
-cannot change at the fork is refused before anything runs (a fixed FMU parameter: tests/scenarios/
-test_checkpoint_fmus.py)."""
+cannot change at the fork is refused before anything runs (a fixed FMU parameter:
+tests/scenarios/test_checkpoint_fmus.py)."""
 from __future__ import annotations
 
 import json
