@@ -48,6 +48,9 @@ def run(args) -> int:
     stream = sys.stdout if res.ok else sys.stderr
     print(f"{len(res.rows)} variants: {counts} (ran {len(res.ran)}, skipped {len(res.skipped)} already done)",
           file=stream)
+    if res.spec.fork_at is not None:
+        print(f"forked at sweep.fork_at = {res.spec.fork_at:g} s: the shared prefix and its checkpoint are in "
+              f"{res.out_dir / 'fork'}", file=stream)
     for r in res.rows:
         if r["status"] not in ("completed", "stopped"):
             print(f"  {r['run_id']} {r['status']}: {r['error'] or r['reason']}", file=sys.stderr)
