@@ -197,12 +197,37 @@ def clearance_channel_resistance(mu, width, gap, length):
 @njit(cache=True)
 def series_orifice_flow(K, dp, dp_t, R):
     """Flow (m3/s) through the regularised orifice (K, dp_t) in series with a linear resistance R (Pa.s/m3):
-    q = f(dp - R q), solved like :func:`tlm_orifice_flow` (the same equation with c1 - c2 = dp, Z1 + Z2 = R)."""
+    q = f(dp - R q), the same equation as :func:`tlm_orifice_flow` (c1 - c2 = dp, Z1 + Z2 = R), solved by
+    safeguarded Newton from the laminar series flow, exact where the orifice is laminar."""
     if R <= 0.0:
         return orifice_flow(K, dp, dp_t)
-    if not R < math.inf:
+    if not R < math.inf or K <= 0.0 or dp == 0.0:
         return 0.0
-    return tlm_orifice_flow(K, dp, R, 0.0, 0.0, dp_t)
+    q_hi = orifice_flow(K, dp, dp_t)
+    lo = 0.0 if q_hi > 0.0 else q_hi
+    hi = q_hi if q_hi > 0.0 else 0.0
+    # Start on the far side of the root, where Newton on the convex q - f(dp - R q) (f concave, odd) converges
+    # monotonically: the laminar series flow dp / (R + sqrt(dp_t)/K) bounds |q| from above (f(d) <= f'(0) d),
+    # and so does the flow without the resistance.
+    q_lam = dp / (R + math.sqrt(dp_t) / K)
+    q = q_lam if abs(q_lam) < abs(q_hi) else q_hi
+    t2 = dp_t * dp_t
+    for _ in range(60):
+        d = dp - R * q
+        s = d * d + t2
+        r4 = math.sqrt(math.sqrt(s))               # s^(1/4): the law and its slope from one root
+        g = q - K * d / r4
+        if g > 0.0:
+            hi = q
+        else:
+            lo = q
+        q_new = q - g / (1.0 + R * K * (0.5 * d * d + t2) / (s * r4))
+        if abs(q_new - q) <= 1e-14 * (abs(q) + 1e-18) + 1e-22:
+            return q_new
+        if not (lo < q_new < hi):
+            q_new = 0.5 * (lo + hi)
+        q = q_new
+    return q
 
 
 @njit(cache=True)
