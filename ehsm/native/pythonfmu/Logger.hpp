@@ -31,9 +31,13 @@ public:
         log(s, "", message);
     }
 
+    // ehsm: a message of status Error or Fatal reaches the host even with logging off (fmi2Instantiate's loggingOn
+    // or fmi2SetDebugLogging): it says why a call failed, and a host cannot ask for it afterwards.
     void log(fmi2Status s, const std::string& category, const std::string& message)
     {
-        if (debugLogging_) {
+        if (s >= fmi2Error) {
+            debugLog(s, category, message);
+        } else if (debugLogging_) {
             if (categories_.empty() || std::find(categories_.begin(), categories_.end(), category) != categories_.end()) {
                 debugLog(s, category, message);
             }

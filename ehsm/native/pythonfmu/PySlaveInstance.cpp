@@ -5,6 +5,8 @@
 #include "pythonfmu/PyState.hpp"
 #include "pythonfmu/SlaveInstance.hpp"
 
+#include <cstdlib>
+#include <dlfcn.h>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -62,13 +64,10 @@ PyObject* findClass(const std::string& resources, const std::string& moduleName)
         PyObject* pResult = PyEval_EvalCode(pCode, pGlobals, pLocals);
         Py_XDECREF(pResult);
     } else {
-        PyErr_Print(); // Handle compilation error
-        Py_Finalize();
-        Py_DECREF(pGlobals);
+        // ehsm: the compilation error stays set for the caller to report (upstream printed it to stderr, then
+        // finalised the interpreter under every other FMU and released a null pointer).
         Py_DECREF(pyModule);
         Py_DECREF(pLocals);
-        Py_DECREF(pCode);
-        file.close();
         return nullptr;
     }
 
@@ -126,6 +125,39 @@ void py_safe_run(const std::function<void(PyGILState_STATE gilState)>& f)
     PyGILState_Release(gil_state);
 }
 
+// ehsm: an Fmi2Status returned by a Python method (an int, not a bool) is the FMI call's status; None is OK.
+int statusOf(PyObject* result)
+{
+    if (result != nullptr && PyLong_Check(result) && !PyBool_Check(result)) {
+        const long s = PyLong_AsLong(result);
+        if (s >= fmi2OK && s <= fmi2Fatal) return static_cast<int>(s);
+        PyErr_Clear();
+    }
+    return fmi2OK;
+}
+
+void raiseStatus(int status)
+{
+    if (status != fmi2OK) throw status_error(status);
+}
+
+// ehsm: "TypeName: message" of a normalised exception, as Python prints its last line.
+std::string describeException(PyObject* type, PyObject* value)
+{
+    std::string text;
+    if (PyObject* name = type ? PyObject_GetAttrString(type, "__name__") : nullptr) {
+        if (const char* c = PyUnicode_AsUTF8(name)) text = c;
+        Py_DECREF(name);
+    }
+    if (PyObject* str = value ? PyObject_Str(value) : nullptr) {
+        const char* c = PyUnicode_AsUTF8(str);
+        if (c && *c) text += (text.empty() ? "" : ": ") + std::string(c);
+        Py_DECREF(str);
+    }
+    PyErr_Clear();
+    return text.empty() ? std::string("unknown error") : text;
+}
+
 } // namespace
 
 class PySlaveInstance : public SlaveInstance
@@ -152,11 +184,15 @@ public:
                 handle_py_exception("[ctor] PyList_Insert", gilState);
             }
 
+            runFmuSite(gilState);
+
             std::string moduleName = getline(resourceLocation() + "/slavemodule.txt");
 
             pClass_ = findClass(resourceLocation(), moduleName);
             if (pClass_ == nullptr) {
-                handle_py_exception("[ctor] findClass", gilState);
+                handle_py_exception("loading the model script " + moduleName + ".py", gilState);
+                PyGILState_Release(gilState);
+                throw fatal_error("no model script " + resourceLocation() + "/" + moduleName + ".py");
             }
 
             initialize(gilState);
@@ -226,7 +262,8 @@ public:
 
     void SetupExperiment(double startTime, std::optional<double> stop, std::optional<double> tolerance) override
     {
-        py_safe_run([this, startTime, stop, tolerance](PyGILState_STATE gilState) {
+        int status = fmi2OK;
+        py_safe_run([this, startTime, stop, tolerance, &status](PyGILState_STATE gilState) {
             PyObject* pyStop = stop ? Py_BuildValue("d", *stop) : (Py_INCREF(Py_None), Py_None);
             PyObject* pyTol = tolerance ? Py_BuildValue("d", *tolerance) : (Py_INCREF(Py_None), Py_None);
 
@@ -238,33 +275,41 @@ public:
             if (f == nullptr) {
                 handle_py_exception("[setupExperiment] PyObject_CallMethod", gilState);
             }
+            status = statusOf(f);
             Py_DECREF(f);
             clearLogBuffer();
         });
+        raiseStatus(status);
     }
 
     void EnterInitializationMode() override
     {
-        py_safe_run([this](PyGILState_STATE gilState) {
+        int status = fmi2OK;
+        py_safe_run([this, &status](PyGILState_STATE gilState) {
             auto f = PyObject_CallMethod(pInstance_, "enter_initialization_mode", nullptr);
             if (f == nullptr) {
                 handle_py_exception("[enterInitializationMode] PyObject_CallMethod", gilState);
             }
+            status = statusOf(f);
             Py_DECREF(f);
             clearLogBuffer();
         });
+        raiseStatus(status);
     }
 
     void ExitInitializationMode() override
     {
-        py_safe_run([this](PyGILState_STATE gilState) {
+        int status = fmi2OK;
+        py_safe_run([this, &status](PyGILState_STATE gilState) {
             auto f = PyObject_CallMethod(pInstance_, "exit_initialization_mode", nullptr);
             if (f == nullptr) {
                 handle_py_exception("[exitInitializationMode] PyObject_CallMethod", gilState);
             }
+            status = statusOf(f);
             Py_DECREF(f);
             clearLogBuffer();
         });
+        raiseStatus(status);
     }
 
     bool Step(double currentTime, double stepSize) override
@@ -292,19 +337,23 @@ public:
 
     void Terminate() override
     {
-        py_safe_run([this](PyGILState_STATE gilState) {
+        int status = fmi2OK;
+        py_safe_run([this, &status](PyGILState_STATE gilState) {
             auto f = PyObject_CallMethod(pInstance_, "terminate", nullptr);
             if (f == nullptr) {
                 handle_py_exception("[terminate] PyObject_CallMethod", gilState);
             }
+            status = statusOf(f);
             Py_DECREF(f);
             clearLogBuffer();
         });
+        raiseStatus(status);
     }
 
     void SetReal(const fmi2ValueReference* vr, std::size_t nvr, const fmi2Real* values) override
     {
-        py_safe_run([this, &vr, nvr, &values](PyGILState_STATE gilState) {
+        int status = fmi2OK;
+        py_safe_run([this, &vr, nvr, &values, &status](PyGILState_STATE gilState) {
             PyObject* vrs = PyList_New(nvr);
             PyObject* refs = PyList_New(nvr);
             for (int i = 0; i < nvr; i++) {
@@ -318,14 +367,17 @@ public:
             if (f == nullptr) {
                 handle_py_exception("[setReal] PyObject_CallMethod", gilState);
             }
+            status = statusOf(f);
             Py_DECREF(f);
             clearLogBuffer();
         });
+        raiseStatus(status);
     }
 
     void SetInteger(const fmi2ValueReference* vr, std::size_t nvr, const fmi2Integer* values) override
     {
-        py_safe_run([this, &vr, nvr, &values](PyGILState_STATE gilState) {
+        int status = fmi2OK;
+        py_safe_run([this, &vr, nvr, &values, &status](PyGILState_STATE gilState) {
             PyObject* vrs = PyList_New(nvr);
             PyObject* refs = PyList_New(nvr);
             for (int i = 0; i < nvr; i++) {
@@ -339,14 +391,17 @@ public:
             if (f == nullptr) {
                 handle_py_exception("[setInteger] PyObject_CallMethod", gilState);
             }
+            status = statusOf(f);
             Py_DECREF(f);
             clearLogBuffer();
         });
+        raiseStatus(status);
     }
 
     void SetBoolean(const fmi2ValueReference* vr, std::size_t nvr, const fmi2Boolean* values) override
     {
-        py_safe_run([this, &vr, nvr, &values](PyGILState_STATE gilState) {
+        int status = fmi2OK;
+        py_safe_run([this, &vr, nvr, &values, &status](PyGILState_STATE gilState) {
             PyObject* vrs = PyList_New(nvr);
             PyObject* refs = PyList_New(nvr);
             for (int i = 0; i < nvr; i++) {
@@ -360,14 +415,17 @@ public:
             if (f == nullptr) {
                 handle_py_exception("[setBoolean] PyObject_CallMethod", gilState);
             }
+            status = statusOf(f);
             Py_DECREF(f);
             clearLogBuffer();
         });
+        raiseStatus(status);
     }
 
     void SetString(const fmi2ValueReference* vr, std::size_t nvr, fmi2String const* values) override
     {
-        py_safe_run([this, &vr, nvr, &values](PyGILState_STATE gilState) {
+        int status = fmi2OK;
+        py_safe_run([this, &vr, nvr, &values, &status](PyGILState_STATE gilState) {
             PyObject* vrs = PyList_New(nvr);
             PyObject* refs = PyList_New(nvr);
             for (int i = 0; i < nvr; i++) {
@@ -381,9 +439,11 @@ public:
             if (f == nullptr) {
                 handle_py_exception("[setString] PyObject_CallMethod", gilState);
             }
+            status = statusOf(f);
             Py_DECREF(f);
             clearLogBuffer();
         });
+        raiseStatus(status);
     }
 
     void GetReal(const fmi2ValueReference* vr, std::size_t nvr, fmi2Real* values) const override
@@ -572,9 +632,11 @@ public:
 private:
     fmu_data data_;
 
-    PyObject* pClass_;
-    PyObject* pInstance_{};
-    PyObject* pMessages_{};
+    // ehsm: mutable, so that cleanPyObject (const) can reset them once released (upstream released them again in
+    // the destructor after an exception: a double free at fmi2FreeInstance)
+    mutable PyObject* pClass_{};
+    mutable PyObject* pInstance_{};
+    mutable PyObject* pMessages_{};
 
     mutable std::vector<PyObject*> strBuffer;
     mutable std::vector<PyObject*> logStrBuffer;
@@ -622,6 +684,46 @@ private:
         Py_XDECREF(pClass_);
         Py_XDECREF(pInstance_);
         Py_XDECREF(pMessages_);
+        pClass_ = pInstance_ = pMessages_ = nullptr;
+    }
+
+    // ehsm: the FMU's Python search order and dependency check (resources/ehsm_fmi/fmu_site.py, standard library
+    // only: configure(resources, owns_interpreter)), run before the model's module is imported. An FMU without
+    // that file (one built by plain pythonfmu) is left as pythonfmu leaves it.
+    void runFmuSite(PyGILState_STATE gilState)
+    {
+        const std::string script = resourceLocation() + "/ehsm_fmi/fmu_site.py";
+        std::ifstream file(script);
+        if (!file.is_open()) return;
+        std::stringstream text;
+        text << file.rdbuf();
+        PyObject* globals = PyDict_New();
+        PyDict_SetItemString(globals, "__builtins__", PyEval_GetBuiltins());
+        PyObject* name = PyUnicode_FromString("ehsm_fmu_site");
+        PyDict_SetItemString(globals, "__name__", name);
+        Py_DECREF(name);
+        PyObject* path = PyUnicode_FromString(script.c_str());
+        PyDict_SetItemString(globals, "__file__", path);
+        Py_DECREF(path);
+        PyObject* done = nullptr;
+        if (PyObject* code = Py_CompileString(text.str().c_str(), script.c_str(), Py_file_input)) {
+            PyObject* result = PyEval_EvalCode(code, globals, globals);
+            Py_DECREF(code);
+            if (result != nullptr) {
+                Py_DECREF(result);
+                if (PyObject* configure = PyDict_GetItemString(globals, "configure")) {
+                    done = PyObject_CallFunction(configure, "sO", resourceLocation().c_str(),
+                        data_.ownsInterpreter ? Py_True : Py_False);
+                } else {
+                    PyErr_SetString(PyExc_RuntimeError, "fmu_site.py defines no configure()");
+                }
+            }
+        }
+        Py_DECREF(globals);
+        if (done == nullptr) {
+            handle_py_exception("the FMU's start-up (" + script + ")", gilState);
+        }
+        Py_DECREF(done);
     }
 
 
@@ -629,62 +731,87 @@ private:
     {
         const auto err = PyErr_Occurred();
         if (err != nullptr) {
-            cleanPyObject();
-
+            // ehsm: the exception is taken first (upstream called into Python with it still set), then the
+            // messages the model queued before it are logged, and the exception is given as Python prints it.
             PyObject *pExcType, *pExcValue, *pExcTraceback;
             PyErr_Fetch(&pExcType, &pExcValue, &pExcTraceback);
-
-            std::ostringstream oss;
-            oss << "Fatal py exception encountered: ";
-            oss << what << "\n";
-            if (pExcValue != nullptr) {
-                PyObject* pRepr = PyObject_Repr(pExcValue);
-                PyObject* pyStr = PyUnicode_AsEncodedString(pRepr, "utf-8", nullptr);
-                oss << PyBytes_AsString(pyStr);
-                Py_DECREF(pyStr);
-                Py_DECREF(pRepr);
-            } else {
-                oss << "unknown error";
-            }
-
-            PyErr_Clear();
-
+            PyErr_NormalizeException(&pExcType, &pExcValue, &pExcTraceback);
+            const std::string message = "Python exception in " + what + ": " + describeException(pExcType, pExcValue);
             Py_XDECREF(pExcType);
             Py_XDECREF(pExcValue);
             Py_XDECREF(pExcTraceback);
 
+            cleanPyObject();
+
             PyGILState_Release(gilState);
 
-            throw fatal_error(oss.str());
+            throw fatal_error(message);
         }
     }
 };
 
+extern "C" void finalizePythonInterpreter();
+
 namespace
 {
 
+// ehsm: a plain pointer, released only by finalizePythonInterpreter. Upstream's static std::shared_ptr was destroyed
+// by the C++ static destructors at exit, before the library's destructor called finalizePythonInterpreter on it: a
+// second release of the freed block (the "corrupted double-linked list" aborts at exit).
 std::mutex pyStateMutex{};
-std::shared_ptr<PyState> pyState{};
+PyState* pyState{nullptr};
+bool finalizeAtExit{false};
+
+void finalizeAtExitHandler()
+{
+    finalizePythonInterpreter();
+}
+
+// ehsm: after the first model is loaded (numpy, numba and LLVM have registered their own exit-time clean-up by
+// then), the interpreter is finalised by an exit handler, which runs before those (last registered, first run), and
+// the library is pinned (RTLD_NODELETE): an interpreter with numpy cannot be finalised and started again, so a
+// host that unloads and reloads the FMU finds the same interpreter.
+void keepUntilExit()
+{
+    Dl_info info{};
+    if (dladdr(reinterpret_cast<void*>(&finalizeAtExitHandler), &info) && info.dli_fname) {
+        dlopen(info.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
+    }
+    std::atexit(finalizeAtExitHandler);
+}
 
 } // namespace
 
 std::unique_ptr<SlaveInstance> pythonfmu::createInstance(fmu_data data)
 {
+    PyState* state;
     {
-        auto const ensurePyStateAlive = [&]() {
-            auto const lock = std::lock_guard{pyStateMutex};
-            if (nullptr == pyState) pyState = std::make_shared<PyState>();
-        };
-
-        ensurePyStateAlive();
-        auto c = std::make_unique<PySlaveInstance>(data);
-        data.pyState = pyState;
-        return c;
+        auto const lock = std::lock_guard{pyStateMutex};
+        if (nullptr == pyState) pyState = new PyState();
+        state = pyState;
     }
+    if (!state->initError().empty()) throw fatal_error(state->initError());
+    data.ownsInterpreter = state->ownsInterpreter();
+    auto c = std::make_unique<PySlaveInstance>(data);
+    {
+        auto const lock = std::lock_guard{pyStateMutex};
+        if (!finalizeAtExit) {
+            finalizeAtExit = true;
+            keepUntilExit();
+        }
+    }
+    return c;
 }
 
 
 extern "C" {
+
+// ehsm: this binary is ehsm's build of the wrapper (ehsm_fmi.bundle looks for it: the exit-time workaround it
+// applies to pythonfmu's stock binary is not needed here).
+const char* ehsmWrapperVersion()
+{
+    return EHSM_WRAPPER_VERSION;
+}
 
 // The PyState instance owns it's own thread for constructing and destroying the Py* from the same thread.
 // Creation of an std::thread increments ref counter of a shared library. So, when the client unloads the library
@@ -692,7 +819,12 @@ extern "C" {
 // Thus, use DllMain on Windows and __attribute__((destructor)) on Linux for signaling to the PyState about de-initialization.
 void finalizePythonInterpreter()
 {
-    pyState = nullptr;
+    PyState* state;
+    {
+        auto const lock = std::lock_guard{pyStateMutex};
+        state = std::exchange(pyState, nullptr);
+    }
+    delete state;
 }
 }
 

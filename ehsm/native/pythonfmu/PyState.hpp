@@ -5,8 +5,12 @@
 #include "IPyState.hpp"
 #include <Python.h>
 #include <condition_variable>
+#include <cstdlib>
+#include <dlfcn.h>
+#include <fstream>
 #include <iostream>
 #include <mutex>
+#include <string>
 #include <thread>
 
 namespace pythonfmu
@@ -20,6 +24,12 @@ namespace pythonfmu
             auto lock = std::unique_lock{ mutex_ };
             conditionalVariable_.wait(lock, [&] { return consructed_; });
         }
+
+        // ehsm: true when this library started the interpreter (a C or C++ host), false in a Python host.
+        bool ownsInterpreter() const { return ownsInterpreter_; }
+
+        // ehsm: why the interpreter could not be started (empty when it runs).
+        const std::string& initError() const { return initError_; }
 
         ~PyState() override
         {
@@ -41,17 +51,56 @@ namespace pythonfmu
         // Create a new thread which is used for calling Py_Initialize and Py_Deinitialize. The thread waits for
         // notification from destructor and then calls Py_Deinitialize.
 
+        // ehsm: the prefix of the standard library that belongs to the libpython loaded (PREFIX/lib/pythonX.Y/os.py
+        // next to PREFIX/lib/libpythonX.Y.so, or one folder up for a multiarch one such as Debian's
+        // /usr/lib/x86_64-linux-gnu); empty if neither exists. Without it, Python would derive its prefix from the
+        // host program's location or from a "python3" found on PATH, which may be another installation.
+        static std::string standardLibraryHome(const std::string& libpython)
+        {
+            const std::string version = "python" + std::to_string(PY_MAJOR_VERSION) + "." + std::to_string(PY_MINOR_VERSION);
+            std::string dir = libpython.substr(0, libpython.find_last_of('/'));
+            for (int up = 0; up < 2 && !dir.empty(); ++up) {
+                if (std::ifstream(dir + "/" + version + "/os.py").good()) {
+                    return dir.substr(0, dir.find_last_of('/'));
+                }
+                dir = dir.substr(0, dir.find_last_of('/'));
+            }
+            return {};
+        }
+
         void Worker()
         {
             // It will be nullptr in case when some other tool already called Py_IsInitialized.
             // There is no need to call Py_Finalize thus, this thread can exit ASAP.
-            auto const mainPyThread = []() -> PyThreadState* {
+            // ehsm: a host that is not Python gets an interpreter configured for a library: libpython's symbols made
+            // global first (extension modules such as numpy's resolve them from the global scope, and the host loaded
+            // this library, hence libpython, with RTLD_LOCAL), no `site` import (the FMU's search order, applied
+            // by ehsm_fmi/fmu_site.py, decides which site-packages it sees), no signal handlers taken from the host.
+            auto const mainPyThread = [this]() -> PyThreadState* {
                 auto const justInitialized = !Py_IsInitialized();
                 if (justInitialized) {
-                    Py_Initialize();
-#if PY_VERSION_HEX < 0x03070000
-                    PyEval_InitThreads();
-#endif
+                    PyConfig config;
+                    PyConfig_InitPythonConfig(&config);
+                    Dl_info info{};
+                    if (dladdr(reinterpret_cast<void*>(&Py_InitializeFromConfig), &info) && info.dli_fname) {
+                        dlopen(info.dli_fname, RTLD_NOW | RTLD_GLOBAL | RTLD_NOLOAD);
+                        const std::string home = standardLibraryHome(info.dli_fname);
+                        if (!home.empty() && std::getenv("PYTHONHOME") == nullptr) {
+                            PyConfig_SetBytesString(&config, &config.home, home.c_str());
+                        }
+                    }
+                    config.site_import = 0;
+                    config.install_signal_handlers = 0;
+                    config.parse_argv = 0;
+                    PyStatus status = Py_InitializeFromConfig(&config);
+                    PyConfig_Clear(&config);
+                    if (PyStatus_Exception(status)) {
+                        initError_ = std::string("cannot start the Python interpreter (") + PY_VERSION + "): " +
+                            (status.func ? std::string(status.func) + ": " : std::string()) +
+                            (status.err_msg ? status.err_msg : "unknown error");
+                        return nullptr;
+                    }
+                    ownsInterpreter_ = true;
                     return PyEval_SaveThread();
                 }
                 return nullptr;
@@ -72,6 +121,8 @@ namespace pythonfmu
                 }
         }
 
+        bool ownsInterpreter_ = false;
+        std::string initError_;
         bool consructed_ = false;
         bool destroyRequested_ = false;
         std::condition_variable conditionalVariable_;

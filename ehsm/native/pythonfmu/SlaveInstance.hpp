@@ -18,6 +18,7 @@ struct fmu_data
     std::string instanceName;
     std::string resourceLocation;
     std::shared_ptr<IPyState> pyState;
+    bool ownsInterpreter{false}; // ehsm: this library started the interpreter (see PyState)
 };
 
 class SlaveInstance

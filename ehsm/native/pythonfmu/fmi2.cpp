@@ -162,6 +162,8 @@ fmi2Status fmi2SetupExperiment(
             stopTimeDefined ? std::optional(stopTime) : std::nullopt,
             toleranceDefined ? std::optional(tolerance) : std::nullopt);
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -178,6 +180,8 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c)
     try {
         component->slave->EnterInitializationMode();
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -194,6 +198,8 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     try {
         component->slave->ExitInitializationMode();
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -210,6 +216,8 @@ fmi2Status fmi2Terminate(fmi2Component c)
     try {
         component->slave->Terminate();
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -226,6 +234,8 @@ fmi2Status fmi2Reset(fmi2Component c)
     try {
         component->slave->Reset();
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -246,6 +256,8 @@ fmi2Status fmi2GetReal(
     try {
         component->slave->GetReal(vr, nvr, value);
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -265,6 +277,8 @@ fmi2Status fmi2GetInteger(
     try {
         component->slave->GetInteger(vr, nvr, value);
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -284,6 +298,8 @@ fmi2Status fmi2GetBoolean(
     try {
         component->slave->GetBoolean(vr, nvr, value);
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -303,6 +319,8 @@ fmi2Status fmi2GetString(
     try {
         component->slave->GetString(vr, nvr, value);
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -323,6 +341,8 @@ fmi2Status fmi2SetReal(
     try {
         component->slave->SetReal(vr, nvr, value);
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -342,6 +362,8 @@ fmi2Status fmi2SetInteger(
     try {
         component->slave->SetInteger(vr, nvr, value);
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -361,6 +383,8 @@ fmi2Status fmi2SetBoolean(
     try {
         component->slave->SetBoolean(vr, nvr, value);
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -380,6 +404,8 @@ fmi2Status fmi2SetString(
     try {
         component->slave->SetString(vr, nvr, value);
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -398,6 +424,8 @@ fmi2Status fmi2GetFMUstate(
     try {
         component->slave->GetFMUstate(*state);
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -415,6 +443,8 @@ fmi2Status fmi2SetFMUstate(
     try {
         component->slave->SetFMUstate(state);
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -432,6 +462,8 @@ fmi2Status fmi2FreeFMUstate(
     try {
         component->slave->FreeFMUstate(*state);
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -450,6 +482,8 @@ fmi2Status fmi2SerializedFMUstateSize(
     try {
         *size = component->slave->SerializedFMUstateSize(state);
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -469,6 +503,8 @@ fmi2Status fmi2SerializeFMUstate(
     try {
         component->slave->SerializeFMUstate(state, bytes, size);
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -488,6 +524,8 @@ fmi2Status fmi2DeSerializeFMUstate(
     try {
         component->slave->DeSerializeFMUstate(bytes, size, *state);
         return fmi2OK;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
@@ -563,6 +601,8 @@ fmi2Status fmi2DoStep(
         component->lastSuccessfulTime = endTime;
         component->wantsToTerminate = true;
         return fmi2Discard;
+    } catch (const pythonfmu::status_error& e) {
+        return static_cast<fmi2Status>(e.status); // ehsm: the model's own status, its messages logged
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
