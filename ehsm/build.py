@@ -5,7 +5,11 @@ scripts, same physics; the checks below in their FMI 3.0 form). The default stay
 
 Every FMU is built with pythonfmu's ``FmuBuilder.build_FMU`` from its script, with the packages ``ehsm_physics``
 and ``ehsm_fmi`` bundled as top-level packages in ``resources/`` (caches left out) and a ``documentation/index.html``
-generated from the subsystem's declarations. Each FMU is then checked:
+generated from the subsystem's declarations. Its Linux binary is then replaced by ehsm's build of pythonfmu's export
+wrapper (:mod:`ehsm.wrapper`: links libpython, finds its site-packages by the recorded search order, compiled once
+and cached), or, where that cannot be compiled, pythonfmu's stock binary is kept and the command says so;
+``--self-contained`` also copies the packages the FMUs import at run time (numpy, numba, llvmlite) into each FMU.
+Each FMU is then checked:
 
 1. ``fmpy.validation.validate_fmu`` must report no problem;
 2. a smoke run in a fresh Python process (so that the FMU imports its own bundled packages, not the source tree):
@@ -57,19 +61,29 @@ def add_arguments(parser) -> None:
     parser.add_argument("--only", action="append", metavar="NAME", choices=FMU_NAMES,
                         help="build only this FMU (repeatable)")
     parser.add_argument("--no-smoke", action="store_true", help="skip the smoke run (model-description checks only)")
+    parser.add_argument("--self-contained", action="store_true",
+                        help="copy numpy, numba and llvmlite into each FMU (FMI 2.0): a host then needs only the "
+                             "matching libpython (docs/fmus.md)")
 
 
 def run(args) -> int:
     names = args.only or list(FMU_NAMES)
     out = Path(args.out) if args.out else DEFAULT_OUT[args.fmi]
     kernels: dict = {}
+    if args.self_contained and args.fmi != 2:
+        print("ehsm build: --self-contained is for FMI 2.0 FMUs only (pythonfmu3's binary is not rebuilt)",
+              file=sys.stderr)
+        return 2
     try:
-        paths = build_all(out, names, extra_files={}, smoke=not args.no_smoke, fmi=args.fmi, kernels=kernels)
+        if args.fmi == 2:
+            print(binary_summary(fmu_binary(required=args.self_contained)))
+        paths = build_all(out, names, extra_files={}, smoke=not args.no_smoke, fmi=args.fmi, kernels=kernels,
+                          self_contained=args.self_contained)
     except BuildError as exc:
         print(f"ehsm build: FAILED\n{exc}", file=sys.stderr)
         return 1
     for path in paths:
-        print(f"built and validated {path}")
+        print(f"built and validated {path} ({path.stat().st_size / 1e6:.1f} MB)")
     print(kernel_cache_summary(kernels, smoke=not args.no_smoke))
     warm_master()
     return 0
@@ -91,6 +105,35 @@ def kernel_cache_summary(kernels: dict, smoke: bool = True) -> str:
             f"tests and hosts on this machine load them from there")
 
 
+_BINARY: dict = {}
+"""The FMU binary of this process's builds, decided once: ``library`` (None: the stock binary), ``report``."""
+
+
+def fmu_binary(required: bool = False) -> dict:
+    """The Linux binary the FMUs get: ehsm's compiled wrapper (cached), or None and the reason it is unavailable
+    (``ehsm build`` then keeps pythonfmu's stock binary and warns). ``required``: raise BuildError instead."""
+    from .wrapper import WrapperUnavailable, compiled_wrapper
+
+    if "library" not in _BINARY:
+        report: dict = {}
+        try:
+            _BINARY.update(library=compiled_wrapper(report), report=report, reason="")
+        except WrapperUnavailable as exc:
+            _BINARY.update(library=None, report=report, reason=str(exc))
+    if required and _BINARY["library"] is None:
+        raise BuildError(f"--self-contained needs ehsm's FMU binary, which cannot be built here: {_BINARY['reason']}")
+    return _BINARY
+
+
+def binary_summary(binary: dict) -> str:
+    """One line on the FMU binary (compiled, cached, or the stock fallback and what that means for a C host)."""
+    if binary["library"] is None:
+        return (f"WARNING: FMU binary: pythonfmu's stock binary (not linked to libpython): {binary['reason']}. The "
+                f"FMUs run in Python hosts and `ehsm run`; a C or C++ host needs `ehsm host-env` (docs/fmus.md)")
+    how = "from the cache" if binary["report"].get("cached") else f"compiled in {binary['report']['seconds']:.0f} s"
+    return f"FMU binary: ehsm's wrapper linked to libpython ({how}: {binary['library']})"
+
+
 def warm_master() -> None:
     """Compile the master's own numba helper once (numba's cache), so that an adaptive run does not."""
     import numpy as np
@@ -101,13 +144,16 @@ def warm_master() -> None:
 
 
 def build_all(out: Path, names, extra_files: dict[str, list[Path]] | None = None, smoke: bool = True,
-              src: Path = FMU_SRC, fmi: int = 2, kernels: dict | None = None) -> list[Path]:
+              src: Path = FMU_SRC, fmi: int = 2, kernels: dict | None = None,
+              self_contained: bool = False) -> list[Path]:
     """Build and validate the named FMUs (FMI 2.0, or 3.0 with ``fmi=3``); raise BuildError listing every failure
     (FMU name and problem). ``kernels``: filled with the smoke run's kernel-cache report (:func:`smoke_run`)."""
+    import functools
+
     if fmi == 3:
         from .build3 import build_fmu3 as build, check_model_description3 as check
     elif fmi == 2:
-        build, check = build_fmu, check_model_description
+        build, check = functools.partial(build_fmu, self_contained=self_contained), check_model_description
     else:
         raise BuildError(f"FMI version {fmi!r}: expected 2 or 3")
     out = Path(out)
@@ -133,8 +179,9 @@ def build_all(out: Path, names, extra_files: dict[str, list[Path]] | None = None
     return built
 
 
-def build_fmu(script: Path, out: Path, extra_files=()) -> Path:
-    """Build one FMU from its pythonfmu script, bundling the packages, extra files and its documentation."""
+def build_fmu(script: Path, out: Path, extra_files=(), self_contained: bool = False) -> Path:
+    """Build one FMU from its pythonfmu script, bundling the packages, extra files and its documentation, with the
+    FMU binary of :func:`fmu_binary` (and, ``self_contained``, the run-time packages: :func:`vendored_packages`)."""
     from pythonfmu.builder import FmuBuilder, get_model_class
 
     script = Path(script)
@@ -150,8 +197,36 @@ def build_fmu(script: Path, out: Path, extra_files=()) -> Path:
         from ehsm_fmi.docs import index_html
 
         (doc_dir / "index.html").write_text(index_html(model_class), encoding="utf-8")
-        return Path(FmuBuilder.build_FMU(script, dest=out, project_files=staged, documentation_folder=doc_dir,
+        path = Path(FmuBuilder.build_FMU(script, dest=out, project_files=staged, documentation_folder=doc_dir,
                                          **BUILD_OPTIONS))
+    library = fmu_binary(required=self_contained)["library"]
+    if library is not None:
+        from .wrapper import install, site_record
+
+        install(path, library, site_record(self_contained),
+                vendor=vendored_packages() if self_contained else None)
+    return path
+
+
+def vendored_packages() -> dict[str, Path]:
+    """The folders ``--self-contained`` copies into each FMU: every run-time package (:data:`ehsm.wrapper.
+    RUNTIME_PACKAGES`) with the folder of its bundled shared libraries (``numpy.libs``) where it has one, as the
+    build interpreter has them."""
+    import importlib.util
+
+    from .wrapper import RUNTIME_PACKAGES
+
+    folders: dict[str, Path] = {}
+    for name in RUNTIME_PACKAGES:
+        spec = importlib.util.find_spec(name)
+        if spec is None or not spec.submodule_search_locations:
+            raise BuildError(f"--self-contained: package {name} is not installed in {sys.executable}")
+        folder = Path(list(spec.submodule_search_locations)[0])
+        folders[name] = folder
+        libs = folder.with_name(f"{name}.libs")
+        if libs.is_dir():
+            folders[libs.name] = libs
+    return folders
 
 
 def make_importable(script: Path, extra_files=()) -> None:

@@ -1,0 +1,177 @@
+"""The FMU binary ``ehsm build`` puts in every FMI 2.0 FMU: pythonfmu's export wrapper compiled here, linked to libpython.
+
+pythonfmu 0.7.0 ships one prebuilt ``libpythonfmu-export.so`` that does not link libpython (a C host must
+``LD_PRELOAD`` it) and lets the interpreter find packages only through ``PYTHONPATH`` / ``PYTHONHOME``. ``ehsm
+build`` compiles the same sources (vendored in ``ehsm/native/``, origin in its README) with the build interpreter's
+compiler and flags into a library that
+
+- links ``libpython3.X.so`` with an RPATH to the build interpreter's library folder (found there on this machine,
+  otherwise through the loader's normal search: a matching libpython installed system-wide);
+- makes libpython's symbols global before starting the interpreter, so that numpy's extension modules load in a
+  host that opened the FMU with ``RTLD_LOCAL``;
+- starts the interpreter without ``site`` and without signal handlers, then runs ``ehsm_fmi/fmu_site.py`` (the
+  documented search order for site-packages, recorded at build time in ``resources/ehsm_fmu_site.json``,
+  overridable with ``EHSM_FMU_SITE_PACKAGES``) and checks the packages the FMU needs: a missing one makes
+  ``fmi2Instantiate`` return NULL with a logged message naming it and the fix;
+- returns the Python method's status when it returns an ``Fmi2Status`` (``exit_initialization_mode`` returns Error
+  for a parameter it refused; pythonfmu's stock binary can only return OK, Discard from ``do_step``, or Fatal);
+- logs Error and Fatal messages even with logging off, formats a Python exception as Python prints it;
+- keeps its interpreter state in a plain pointer released once, by an exit handler (the stock binary's static
+  ``shared_ptr`` was released twice at exit: the heap corruption ``ehsm_fmi.bundle`` works around for the stock
+  binary), and pins itself in memory (an interpreter with numpy cannot be started twice);
+- fixes two upstream faults on error paths (a double release of the model after an exception, ``Py_Finalize`` on a
+  script that does not compile).
+
+Every change is marked ``ehsm:`` in the sources. The compiled library is cached under ``<cache>/wrapper/<key>``
+(``$EHSM_CACHE_DIR`` or ``~/.cache/ehsm``), keyed by the sources, the compiler command and the Python build, so a
+rebuild of the FMUs does not compile it again.
+
+Without a C++ compiler or the Python headers, ``ehsm build`` falls back to pythonfmu's stock binary and says so:
+those FMUs still run in every Python host and in ``ehsm run``; only a C or C++ host then needs ``ehsm host-env``.
+``--self-contained`` needs this binary and fails instead.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+NATIVE = Path(__file__).resolve().parent / "native"
+SOURCES = ("pythonfmu/fmi2.cpp", "pythonfmu/PySlaveInstance.cpp")
+LIBRARY = "libpythonfmu-export.so"
+ABI = "1"
+"""Version of the changes made to the wrapper (``ehsmWrapperVersion()`` returns ``ehsm-<ABI>``)."""
+RUNTIME_PACKAGES = ("numpy", "numba", "llvmlite")
+"""What the FMUs import at run time besides the standard library and their bundled packages (``ehsm_physics``,
+``ehsm_fmi``, ``pythonfmu``); scipy is used only by the physics' reference solutions, never inside an FMU.
+``tests/fmu/test_wrapper.py`` checks this list against the bundled sources' imports."""
+PLATFORM = "linux64"
+
+
+class WrapperUnavailable(RuntimeError):
+    """The wrapper cannot be compiled here (no compiler, no Python headers, no shared libpython); says which."""
+
+
+@dataclass(frozen=True)
+class Toolchain:
+    """How the wrapper is compiled for the running interpreter."""
+
+    cxx: list[str]
+    include: Path
+    libdir: Path
+    libpython: str
+    """The library's link name, ``python3.11`` for ``-lpython3.11``."""
+
+    def command(self, out: Path) -> list[str]:
+        return [*self.cxx, "-std=c++17", "-O2", "-fPIC", "-shared", "-pthread", f"-I{NATIVE}", f"-I{self.include}",
+                f'-DEHSM_WRAPPER_VERSION="ehsm-{ABI}"', *[str(NATIVE / s) for s in SOURCES], "-o", str(out),
+                f"-L{self.libdir}", f"-l{self.libpython}", f"-Wl,-rpath,{self.libdir}", "-Wl,--no-undefined",
+                "-static-libstdc++", "-static-libgcc", "-Wl,--exclude-libs,ALL", "-ldl"]
+
+
+def toolchain() -> Toolchain:
+    """The compiler and Python paths of the running interpreter; WrapperUnavailable says what is missing."""
+    if not sys.platform.startswith("linux"):
+        raise WrapperUnavailable(f"the wrapper is built on Linux only (this is {sys.platform})")
+    cxx = shlex.split(os.environ.get("CXX") or sysconfig.get_config_var("CXX") or "g++")
+    if not cxx or shutil.which(cxx[0]) is None:
+        raise WrapperUnavailable(f"no C++ compiler {cxx[0] if cxx else '(empty CXX)'!r} on PATH (Debian: apt-get "
+                                 f"install g++)")
+    include = Path(sysconfig.get_paths()["include"])
+    if not (include / "Python.h").is_file():
+        raise WrapperUnavailable(f"no Python headers in {include} (Debian: apt-get install "
+                                 f"python{sys.version_info.major}.{sys.version_info.minor}-dev)")
+    libdir = Path(sysconfig.get_config_var("LIBDIR") or "")
+    ldversion = sysconfig.get_config_var("LDVERSION") or f"{sys.version_info.major}.{sys.version_info.minor}"
+    if not sysconfig.get_config_var("Py_ENABLE_SHARED") or not (libdir / f"libpython{ldversion}.so").exists():
+        raise WrapperUnavailable(f"no shared libpython{ldversion}.so in {libdir}: this interpreter was built "
+                                 f"without --enable-shared")
+    return Toolchain(cxx=cxx, include=include, libdir=libdir, libpython=f"python{ldversion}")
+
+
+def cache_key(tc: Toolchain) -> str:
+    """Digest of everything the compiled library depends on: sources, compiler command, compiler and Python."""
+    h = hashlib.sha256()
+    for path in sorted(p for p in NATIVE.rglob("*") if p.is_file()):
+        h.update(path.relative_to(NATIVE).as_posix().encode() + b"\0" + path.read_bytes())
+    h.update(" ".join(tc.command(Path("OUT"))).encode())
+    version = subprocess.run([*tc.cxx, "--version"], capture_output=True, text=True).stdout
+    h.update(version.encode() + sys.version.encode() + str(sysconfig.get_config_var("SOABI")).encode())
+    return h.hexdigest()[:20]
+
+
+def cache_folder() -> Path:
+    root = os.environ.get("EHSM_CACHE_DIR")
+    return (Path(root) if root else Path.home() / ".cache" / "ehsm") / "wrapper"
+
+
+def compiled_wrapper(report: dict | None = None) -> Path:
+    """The compiled wrapper for the running interpreter, from the cache or compiled now (``report``: filled with
+    ``cached`` and ``seconds``). Raise WrapperUnavailable when it cannot be compiled here."""
+    import time
+
+    tc = toolchain()
+    target = cache_folder() / cache_key(tc) / LIBRARY
+    if report is not None:
+        report.update(cached=target.is_file(), seconds=0.0, path=str(target))
+    if target.is_file():
+        return target
+    target.parent.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent) as tmp:
+        out = Path(tmp) / LIBRARY
+        proc = subprocess.run(tc.command(out), capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise WrapperUnavailable("compiling the FMU wrapper failed:\n" + (proc.stderr or proc.stdout)[-3000:])
+        os.replace(out, target)
+    if report is not None:
+        report["seconds"] = time.perf_counter() - t0
+    return target
+
+
+def site_record(self_contained: bool = False) -> dict:
+    """What ``ehsm_fmi/fmu_site.py`` reads in the FMU: the build's Python, site-packages and package versions."""
+    from importlib.metadata import version
+
+    folders = []
+    for p in sys.path:
+        if p and p.rstrip("/").endswith(("site-packages", "dist-packages")) and Path(p).is_dir() \
+                and p not in folders:
+            folders.append(p)
+    return {"format": 1, "python": list(sys.version_info[:2]), "python_version": sys.version.split()[0],
+            "site_packages": folders, "requires": {name: version(name) for name in RUNTIME_PACKAGES},
+            "self_contained": self_contained, "wrapper": f"ehsm-{ABI}"}
+
+
+def install(fmu: Path, library: Path, record: dict, vendor: dict[str, Path] | None = None) -> None:
+    """Rewrite ``fmu`` with ``library`` as its Linux binary, the site record, and (self-contained) the ``vendor``
+    folders (name -> folder, copied under ``resources/site-packages/<name>``, caches left out)."""
+    fmu = Path(fmu)
+    tmp = fmu.with_name(fmu.name + ".tmp")
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED, compresslevel=6) as dst:
+        binaries = [n for n in src.namelist() if n.startswith(f"binaries/{PLATFORM}/") and n.endswith(".so")]
+        if len(binaries) != 1:
+            raise RuntimeError(f"{fmu}: expected one binaries/{PLATFORM}/*.so, found {binaries}")
+        for info in src.infolist():
+            if info.filename == binaries[0]:
+                dst.write(library, binaries[0])
+            elif info.filename != f"resources/{RECORD}":
+                dst.writestr(info, src.read(info))
+        dst.writestr(f"resources/{RECORD}", json.dumps(record, indent=1) + "\n")
+        for name, folder in (vendor or {}).items():
+            for path in sorted(Path(folder).rglob("*")):
+                if path.is_file() and "__pycache__" not in path.parts:
+                    dst.write(path, f"resources/site-packages/{name}/{path.relative_to(folder).as_posix()}")
+    os.replace(tmp, fmu)
+
+
+RECORD = "ehsm_fmu_site.json"
