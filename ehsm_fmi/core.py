@@ -20,6 +20,10 @@ their setters cannot return a status at all. The core therefore
 
 - logs every rejected value (not finite, outside its range, a parameter the subsystem refuses) at once with status
   Error, naming the variable and the value, and keeps the previous valid value;
+- returns Error from the initialisation calls (``exit_initialization_mode`` with every outstanding problem logged
+  again: a parameter refused when set, or refused by the subsystem when initialisation ends; either call after
+  initialisation). The method returns the status; ehsm's FMU binary (``ehsm.wrapper``) makes it the FMI call's
+  status, pythonfmu's stock binaries ignore it (the call returns OK, and the first ``doStep`` Discard below);
 - refuses every ``doStep`` with Discard, logging the reason again, while any rejected value is outstanding (a
   valid value set later for the same variable clears it);
 - returns Discard, with the subsystem's message logged, when the subsystem cannot advance (its state is then
@@ -282,12 +286,14 @@ class SubsystemCore:
         if self._initialized:
             self.log(f"{self.subsystem.name}: {self.calls['enter']} after initialisation ignored (call "
                      f"{self.calls['reset']} first)", self.Status.error)
+            return self.Status.error
+        return None
 
     def exit_initialization_mode(self):
         if self._initialized:
             self.log(f"{self.subsystem.name}: {self.calls['exit']} after initialisation ignored (the "
                      f"state is kept; call {self.calls['reset']} to start again)", self.Status.error)
-            return
+            return self.Status.error
         try:
             self._rebuild(dict(self._overrides))
         except (ParameterError, PhysicsError) as exc:
@@ -301,6 +307,11 @@ class SubsystemCore:
             self._problems.pop("parameters", None)
             self._problems.pop("outputs", None)
         self._initialized = True
+        if self._problems:
+            self.log(f"{self.subsystem.name}: {self.calls['exit']} failed: " + "; ".join(self._problems.values()),
+                     self.Status.error)
+            return self.Status.error
+        return None
 
     def _rebuild(self, values: dict[str, float]) -> None:
         """Re-create the subsystem with the given parameter values, keep the inputs set during initialisation and

@@ -5,8 +5,9 @@ is the core's (registration, checks, status policy, FMU state); this module adds
 ``fmi2GetReal`` / ``fmi2SetReal``, the Integer / Boolean / String accessors answered with an Error message, the
 ``fmi2SetupExperiment`` check and the model-description completion of :mod:`ehsm_fmi.description`.
 
-pythonfmu 0.7.0 can report only three outcomes from Python: OK, ``fmi2Discard`` (``do_step`` returns False) and
-``fmi2Fatal`` (any exception); ``fmi2Error`` is not reachable from Python (see the core's status policy).
+pythonfmu 0.7.0's stock binary can report only three outcomes from Python: OK, ``fmi2Discard`` (``do_step`` returns
+False) and ``fmi2Fatal`` (any exception); the binary ``ehsm build`` compiles (``ehsm.wrapper``) also returns the
+``Fmi2Status`` a method returns, which is how initialisation returns ``fmi2Error`` (see the core's status policy).
 """
 from __future__ import annotations
 

@@ -154,27 +154,24 @@ def test_bad_input_discards_with_message_and_recovers(fmu, bad):
         inst.close()
 
 
-def test_bad_parameter_discards_with_message(fmu):
+def test_bad_parameter_makes_initialisation_return_error_with_message(fmu):
+    """Issue 16: a parameter refused when set makes fmi2ExitInitializationMode return Error (ehsm's FMU binary,
+    ``ehsm.wrapper``), its message naming the parameter and the value; a doStep after it is still refused."""
     name, path = fmu
     cls = subsystem_class(name)
     p = next(p for p in cls.parameters if math.isfinite(p.lo))
-    inst = Instance(path)
-    try:
-        inst.init(params={p.name: p.lo - 1.0})
-        with pytest.raises(FMICallException) as exc:
-            inst.step()
-        assert fmi_status(exc.value) == 2
-        assert any(f"{p.name} = {p.lo - 1.0:g}" in m for m in messages(inst.name))
-    finally:
-        inst.close()
-    inst = Instance(path)
-    try:
-        inst.init(params={p.name: math.nan})
-        assert any(f"{p.name} = nan" in m for m in messages(inst.name))
-        with pytest.raises(FMICallException):
-            inst.step()
-    finally:
-        inst.close()
+    for value, shown in ((p.lo - 1.0, f"{p.lo - 1.0:g}"), (math.nan, "nan")):
+        inst = Instance(path)
+        try:
+            with pytest.raises(FMICallException) as exc:
+                inst.init(params={p.name: value})
+            assert "fmi2ExitInitializationMode" in str(exc.value) and fmi_status(exc.value) == 3
+            assert any(f"{p.name} = {shown}" in m and m.startswith("[ERROR]") for m in messages(inst.name))
+            with pytest.raises(FMICallException) as exc:
+                inst.step()
+            assert fmi_status(exc.value) == 2
+        finally:
+            inst.close()
 
 
 def test_two_fmus_and_two_instances_in_one_process(built):
