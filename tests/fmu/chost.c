@@ -1,9 +1,12 @@
 /* A minimal FMI 2.0 Co-Simulation host in C: dlopen the FMU's binary, the calling sequence of FMI 2.0 section 4.2.4
    (instantiate, setup, initialise, doStep at a fixed step, terminate, fmi2FreeInstance), then exit.
 
-     chost UNZIPPED_FMU MODEL_IDENTIFIER GUID STEP N_STEPS [dlclose]
+     chost UNZIPPED_FMU MODEL_IDENTIFIER GUID STEP N_STEPS [dlclose] [set:VR=VALUE ...] [get:VR,VR,...]
 
-   Run it through `ehsm host-env --run` (LD_PRELOAD of libpython, PYTHONPATH, PYTHONHOME) for the Python FMUs.
+   set:VR=VALUE calls fmi2SetReal before initialisation; get:VR,... prints "t v1 v2 ..." (%.17g, exact) after
+   initialisation and after every step. Logging is on (fmi2Instantiate's loggingOn); messages go to stderr.
+   FMUs built by `ehsm build` with its own binary need no environment; with pythonfmu's stock binary run it through
+   `ehsm host-env --run` (LD_PRELOAD of libpython, PYTHONPATH, PYTHONHOME).
    Exit status 0 when every call returned fmi2OK or fmi2Warning, 1 on a bad status, 2 on a usage or load error;
    an abort at teardown shows as the signal. */
 #include <dlfcn.h>
@@ -27,6 +30,22 @@ typedef fmi2Status (*Setup)(fmi2Component, int, double, double, int, double);
 typedef fmi2Status (*Call)(fmi2Component);
 typedef fmi2Status (*DoStep)(fmi2Component, double, double, int);
 typedef void (*Free)(fmi2Component);
+typedef fmi2Status (*Reals)(fmi2Component, const unsigned int *, size_t, double *);
+typedef fmi2Status (*SetReals)(fmi2Component, const unsigned int *, size_t, const double *);
+#define MAX_VARS 64
+
+static void print_values(fmi2Component c, Reals get, double t, const unsigned int *vrs, size_t n) {
+    double values[MAX_VARS];
+    if (n == 0) return;
+    fmi2Status s = get(c, vrs, n, values);
+    if (s > fmi2Warning) {
+        fprintf(stderr, "chost: fmi2GetReal returned status %d\n", s);
+        exit(1);
+    }
+    printf("%.17g", t);
+    for (size_t i = 0; i < n; i++) printf(" %.17g", values[i]);
+    putchar('\n');
+}
 
 static void logger(void *env, const char *name, fmi2Status status, const char *category, const char *msg, ...) {
     (void)env; (void)category;
@@ -62,7 +81,31 @@ int main(int argc, char **argv) {
     const char *dir = argv[1], *ident = argv[2], *guid = argv[3];
     double h = atof(argv[4]);
     long n = atol(argv[5]);
-    int close_library = argc > 6 && strcmp(argv[6], "dlclose") == 0;
+    int close_library = 0;
+    unsigned int set_vr[MAX_VARS], get_vr[MAX_VARS];
+    double set_value[MAX_VARS];
+    size_t n_set = 0, n_get = 0;
+    for (int i = 6; i < argc; i++) {
+        if (strcmp(argv[i], "dlclose") == 0) {
+            close_library = 1;
+        } else if (strncmp(argv[i], "set:", 4) == 0 && n_set < MAX_VARS) {
+            char *eq = strchr(argv[i], '=');
+            if (!eq) {
+                fprintf(stderr, "chost: expected set:VR=VALUE, got %s\n", argv[i]);
+                return 2;
+            }
+            set_vr[n_set] = (unsigned int)strtoul(argv[i] + 4, NULL, 10);
+            set_value[n_set++] = strtod(eq + 1, NULL);
+        } else if (strncmp(argv[i], "get:", 4) == 0) {
+            for (char *p = argv[i] + 4; *p && n_get < MAX_VARS; p++) {
+                get_vr[n_get++] = (unsigned int)strtoul(p, &p, 10);
+                if (!*p) break;
+            }
+        } else {
+            fprintf(stderr, "chost: unknown argument %s\n", argv[i]);
+            return 2;
+        }
+    }
     char path[4096], uri[4200];
     snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, ident);
     snprintf(uri, sizeof uri, "file://%s/resources", dir);
@@ -72,16 +115,22 @@ int main(int argc, char **argv) {
         return 2;
     }
     Callbacks cb = {logger, calloc, free, NULL, NULL};
-    fmi2Component c = ((Instantiate)symbol(lib, "fmi2Instantiate"))(ident, 1, guid, uri, &cb, 0, 0);
+    fmi2Component c = ((Instantiate)symbol(lib, "fmi2Instantiate"))(ident, 1, guid, uri, &cb, 0, 1);
     if (!c) {
         fprintf(stderr, "chost: fmi2Instantiate returned NULL\n");
         return 1;
     }
     check(((Setup)symbol(lib, "fmi2SetupExperiment"))(c, 0, 0.0, 0.0, 0, 0.0), "fmi2SetupExperiment");
+    if (n_set) check(((SetReals)symbol(lib, "fmi2SetReal"))(c, set_vr, n_set, set_value), "fmi2SetReal");
     check(((Call)symbol(lib, "fmi2EnterInitializationMode"))(c), "fmi2EnterInitializationMode");
     check(((Call)symbol(lib, "fmi2ExitInitializationMode"))(c), "fmi2ExitInitializationMode");
+    Reals get = (Reals)symbol(lib, "fmi2GetReal");
+    print_values(c, get, 0.0, get_vr, n_get);
     DoStep step = (DoStep)symbol(lib, "fmi2DoStep");
-    for (long k = 0; k < n; k++) check(step(c, k * h, h, 1), "fmi2DoStep");
+    for (long k = 0; k < n; k++) {
+        check(step(c, k * h, h, 1), "fmi2DoStep");
+        print_values(c, get, (k + 1) * h, get_vr, n_get);
+    }
     check(((Call)symbol(lib, "fmi2Terminate"))(c), "fmi2Terminate");
     ((Free)symbol(lib, "fmi2FreeInstance"))(c);
     if (close_library) dlclose(lib);

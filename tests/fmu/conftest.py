@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import importlib
+import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -54,3 +56,15 @@ def toy_fmu(fmu_dir):
     from ehsm.build import build_fmu
 
     return build_fmu(HERE / "toy" / "ToyVolume.py", fmu_dir / "toy", [HERE / "toy" / "ehsm_toy_volume.py"])
+
+
+@pytest.fixture(scope="session")
+def chost(tmp_path_factory) -> Path:
+    """The minimal C host ``chost.c``, compiled (the tests using it are skipped without gcc on Linux)."""
+    if shutil.which("gcc") is None or not sys.platform.startswith("linux"):
+        pytest.skip("gcc on Linux is needed to compile the C host")
+    exe = tmp_path_factory.mktemp("chost") / "chost"
+    proc = subprocess.run(["gcc", "-O1", "-Wall", "-Wextra", "-Werror", "-o", str(exe), str(HERE / "chost.c"), "-ldl"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    return exe

@@ -135,3 +135,21 @@ def physics_run(name: str, n: int, h: float, params: dict, inputs: dict):
 
 def finite(values) -> bool:
     return all(math.isfinite(v) for v in values)
+
+
+CLEAN_ENVIRONMENT = {"PATH": "/usr/bin:/bin"}
+"""What ``env -i PATH=/usr/bin:/bin`` leaves a host: no LD_PRELOAD, PYTHONPATH, PYTHONHOME, HOME or anything else."""
+
+
+def has_ehsm_binary(unpacked: Path) -> bool:
+    """True for an FMU built with ehsm's binary (``ehsm.wrapper``: it carries the site record)."""
+    return (Path(unpacked) / "resources" / "ehsm_fmu_site.json").is_file()
+
+
+def c_host_environment(unpacked: Path) -> dict:
+    """The environment a C host gets: none for ehsm's binary, ``ehsm host-env``'s for pythonfmu's stock one."""
+    import os
+
+    from ehsm.host_env import host_environment
+
+    return dict(CLEAN_ENVIRONMENT) if has_ehsm_binary(unpacked) else {**os.environ, **host_environment()}

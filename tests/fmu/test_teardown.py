@@ -1,15 +1,16 @@
 """No abort at exit: each FMU run in fresh processes of a minimal C host (``chost.c``: dlopen, the FMI 2.0 CS calling
-sequence, fmi2FreeInstance, exit, with only the environment ``ehsm host-env`` prints), one run leaving the library
-loaded at exit, one unloading it first (dlclose).
+sequence, fmi2FreeInstance, exit; with no environment at all for ehsm's FMU binary, with only the environment
+``ehsm host-env`` prints for pythonfmu's stock one), one run leaving the library loaded at exit, one unloading it
+first (dlclose).
 
-Before the fix in ``ehsm_fmi.bundle`` (item 3 of its docstring) runs that exit with the library loaded aborted
+Before the fix (item 3 of ``ehsm_fmi.bundle``'s docstring; at its source in ``ehsm.wrapper``) runs that exit with
+the library loaded aborted
 ("free(): corrupted unsorted chunks", exit 134) or hung in the interpreter's finalisation (``docs/fmus.md``); any
 abort or hang now fails the test. Two runs per FMU keep it within a minute or
 two in CI; ``bench/teardown.py`` repeats the runs as often as asked.
 """
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 import sys
@@ -26,15 +27,6 @@ pytestmark = pytest.mark.skipif(shutil.which("gcc") is None or not sys.platform.
                                 reason="gcc on Linux is needed to compile the C host")
 
 
-@pytest.fixture(scope="module")
-def chost(tmp_path_factory) -> Path:
-    exe = tmp_path_factory.mktemp("chost") / "chost"
-    proc = subprocess.run(["gcc", "-O1", "-Wall", "-Wextra", "-Werror", "-o", str(exe), str(HERE / "chost.c"), "-ldl"],
-                          capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    return exe
-
-
 def unpack(fmu: Path, folder: Path) -> tuple[Path, str, str, float]:
     """Extract ``fmu``; return the folder, model identifier, GUID and default step size."""
     from fmpy import read_model_description
@@ -48,12 +40,13 @@ def unpack(fmu: Path, folder: Path) -> tuple[Path, str, str, float]:
 def run_c_host(chost: Path, unpacked: tuple[Path, str, str, float], steps: int, unload: bool,
                timeout: float = 120.0) -> tuple[int | None, str, str]:
     """Exit status as a shell reports it (None: still running after ``timeout``, killed), stdout, stderr."""
-    from ehsm.host_env import exit_status, host_environment
+    from ehsm.host_env import exit_status
+    from fmu_testing import c_host_environment
 
     folder, ident, guid, step = unpacked
     args = [str(chost), str(folder), ident, guid, repr(step), str(steps)] + (["dlclose"] if unload else [])
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=folder,
-                            env={**os.environ, **host_environment()})
+                            env=c_host_environment(folder))
     try:
         out, err = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
