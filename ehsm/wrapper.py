@@ -152,11 +152,34 @@ def site_record(self_contained: bool = False) -> dict:
             "self_contained": self_contained, "wrapper": f"ehsm-{ABI}"}
 
 
+VENDOR_COMPRESSLEVEL = 1
+"""Deflate level of the vendored packages: level 6 makes the 179 MB ``libllvmlite.so`` 10 % smaller than level 1
+at 2.6 times the compression time (measured on this project's build machine)."""
+
+_pyc_cache: dict[Path, bytes] = {}
+
+
+def unchecked_pyc(source: Path) -> bytes:
+    """The byte code of ``source`` as an unchecked-hash ``.pyc`` (PEP 552): valid whatever the extracted file's
+    modification time, so that a fresh extraction imports without compiling (and a read-only one at all)."""
+    import py_compile
+
+    if source not in _pyc_cache:
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "x.pyc"
+            py_compile.compile(str(source), cfile=str(out), dfile=source.name, doraise=True,
+                               invalidation_mode=py_compile.PycInvalidationMode.UNCHECKED_HASH)
+            _pyc_cache[source] = out.read_bytes()
+    return _pyc_cache[source]
+
+
 def install(fmu: Path, library: Path, record: dict, vendor: dict[str, Path] | None = None) -> None:
     """Rewrite ``fmu`` with ``library`` as its Linux binary, the site record, and (self-contained) the ``vendor``
-    folders (name -> folder, copied under ``resources/site-packages/<name>``, caches left out)."""
+    folders (name -> folder, copied under ``resources/site-packages/<name>`` with unchecked-hash byte code beside
+    every module, the installed caches left out)."""
     fmu = Path(fmu)
     tmp = fmu.with_name(fmu.name + ".tmp")
+    tag = sys.implementation.cache_tag
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED, compresslevel=6) as dst:
         binaries = [n for n in src.namelist() if n.startswith(f"binaries/{PLATFORM}/") and n.endswith(".so")]
         if len(binaries) != 1:
@@ -169,8 +192,14 @@ def install(fmu: Path, library: Path, record: dict, vendor: dict[str, Path] | No
         dst.writestr(f"resources/{RECORD}", json.dumps(record, indent=1) + "\n")
         for name, folder in (vendor or {}).items():
             for path in sorted(Path(folder).rglob("*")):
-                if path.is_file() and "__pycache__" not in path.parts:
-                    dst.write(path, f"resources/site-packages/{name}/{path.relative_to(folder).as_posix()}")
+                if not path.is_file() or "__pycache__" in path.parts:
+                    continue
+                arc = f"resources/site-packages/{name}/{path.relative_to(folder).as_posix()}"
+                dst.write(path, arc, compresslevel=VENDOR_COMPRESSLEVEL)
+                if path.suffix == ".py":
+                    pyc = f"{arc.rsplit('/', 1)[0]}/__pycache__/{path.stem}.{tag}.pyc"
+                    dst.writestr(pyc, unchecked_pyc(path), compress_type=zipfile.ZIP_DEFLATED,
+                                 compresslevel=VENDOR_COMPRESSLEVEL)
     os.replace(tmp, fmu)
 
 

@@ -75,23 +75,21 @@ def test_bad_values_are_logged_and_make_dostep_discard_until_corrected(toy):
 
 
 def test_bad_parameter_before_initialisation(toy_fmu):
-    inst = Instance(toy_fmu)
-    try:
-        inst.init(params={"p0": 2e9})  # passes p0's own range check, fails the cross check of check_parameters
-        with pytest.raises(FMICallException) as exc:
-            inst.step()
-        assert fmi_status(exc.value) == 2
-        assert any("p0 = 2e+09 Pa above 1e9 Pa" in m for m in messages(inst.name))
-    finally:
-        inst.close()
-    inst = Instance(toy_fmu)
-    try:
-        inst.init(params={"V": -1.0})
-        assert any("parameter V = -1: outside the allowed range (0, inf] m3" in m for m in messages(inst.name))
-        with pytest.raises(FMICallException):
-            inst.step()
-    finally:
-        inst.close()
+    """Refused when initialisation ends (the cross check) or when set (the range): fmi2ExitInitializationMode
+    returns Error with the message, and a doStep after it is still refused."""
+    for params, text in (({"p0": 2e9}, "p0 = 2e+09 Pa above 1e9 Pa"),  # passes p0's range, fails check_parameters
+                         ({"V": -1.0}, "parameter V = -1: outside the allowed range (0, inf] m3")):
+        inst = Instance(toy_fmu)
+        try:
+            with pytest.raises(FMICallException) as exc:
+                inst.init(params=params)
+            assert "fmi2ExitInitializationMode" in str(exc.value) and fmi_status(exc.value) == 3
+            assert any(text in m for m in messages(inst.name))
+            with pytest.raises(FMICallException) as exc:
+                inst.step()
+            assert fmi_status(exc.value) == 2
+        finally:
+            inst.close()
 
 
 def test_step_size_fitting_no_schedule_warns_once(toy):
