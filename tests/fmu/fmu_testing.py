@@ -8,6 +8,8 @@ from __future__ import annotations
 import importlib
 import math
 import shutil
+import subprocess
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -153,3 +155,51 @@ def c_host_environment(unpacked: Path) -> dict:
     from ehsm.host_env import host_environment
 
     return dict(CLEAN_ENVIRONMENT) if has_ehsm_binary(unpacked) else {**os.environ, **host_environment()}
+
+
+def unpack(fmu: Path, folder: Path):
+    """Extract ``fmu`` into ``folder``: (folder, model identifier, GUID, default step, name -> value reference)."""
+    md = read_model_description(str(fmu))
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(folder)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    return folder, md.coSimulation.modelIdentifier, md.guid, float(md.defaultExperiment.stepSize), vr
+
+
+def run_chost(chost: Path, unpacked, steps: int, values: dict, outputs: list[str], env: dict | None = None):
+    """Run the C host (or, ``chost`` a list, that command: ``[python, pyhost.py]``) on an unpacked FMU: set
+    ``values`` before initialisation, print ``outputs`` after it and after every step; no environment unless
+    ``env``. The completed process."""
+    folder, ident, guid, h, vr = unpacked
+    args = [*map(str, chost if isinstance(chost, list) else [chost]), str(folder), ident, guid, repr(h), str(steps)]
+    args += [f"set:{vr[k]}={v!r}" for k, v in values.items()]
+    args += [f"get:{','.join(str(vr[k]) for k in outputs)}"] if outputs else []
+    return subprocess.run(args, capture_output=True, text=True, timeout=120, cwd=folder,
+                          env=dict(CLEAN_ENVIRONMENT) if env is None else env)
+
+
+def printed_rows(stdout: str) -> list[list[float]]:
+    """The ``t v1 v2 ...`` lines a host run printed (chost.c, pyhost.py), as floats."""
+    return [[float(x) for x in line.split()] for line in stdout.splitlines() if not line.startswith(("chost", "pyhost"))]
+
+
+def master_run(fmu: Path, values: dict, outputs: list[str], steps: int, h: float,
+               name: str = "slave") -> list[list[float]]:
+    """The same calls through the master's slave (ehsm.slave.FmuSlave): values set before initialisation."""
+    from ehsm.slave import FmuSlave
+
+    slave = FmuSlave(name, fmu)
+    slave.instantiate()
+    try:
+        slave.setup_experiment(0.0, None, None)
+        slave.set_values(values)
+        slave.enter_initialization()
+        slave.exit_initialization()
+        rows = [[0.0] + list(slave.get_values(outputs).values())]
+        for k in range(steps):
+            slave.do_step(k * h, h)
+            rows.append([(k + 1) * h] + list(slave.get_values(outputs).values()))
+        slave.terminate()
+    finally:
+        slave.free()
+    return rows

@@ -11,39 +11,18 @@ from __future__ import annotations
 
 import ast
 import os
-import subprocess
 import sys
-import zipfile
 from pathlib import Path
 
 import pytest
 
-from fmu_testing import CLEAN_ENVIRONMENT, has_ehsm_binary
+from fmu_testing import CLEAN_ENVIRONMENT, has_ehsm_binary, master_run, printed_rows, run_chost, unpack
 
 ROOT = Path(__file__).resolve().parents[2]
 FMU = "BentAxisMotor"
 INPUTS = {"A_q": 2e-5, "B_q": -2e-5, "T_load": 1.0}
 OUTPUTS = ["theta", "omega", "p_A", "p_B", "Q_leak"]
 STEPS = 200
-
-
-def unpack(fmu: Path, folder: Path):
-    from fmpy import read_model_description
-
-    md = read_model_description(str(fmu))
-    with zipfile.ZipFile(fmu) as zf:
-        zf.extractall(folder)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    return folder, md.coSimulation.modelIdentifier, md.guid, float(md.defaultExperiment.stepSize), vr
-
-
-def run_chost(chost: Path, unpacked, steps: int, values: dict, outputs: list[str], env: dict | None = None):
-    folder, ident, guid, h, vr = unpacked
-    args = [str(chost), str(folder), ident, guid, repr(h), str(steps)]
-    args += [f"set:{vr[k]}={v!r}" for k, v in values.items()]
-    args += [f"get:{','.join(str(vr[k]) for k in outputs)}"] if outputs else []
-    return subprocess.run(args, capture_output=True, text=True, timeout=120, cwd=folder,
-                          env=dict(CLEAN_ENVIRONMENT) if env is None else env)
 
 
 @pytest.fixture(scope="module")
@@ -56,32 +35,11 @@ def motor(built, tmp_path_factory):
     return Path(path), unpacked
 
 
-def master_run(fmu: Path, values: dict, outputs: list[str], steps: int, h: float) -> list[list[float]]:
-    """The same calls through the master's slave (ehsm.slave.FmuSlave): values set before initialisation."""
-    from ehsm.slave import FmuSlave
-
-    slave = FmuSlave("motor", fmu)
-    slave.instantiate()
-    try:
-        slave.setup_experiment(0.0, None, None)
-        slave.set_values(values)
-        slave.enter_initialization()
-        slave.exit_initialization()
-        rows = [[0.0] + list(slave.get_values(outputs).values())]
-        for k in range(steps):
-            slave.do_step(k * h, h)
-            rows.append([(k + 1) * h] + list(slave.get_values(outputs).values()))
-        slave.terminate()
-    finally:
-        slave.free()
-    return rows
-
-
 def test_an_fmu_runs_in_a_c_host_with_no_environment_and_matches_the_master(chost, motor):
     fmu, unpacked = motor
     proc = run_chost(chost, unpacked, STEPS, INPUTS, OUTPUTS)
     assert proc.returncode == 0, proc.stderr
-    rows = [[float(x) for x in line.split()] for line in proc.stdout.splitlines() if not line.startswith("chost")]
+    rows = printed_rows(proc.stdout)
     assert len(rows) == STEPS + 1
     reference = master_run(fmu, INPUTS, OUTPUTS, STEPS, unpacked[3])
     assert abs(rows[-1][2]) > 1.0, "the motor should turn under these flows (omega)"
