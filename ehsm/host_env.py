@@ -1,6 +1,10 @@
-"""``ehsm host-env``: what a C or C++ host needs to load the EHSM FMUs (Python FMUs built with pythonfmu).
+"""``ehsm host-env``: what a C or C++ host needs to load FMUs whose binary is pythonfmu's stock one.
 
-The FMU binary does not link libpython: a Python host (fmpy, libcosimpy, a container run from Python) provides the
+FMUs built by ``ehsm build`` with its own binary (the default wherever a C++ compiler and the Python headers are
+available; ``ehsm build`` says which binary it used) need none of this: their binary links libpython and finds its
+packages by the search order of docs/fmus.md, "What a host machine needs". This command is for the others: FMUs
+built with pythonfmu's stock binary (``ehsm build``'s fall-back) and the FMI 3.0 variants (pythonfmu3's binary).
+Such a binary does not link libpython: a Python host (fmpy, libcosimpy, a container run from Python) provides the
 interpreter, but a host program written in C or C++ must preload it, and the interpreter then takes its
 ``sys.path`` from that libpython's prefix, so ``PYTHONPATH`` must name an environment with numpy, scipy and numba.
 This prints the two variables for the current interpreter, as shell ``export`` lines (``--format env`` for
@@ -51,6 +55,9 @@ def run(args) -> int:
     env = host_environment()
     if args.run:
         return exit_status(subprocess.call(args.run, env={**os.environ, **env}))
+    if args.format == "sh":
+        print("# needed only for FMUs with pythonfmu's stock binary (ehsm build's fall-back, --fmi 3); "
+              "see docs/fmus.md, 'What a host machine needs'")
     for key, value in env.items():
         print(f"export {key}={shlex.quote(value)}" if args.format == "sh" else f"{key}={value}")
     return 0
