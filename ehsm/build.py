@@ -76,7 +76,8 @@ def run(args) -> int:
         return 2
     try:
         if args.fmi == 2:
-            print(binary_summary(fmu_binary(required=args.self_contained)))
+            binary = fmu_binary(required=args.self_contained)
+            print(binary_summary(binary), file=sys.stderr if binary["library"] is None else sys.stdout)
         paths = build_all(out, names, extra_files={}, smoke=not args.no_smoke, fmi=args.fmi, kernels=kernels,
                           self_contained=args.self_contained)
     except BuildError as exc:

@@ -71,11 +71,20 @@ class Toolchain:
     libpython: str
     """The library's link name, ``python3.11`` for ``-lpython3.11``."""
 
-    def command(self, out: Path) -> list[str]:
-        return [*self.cxx, "-std=c++17", "-O2", "-fPIC", "-shared", "-pthread", f"-I{NATIVE}", f"-I{self.include}",
-                f'-DEHSM_WRAPPER_VERSION="ehsm-{ABI}"', *[str(NATIVE / s) for s in SOURCES], "-o", str(out),
-                f"-L{self.libdir}", f"-l{self.libpython}", f"-Wl,-rpath,{self.libdir}", "-Wl,--no-undefined",
-                "-static-libstdc++", "-static-libgcc", "-Wl,--exclude-libs,ALL", "-ldl"]
+    def compile_command(self, source: str, obj: Path) -> list[str]:
+        return [*self.cxx, "-std=c++17", "-O2", "-fPIC", "-pthread", f"-I{NATIVE}", f"-I{self.include}",
+                f'-DEHSM_WRAPPER_VERSION="ehsm-{ABI}"', "-c", str(NATIVE / source), "-o", str(obj)]
+
+    def link_command(self, objects: list[Path], out: Path) -> list[str]:
+        return [*self.cxx, "-shared", "-pthread", *map(str, objects), "-o", str(out), f"-L{self.libdir}",
+                f"-l{self.libpython}", f"-Wl,-rpath,{self.libdir}", "-Wl,--no-undefined", "-static-libstdc++",
+                "-static-libgcc", "-Wl,--exclude-libs,ALL", "-ldl"]
+
+    def commands(self, folder: Path) -> list[list[str]]:
+        """The compile commands (one per source, run in parallel), then the link command, building in ``folder``."""
+        objects = [folder / (Path(s).stem + ".o") for s in SOURCES]
+        return [self.compile_command(s, o) for s, o in zip(SOURCES, objects)] + \
+            [self.link_command(objects, folder / LIBRARY)]
 
 
 def toolchain() -> Toolchain:
@@ -103,7 +112,7 @@ def cache_key(tc: Toolchain) -> str:
     h = hashlib.sha256()
     for path in sorted(p for p in NATIVE.rglob("*") if p.is_file()):
         h.update(path.relative_to(NATIVE).as_posix().encode() + b"\0" + path.read_bytes())
-    h.update(" ".join(tc.command(Path("OUT"))).encode())
+    h.update(repr(tc.commands(Path("OUT"))).encode())
     version = subprocess.run([*tc.cxx, "--version"], capture_output=True, text=True).stdout
     h.update(version.encode() + sys.version.encode() + str(sysconfig.get_config_var("SOABI")).encode())
     return h.hexdigest()[:20]
@@ -128,11 +137,16 @@ def compiled_wrapper(report: dict | None = None) -> Path:
     target.parent.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent) as tmp:
-        out = Path(tmp) / LIBRARY
-        proc = subprocess.run(tc.command(out), capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise WrapperUnavailable("compiling the FMU wrapper failed:\n" + (proc.stderr or proc.stdout)[-3000:])
-        os.replace(out, target)
+        *compiles, link = tc.commands(Path(tmp))
+        procs = [subprocess.Popen(c, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for c in compiles]
+        outputs = [(proc.communicate()[0], proc.returncode) for proc in procs]
+        if not any(rc for _, rc in outputs):
+            proc = subprocess.run(link, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            outputs.append((proc.stdout, proc.returncode))
+        failed = [text for text, rc in outputs if rc]
+        if failed:
+            raise WrapperUnavailable("compiling the FMU wrapper failed:\n" + failed[0][-3000:])
+        os.replace(Path(tmp) / LIBRARY, target)
     if report is not None:
         report["seconds"] = time.perf_counter() - t0
     return target

@@ -723,7 +723,7 @@ private:
         if (done == nullptr) {
             handle_py_exception("the FMU's start-up (" + script + ")", gilState);
         }
-        Py_DECREF(done);
+        Py_XDECREF(done);
     }
 
 
