@@ -1,6 +1,7 @@
 """Aborts at process exit: each FMU run RUNS times, each run a fresh process of the minimal C host
-(``tests/fmu/chost.c``: dlopen, FMI 2.0 CS calling sequence, fmi2FreeInstance, exit) started through
-the environment of ``ehsm host-env``, alternately leaving the library loaded at exit and unloading it (dlclose) first.
+(``tests/fmu/chost.c``: dlopen, FMI 2.0 CS calling sequence, fmi2FreeInstance, exit) started with no environment
+(``PATH=/usr/bin:/bin`` only) for an FMU with ehsm's binary, through the environment of ``ehsm host-env`` for one
+with pythonfmu's stock binary, alternately leaving the library loaded at exit and unloading it (dlclose) first.
 
 Prints one line per FMU (runs, clean exits, aborts, hangs past --timeout, other failures, median seconds per run)
 and the totals as JSON.
@@ -28,6 +29,14 @@ ROOT = Path(__file__).resolve().parents[1]
 CHOST_SOURCE = ROOT / "tests" / "fmu" / "chost.c"
 
 
+def host_env(unpacked: Path) -> dict:
+    """None but PATH for ehsm's binary (it carries ``resources/ehsm_fmu_site.json``), ``ehsm host-env``'s for the
+    stock one."""
+    if (Path(unpacked) / "resources" / "ehsm_fmu_site.json").is_file():
+        return {"PATH": "/usr/bin:/bin"}
+    return {**os.environ, **host_environment()}
+
+
 def build_host(folder: Path) -> Path:
     exe = folder / "chost"
     subprocess.run(["gcc", "-O1", "-o", str(exe), str(CHOST_SOURCE), "-ldl"], check=True)
@@ -49,7 +58,7 @@ def one_run(exe: Path, unpacked, steps: int, unload: bool, timeout: float) -> tu
     args = [str(exe), str(folder), ident, guid, repr(step), str(steps)] + (["dlclose"] if unload else [])
     tic = time.perf_counter()
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=folder,
-                            env={**os.environ, **host_environment()})
+                            env=host_env(folder))
     try:
         out, err = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:

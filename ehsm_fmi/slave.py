@@ -69,6 +69,8 @@ class SubsystemSlave(SubsystemCore, Fmi2Slave):
         if self._initialized:
             self.log(f"{self.subsystem.name}: fmi2SetupExperiment after initialisation ignored (FMI 2.0 section "
                      f"4.2.4: only in state instantiated)", Fmi2Status.error)
+            return Fmi2Status.error
+        return None
 
     def to_xml(self, model_options: dict[str, str] = dict()):  # noqa: B006 - signature of Fmi2Slave.to_xml
         from .description import complete_model_description

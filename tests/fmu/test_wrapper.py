@@ -128,3 +128,25 @@ def test_without_a_compiler_the_build_keeps_the_stock_binary_and_says_so(monkeyp
     assert summary.startswith("WARNING: FMU binary: pythonfmu's stock binary") and "ehsm host-env" in summary
     with pytest.raises(build.BuildError, match="--self-contained needs ehsm's FMU binary"):
         build.fmu_binary(required=True)
+
+
+def test_initialisation_calls_after_initialisation_return_error_and_keep_the_state(motor):
+    from fmpy.fmi1 import FMICallException
+
+    from fmu_testing import Instance, fmi_status, messages
+
+    inst = Instance(motor[0])
+    try:
+        inst.init(inputs=INPUTS)
+        inst.step(3)
+        before = inst.get(OUTPUTS)
+        for call in (lambda: inst.fmu.setupExperiment(startTime=0.0), inst.fmu.enterInitializationMode,
+                     inst.fmu.exitInitializationMode):
+            with pytest.raises(FMICallException) as exc:
+                call()
+            assert fmi_status(exc.value) == 3
+        assert sum("after initialisation ignored" in m for m in messages(inst.name)) == 3
+        assert inst.get(OUTPUTS) == before
+        inst.step()
+    finally:
+        inst.close()
