@@ -134,7 +134,13 @@ def compiled_wrapper(report: dict | None = None) -> Path:
         report.update(cached=target.is_file(), seconds=0.0, path=str(target))
     if target.is_file():
         return target
-    target.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError:  # a read-only cache: compile for this process only (a temporary folder, left for the FMUs)
+        target = Path(tempfile.mkdtemp(prefix="ehsm_wrapper_")) / cache_key(tc) / LIBRARY
+        target.parent.mkdir(parents=True)
+        if report is not None:
+            report["path"] = str(target)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent) as tmp:
         *compiles, link = tc.commands(Path(tmp))
