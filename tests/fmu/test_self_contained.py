@@ -6,6 +6,8 @@ and first-step time); it runs
   (the same FMU built without ``--self-contained`` fails there for want of numpy, which shows the isolation);
 - in a Python host (``pyhost.py``, standard library only) inside a bare virtual environment with neither numpy nor
   numba;
+- in the C host with another build of the same Python version's libpython (Debian's, where installed) and its
+  standard library;
 
 both bit-identical to the master's slave running the session's (not self-contained) PID FMU.
 """
@@ -63,4 +65,19 @@ def test_self_contained_fmu_in_a_python_host_without_numpy_or_numba(self_contain
     assert probe.returncode == 1 and "No module named 'numpy'" in probe.stderr, "the bare venv has numpy"
     proc = run_chost([python, HERE / "pyhost.py"], self_contained, STEPS, INPUTS, OUTPUTS)
     assert proc.returncode == 0, proc.stderr
+    assert printed_rows(proc.stdout) == reference[1]
+
+
+DEBIAN_LIBPYTHON = Path(f"/usr/lib/x86_64-linux-gnu/libpython{sys.version_info.major}.{sys.version_info.minor}.so.1.0")
+
+
+@pytest.mark.skipif(not DEBIAN_LIBPYTHON.is_file(), reason=f"no {DEBIAN_LIBPYTHON} (Debian's libpython of this "
+                                                           f"Python version) on this machine")
+def test_self_contained_fmu_with_another_build_of_libpython(chost, self_contained, reference):
+    """Only a matching libpython is needed: Debian's (another build of this Python version, with its own standard
+    library under /usr/lib) put first by LD_LIBRARY_PATH instead of the build's, with no site-packages at all."""
+    env = {**NO_SITE_PACKAGES, "LD_LIBRARY_PATH": str(DEBIAN_LIBPYTHON.parent), "LD_DEBUG": "libs"}
+    proc = run_chost(chost, self_contained, STEPS, INPUTS, OUTPUTS, env=env)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert f"calling init: {DEBIAN_LIBPYTHON}" in proc.stderr
     assert printed_rows(proc.stdout) == reference[1]
