@@ -91,8 +91,10 @@ def missing_message(missing: list[str], record: dict, owns_interpreter: bool, ve
     source = (f"{OVERRIDE}={override!r} (it replaces the build's folders)" if override is not None else
               f"the build's site-packages {os.pathsep.join(record['site_packages']) or '(none)'} "
               f"({OVERRIDE} unset)")
+    absent = [f for f in search_folders(record, vendored) if not os.path.isdir(f)]
     return (f"{head} It searched: {os.pathsep.join(looked)}; its site-packages came from {source}"
-            f"{' after its own ' + vendored if vendored else ''}. Fix: set {OVERRIDE} to a site-packages folder of "
+            f"{' after its own ' + vendored if vendored else ''}"
+            f"{' (not folders on this machine: ' + ', '.join(absent) + ')' if absent else ''}. Fix: set {OVERRIDE} to a site-packages folder of "
             f"Python {python} that has {', '.join(record['requires'])} (python{python} -m pip install --target DIR "
             f"{' '.join(f'{n}=={v}' for n, v in record['requires'].items())}), or install them where the build had "
             f"them, or use an FMU built with `ehsm build --self-contained` (it needs only libpython{python}).")

@@ -64,11 +64,13 @@ def test_a_missing_package_makes_instantiation_fail_with_the_package_and_the_fix
     _, unpacked = motor
     empty = tmp_path / "empty-site-packages"
     empty.mkdir()
-    proc = run_chost(chost, unpacked, 1, {}, [], env={**CLEAN_ENVIRONMENT, "EHSM_FMU_SITE_PACKAGES": str(empty)})
+    override = os.pathsep.join([str(empty), str(tmp_path / "absent")])
+    proc = run_chost(chost, unpacked, 1, {}, [], env={**CLEAN_ENVIRONMENT, "EHSM_FMU_SITE_PACKAGES": override})
     assert proc.returncode == 1 and "fmi2Instantiate returned NULL" in proc.stderr, proc.stderr
     message = proc.stderr
     assert "numpy (built with" in message and "numba" in message, message
-    assert f"EHSM_FMU_SITE_PACKAGES='{empty}'" in message and "--self-contained" in message, message
+    assert f"EHSM_FMU_SITE_PACKAGES='{override}'" in message and "--self-contained" in message, message
+    assert f"(not folders on this machine: {tmp_path / 'absent'})" in message, message
     assert "pip install --target DIR numpy==" in message, message
 
 
