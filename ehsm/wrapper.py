@@ -3,7 +3,7 @@
 pythonfmu 0.7.0 ships one prebuilt ``libpythonfmu-export.so`` that does not link libpython (a C host must
 ``LD_PRELOAD`` it) and lets the interpreter find packages only through ``PYTHONPATH`` / ``PYTHONHOME``. ``ehsm
 build`` compiles the same sources (vendored in ``ehsm/native/``, origin in its README) with the build interpreter's
-compiler and flags into a library that
+compiler and flags into a library (``binaries/linux64/ehsm-pythonfmu-export.so`` in the FMU) that
 
 - links ``libpython3.X.so`` with an RPATH to the build interpreter's library folder (found there on this machine,
   otherwise through the loader's normal search: a matching libpython installed system-wide);
@@ -21,6 +21,11 @@ compiler and flags into a library that
   binary), and pins itself in memory (an interpreter with numpy cannot be started twice);
 - fixes two upstream faults on error paths (a double release of the model after an exception, ``Py_Finalize`` on a
   script that does not compile).
+
+The FMU's ``binaries/linux64/<modelIdentifier>.so`` is a small loader (``ehsm/native/loader.c``, libc and libdl
+only) that opens that library at ``fmi2Instantiate`` and forwards every call to it: so a host can always load the
+FMU, and a missing libpython is a logged message (the reason and the fix) with ``fmi2Instantiate`` returning NULL,
+not a failure of the host's own ``dlopen``.
 
 Every change is marked ``ehsm:`` in the sources. The compiled library is cached under ``<cache>/wrapper/<key>``
 (``$EHSM_CACHE_DIR`` or ``~/.cache/ehsm``), keyed by the sources, the compiler command and the Python build, so a
@@ -47,8 +52,12 @@ from pathlib import Path
 
 NATIVE = Path(__file__).resolve().parent / "native"
 SOURCES = ("pythonfmu/fmi2.cpp", "pythonfmu/PySlaveInstance.cpp")
-LIBRARY = "libpythonfmu-export.so"
-ABI = "1"
+LOADER_SOURCE = "loader.c"
+LIBRARY = "ehsm-pythonfmu-export.so"
+"""The wrapper proper, beside the loader in the FMU's ``binaries/linux64/``."""
+LOADER = "loader.so"
+"""The loader as cached; in the FMU it is ``binaries/linux64/<modelIdentifier>.so``."""
+ABI = "2"
 """Version of the changes made to the wrapper (``ehsmWrapperVersion()`` returns ``ehsm-<ABI>``)."""
 RUNTIME_PACKAGES = ("numpy", "numba", "llvmlite")
 """What the FMUs import at run time besides the standard library and their bundled packages (``ehsm_physics``,
@@ -80,11 +89,19 @@ class Toolchain:
                 f"-l{self.libpython}", f"-Wl,-rpath,{self.libdir}", "-Wl,--no-undefined", "-static-libstdc++",
                 "-static-libgcc", "-Wl,--exclude-libs,ALL", "-ldl"]
 
+    def loader_command(self, out: Path) -> list[str]:
+        version = self.libpython.removeprefix("python")
+        return [*self.cxx, "-x", "c", "-std=c11", "-O2", "-fPIC", "-shared", "-pthread", f"-I{NATIVE}",
+                f'-DEHSM_WRAPPER_VERSION="ehsm-{ABI}"', f'-DEHSM_PYTHON_VERSION="{version}"',
+                f'-DEHSM_LIBPYTHON_DIR="{self.libdir}"', str(NATIVE / LOADER_SOURCE), "-o", str(out),
+                "-Wl,--no-undefined", "-ldl"]
+
     def commands(self, folder: Path) -> list[list[str]]:
-        """The compile commands (one per source, run in parallel), then the link command, building in ``folder``."""
+        """The compile commands (one per source and the loader, run in parallel), then the link command, building
+        in ``folder``."""
         objects = [folder / (Path(s).stem + ".o") for s in SOURCES]
         return [self.compile_command(s, o) for s, o in zip(SOURCES, objects)] + \
-            [self.link_command(objects, folder / LIBRARY)]
+            [self.loader_command(folder / LOADER), self.link_command(objects, folder / LIBRARY)]
 
 
 def toolchain() -> Toolchain:
@@ -124,23 +141,24 @@ def cache_folder() -> Path:
 
 
 def compiled_wrapper(report: dict | None = None) -> Path:
-    """The compiled wrapper for the running interpreter, from the cache or compiled now (``report``: filled with
-    ``cached`` and ``seconds``). Raise WrapperUnavailable when it cannot be compiled here."""
+    """The folder of the compiled wrapper (LIBRARY) and loader (LOADER) for the running interpreter, from the cache
+    or compiled now (``report``: filled with ``cached`` and ``seconds``). Raise WrapperUnavailable when it cannot be
+    compiled here."""
     import time
 
     tc = toolchain()
     target = cache_folder() / cache_key(tc) / LIBRARY
     if report is not None:
-        report.update(cached=target.is_file(), seconds=0.0, path=str(target))
+        report.update(cached=target.is_file(), seconds=0.0, path=str(target.parent))
     if target.is_file():
-        return target
+        return target.parent
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
     except OSError:  # a read-only cache: compile for this process only (a temporary folder, left for the FMUs)
         target = Path(tempfile.mkdtemp(prefix="ehsm_wrapper_")) / cache_key(tc) / LIBRARY
         target.parent.mkdir(parents=True)
         if report is not None:
-            report["path"] = str(target)
+            report["path"] = str(target.parent)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent) as tmp:
         *compiles, link = tc.commands(Path(tmp))
@@ -152,10 +170,11 @@ def compiled_wrapper(report: dict | None = None) -> Path:
         failed = [text for text, rc in outputs if rc]
         if failed:
             raise WrapperUnavailable("compiling the FMU wrapper failed:\n" + failed[0][-3000:])
-        os.replace(Path(tmp) / LIBRARY, target)
+        os.replace(Path(tmp) / LOADER, target.parent / LOADER)
+        os.replace(Path(tmp) / LIBRARY, target)  # last: its presence marks the folder complete
     if report is not None:
         report["seconds"] = time.perf_counter() - t0
-    return target
+    return target.parent
 
 
 def site_record(self_contained: bool = False) -> dict:
@@ -193,21 +212,24 @@ def unchecked_pyc(source: Path) -> bytes:
     return _pyc_cache[source]
 
 
-def install(fmu: Path, library: Path, record: dict, vendor: dict[str, Path] | None = None) -> None:
-    """Rewrite ``fmu`` with ``library`` as its Linux binary, the site record, and (self-contained) the ``vendor``
+def install(fmu: Path, binary: Path, record: dict, vendor: dict[str, Path] | None = None) -> None:
+    """Rewrite ``fmu`` with the loader and the wrapper of the folder ``binary`` (:func:`compiled_wrapper`) as its
+    Linux binaries, the site record, and (self-contained) the ``vendor``
     folders (name -> folder, copied under ``resources/site-packages/<name>`` with unchecked-hash byte code beside
     every module, the installed caches left out)."""
     fmu = Path(fmu)
     tmp = fmu.with_name(fmu.name + ".tmp")
     tag = sys.implementation.cache_tag
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED, compresslevel=6) as dst:
-        binaries = [n for n in src.namelist() if n.startswith(f"binaries/{PLATFORM}/") and n.endswith(".so")]
+        binaries = [n for n in src.namelist() if n.startswith(f"binaries/{PLATFORM}/") and n.endswith(".so")
+                    and n != f"binaries/{PLATFORM}/{LIBRARY}"]
         if len(binaries) != 1:
             raise RuntimeError(f"{fmu}: expected one binaries/{PLATFORM}/*.so, found {binaries}")
         for info in src.infolist():
             if info.filename == binaries[0]:
-                dst.write(library, binaries[0])
-            elif info.filename != f"resources/{RECORD}":
+                dst.write(Path(binary) / LOADER, binaries[0])
+                dst.write(Path(binary) / LIBRARY, f"binaries/{PLATFORM}/{LIBRARY}")
+            elif info.filename not in (f"resources/{RECORD}", f"binaries/{PLATFORM}/{LIBRARY}"):
                 dst.writestr(info, src.read(info))
         dst.writestr(f"resources/{RECORD}", json.dumps(record, indent=1) + "\n")
         for name, folder in (vendor or {}).items():

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ast
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -152,3 +153,29 @@ def test_initialisation_calls_after_initialisation_return_error_and_keep_the_sta
         inst.step()
     finally:
         inst.close()
+
+
+def test_a_missing_libpython_makes_instantiation_fail_with_the_library_and_the_fix(chost, motor, tmp_path):
+    """The FMU's binary is a loader that needs only libc: when the wrapper beside it cannot be loaded (here one
+    that needs a libpython9.99 no folder has), fmi2Instantiate returns NULL and logs the loader's reason and the
+    fix, where the host's own dlopen would have failed."""
+    import shutil
+
+    from ehsm.wrapper import LIBRARY
+
+    folder = tmp_path / "fmu"
+    shutil.copytree(motor[1][0], folder)
+    (tmp_path / "fake.c").write_text("int fake_py(void) { return 0; }\n")
+    (tmp_path / "wrapper.c").write_text("extern int fake_py(void); int fmi2Instantiate(void) { return fake_py(); }\n")
+    gcc = ["gcc", "-shared", "-fPIC"]
+    subprocess.run([*gcc, "-o", str(tmp_path / "libpython9.99.so.1.0"), str(tmp_path / "fake.c"),
+                    "-Wl,-soname,libpython9.99.so.1.0"], check=True)
+    subprocess.run([*gcc, "-o", str(folder / "binaries" / "linux64" / LIBRARY), str(tmp_path / "wrapper.c"),
+                    f"-L{tmp_path}", "-l:libpython9.99.so.1.0"], check=True)
+    (tmp_path / "libpython9.99.so.1.0").unlink()
+    proc = run_chost(chost, (folder, *motor[1][1:]), 1, {}, [])
+    assert proc.returncode == 1 and "fmi2Instantiate returned NULL" in proc.stderr, proc.stderr
+    assert "libpython9.99.so.1.0: cannot open shared object file" in proc.stderr, proc.stderr
+    version = f"{sys.version_info.major}.{sys.version_info.minor}"
+    assert f"needs its shared library libpython{version}.so.1.0" in proc.stderr, proc.stderr
+    assert "LD_LIBRARY_PATH" in proc.stderr and f"apt-get install libpython{version}" in proc.stderr, proc.stderr
