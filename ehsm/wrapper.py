@@ -27,7 +27,7 @@ only) that opens that library at ``fmi2Instantiate`` and forwards every call to 
 FMU, and a missing libpython is a logged message (the reason and the fix) with ``fmi2Instantiate`` returning NULL,
 not a failure of the host's own ``dlopen``.
 
-Every change is marked ``ehsm:`` in the sources. The compiled library is cached under ``<cache>/wrapper/<key>``
+Every change to pythonfmu's sources is marked ``ehsm:``. The compiled library and loader are cached under ``<cache>/wrapper/<key>``
 (``$EHSM_CACHE_DIR`` or ``~/.cache/ehsm``), keyed by the sources, the compiler command and the Python build, so a
 rebuild of the FMUs does not compile it again.
 
@@ -64,6 +64,8 @@ RUNTIME_PACKAGES = ("numpy", "numba", "llvmlite")
 ``ehsm_fmi``, ``pythonfmu``); scipy is used only by the physics' reference solutions, never inside an FMU.
 ``tests/fmu/test_wrapper.py`` checks this list against the bundled sources' imports."""
 PLATFORM = "linux64"
+RECORD = "ehsm_fmu_site.json"
+"""The search-order record in the FMU's ``resources/`` (read by ``ehsm_fmi/fmu_site.py``, which names it too)."""
 
 
 class WrapperUnavailable(RuntimeError):
@@ -244,5 +246,3 @@ def install(fmu: Path, binary: Path, record: dict, vendor: dict[str, Path] | Non
                                  compresslevel=VENDOR_COMPRESSLEVEL)
     os.replace(tmp, fmu)
 
-
-RECORD = "ehsm_fmu_site.json"
