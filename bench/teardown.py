@@ -109,8 +109,9 @@ def main() -> None:
             for key, value in (("runs", args.runs), ("clean", clean), ("aborts", aborts), ("hangs", hangs),
                                ("other", other)):
                 totals[key] += value
-    print(json.dumps({"host": "chost (tests/fmu/chost.c): no environment for ehsm's binary, ehsm host-env's for the stock one", "steps": args.steps,
-                      "fmu_dir": args.fmu_dir, "keep_loaded": args.keep_loaded, **totals}))
+    host = "chost (tests/fmu/chost.c): no environment for ehsm's binary, ehsm host-env's for the stock one"
+    print(json.dumps({"host": host, "steps": args.steps, "fmu_dir": args.fmu_dir, "keep_loaded": args.keep_loaded,
+                      **totals}))
 
 
 if __name__ == "__main__":
