@@ -1,4 +1,4 @@
-"""The FMU binary ``ehsm build`` puts in every FMI 2.0 FMU: pythonfmu's export wrapper compiled here, linked to libpython.
+"""The FMU binary `ehsm build` puts in every FMI 2.0 FMU: pythonfmu's export wrapper, compiled here, linking libpython.
 
 pythonfmu 0.7.0 ships one prebuilt ``libpythonfmu-export.so`` that does not link libpython (a C host must
 ``LD_PRELOAD`` it) and lets the interpreter find packages only through ``PYTHONPATH`` / ``PYTHONHOME``. ``ehsm
@@ -27,9 +27,9 @@ only) that opens that library at ``fmi2Instantiate`` and forwards every call to 
 FMU, and a missing libpython is a logged message (the reason and the fix) with ``fmi2Instantiate`` returning NULL,
 not a failure of the host's own ``dlopen``.
 
-Every change to pythonfmu's sources is marked ``ehsm:``. The compiled library and loader are cached under ``<cache>/wrapper/<key>``
-(``$EHSM_CACHE_DIR`` or ``~/.cache/ehsm``), keyed by the sources, the compiler command and the Python build, so a
-rebuild of the FMUs does not compile it again.
+Every change to pythonfmu's sources is marked ``ehsm:``. The compiled library and loader are cached under
+``<cache>/wrapper/<key>`` (``$EHSM_CACHE_DIR`` or ``~/.cache/ehsm``), keyed by the sources, the compiler command and
+the Python build, so a rebuild of the FMUs does not compile them again.
 
 Without a C++ compiler or the Python headers, ``ehsm build`` falls back to pythonfmu's stock binary and says so:
 those FMUs still run in every Python host and in ``ehsm run``; only a C or C++ host then needs ``ehsm host-env``.

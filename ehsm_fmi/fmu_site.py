@@ -94,7 +94,8 @@ def missing_message(missing: list[str], record: dict, owns_interpreter: bool, ve
     absent = [f for f in search_folders(record, vendored) if not os.path.isdir(f)]
     return (f"{head} It searched: {os.pathsep.join(looked)}; its site-packages came from {source}"
             f"{' after its own ' + vendored if vendored else ''}"
-            f"{' (not folders on this machine: ' + ', '.join(absent) + ')' if absent else ''}. Fix: set {OVERRIDE} to a site-packages folder of "
-            f"Python {python} that has {', '.join(record['requires'])} (python{python} -m pip install --target DIR "
+            f"{' (not folders on this machine: ' + ', '.join(absent) + ')' if absent else ''}. "
+            f"Fix: set {OVERRIDE} to a site-packages folder of Python {python} that has "
+            f"{', '.join(record['requires'])} (python{python} -m pip install --target DIR "
             f"{' '.join(f'{n}=={v}' for n, v in record['requires'].items())}), or install them where the build had "
             f"them, or use an FMU built with `ehsm build --self-contained` (it needs only libpython{python}).")

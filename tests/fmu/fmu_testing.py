@@ -180,7 +180,8 @@ def run_chost(chost: Path, unpacked, steps: int, values: dict, outputs: list[str
 
 def printed_rows(stdout: str) -> list[list[float]]:
     """The ``t v1 v2 ...`` lines a host run printed (chost.c, pyhost.py), as floats."""
-    return [[float(x) for x in line.split()] for line in stdout.splitlines() if not line.startswith(("chost", "pyhost"))]
+    return [[float(x) for x in line.split()] for line in stdout.splitlines()
+            if not line.startswith(("chost", "pyhost"))]
 
 
 def master_run(fmu: Path, values: dict, outputs: list[str], steps: int, h: float,
