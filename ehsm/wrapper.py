@@ -1,0 +1,248 @@
+"""The FMU binary `ehsm build` puts in every FMI 2.0 FMU: pythonfmu's export wrapper, compiled here, linking libpython.
+
+pythonfmu 0.7.0 ships one prebuilt ``libpythonfmu-export.so`` that does not link libpython (a C host must
+``LD_PRELOAD`` it) and lets the interpreter find packages only through ``PYTHONPATH`` / ``PYTHONHOME``. ``ehsm
+build`` compiles the same sources (vendored in ``ehsm/native/``, origin in its README) with the build interpreter's
+compiler and flags into a library (``binaries/linux64/ehsm-pythonfmu-export.so`` in the FMU) that
+
+- links ``libpython3.X.so`` with an RPATH to the build interpreter's library folder (found there on this machine,
+  otherwise through the loader's normal search: a matching libpython installed system-wide);
+- makes libpython's symbols global before starting the interpreter, so that numpy's extension modules load in a
+  host that opened the FMU with ``RTLD_LOCAL``;
+- starts the interpreter without ``site`` and without signal handlers, then runs ``ehsm_fmi/fmu_site.py`` (the
+  documented search order for site-packages, recorded at build time in ``resources/ehsm_fmu_site.json``,
+  overridable with ``EHSM_FMU_SITE_PACKAGES``) and checks the packages the FMU needs: a missing one makes
+  ``fmi2Instantiate`` return NULL with a logged message naming it and the fix;
+- returns the Python method's status when it returns an ``Fmi2Status`` (``exit_initialization_mode`` returns Error
+  for a parameter it refused; pythonfmu's stock binary can only return OK, Discard from ``do_step``, or Fatal);
+- logs Error and Fatal messages even with logging off, formats a Python exception as Python prints it;
+- keeps its interpreter state in a plain pointer released once, by an exit handler (the stock binary's static
+  ``shared_ptr`` was released twice at exit: the heap corruption ``ehsm_fmi.bundle`` works around for the stock
+  binary), and pins itself in memory (an interpreter with numpy cannot be started twice);
+- fixes two upstream faults on error paths (a double release of the model after an exception, ``Py_Finalize`` on a
+  script that does not compile).
+
+The FMU's ``binaries/linux64/<modelIdentifier>.so`` is a small loader (``ehsm/native/loader.c``, libc and libdl
+only) that opens that library at ``fmi2Instantiate`` and forwards every call to it: so a host can always load the
+FMU, and a missing libpython is a logged message (the reason and the fix) with ``fmi2Instantiate`` returning NULL,
+not a failure of the host's own ``dlopen``.
+
+Every change to pythonfmu's sources is marked ``ehsm:``. The compiled library and loader are cached under
+``<cache>/wrapper/<key>`` (``$EHSM_CACHE_DIR`` or ``~/.cache/ehsm``), keyed by the sources, the compiler command and
+the Python build, so a rebuild of the FMUs does not compile them again.
+
+Without a C++ compiler or the Python headers, ``ehsm build`` falls back to pythonfmu's stock binary and says so:
+those FMUs still run in every Python host and in ``ehsm run``; only a C or C++ host then needs ``ehsm host-env``.
+``--self-contained`` needs this binary and fails instead.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+NATIVE = Path(__file__).resolve().parent / "native"
+SOURCES = ("pythonfmu/fmi2.cpp", "pythonfmu/PySlaveInstance.cpp")
+LOADER_SOURCE = "loader.c"
+LIBRARY = "ehsm-pythonfmu-export.so"
+"""The wrapper proper, beside the loader in the FMU's ``binaries/linux64/``."""
+LOADER = "loader.so"
+"""The loader as cached; in the FMU it is ``binaries/linux64/<modelIdentifier>.so``."""
+ABI = "2"
+"""Version of the changes made to the wrapper (``ehsmWrapperVersion()`` returns ``ehsm-<ABI>``)."""
+RUNTIME_PACKAGES = ("numpy", "numba", "llvmlite")
+"""What the FMUs import at run time besides the standard library and their bundled packages (``ehsm_physics``,
+``ehsm_fmi``, ``pythonfmu``); scipy is used only by the physics' reference solutions, never inside an FMU.
+``tests/fmu/test_wrapper.py`` checks this list against the bundled sources' imports."""
+PLATFORM = "linux64"
+RECORD = "ehsm_fmu_site.json"
+"""The search-order record in the FMU's ``resources/`` (read by ``ehsm_fmi/fmu_site.py``, which names it too)."""
+
+
+class WrapperUnavailable(RuntimeError):
+    """The wrapper cannot be compiled here (no compiler, no Python headers, no shared libpython); says which."""
+
+
+@dataclass(frozen=True)
+class Toolchain:
+    """How the wrapper is compiled for the running interpreter."""
+
+    cxx: list[str]
+    include: Path
+    libdir: Path
+    libpython: str
+    """The library's link name, ``python3.11`` for ``-lpython3.11``."""
+
+    def compile_command(self, source: str, obj: Path) -> list[str]:
+        return [*self.cxx, "-std=c++17", "-O2", "-fPIC", "-pthread", f"-I{NATIVE}", f"-I{self.include}",
+                f'-DEHSM_WRAPPER_VERSION="ehsm-{ABI}"', "-c", str(NATIVE / source), "-o", str(obj)]
+
+    def link_command(self, objects: list[Path], out: Path) -> list[str]:
+        return [*self.cxx, "-shared", "-pthread", *map(str, objects), "-o", str(out), f"-L{self.libdir}",
+                f"-l{self.libpython}", f"-Wl,-rpath,{self.libdir}", "-Wl,--no-undefined", "-static-libstdc++",
+                "-static-libgcc", "-Wl,--exclude-libs,ALL", "-ldl"]
+
+    def loader_command(self, out: Path) -> list[str]:
+        version = self.libpython.removeprefix("python")
+        return [*self.cxx, "-x", "c", "-std=c11", "-O2", "-fPIC", "-shared", "-pthread", f"-I{NATIVE}",
+                f'-DEHSM_WRAPPER_VERSION="ehsm-{ABI}"', f'-DEHSM_PYTHON_VERSION="{version}"',
+                f'-DEHSM_LIBPYTHON_DIR="{self.libdir}"', str(NATIVE / LOADER_SOURCE), "-o", str(out),
+                "-Wl,--no-undefined", "-ldl"]
+
+    def commands(self, folder: Path) -> list[list[str]]:
+        """The compile commands (one per source and the loader, run in parallel), then the link command, building
+        in ``folder``."""
+        objects = [folder / (Path(s).stem + ".o") for s in SOURCES]
+        return [self.compile_command(s, o) for s, o in zip(SOURCES, objects)] + \
+            [self.loader_command(folder / LOADER), self.link_command(objects, folder / LIBRARY)]
+
+
+def toolchain() -> Toolchain:
+    """The compiler and Python paths of the running interpreter; WrapperUnavailable says what is missing."""
+    if not sys.platform.startswith("linux"):
+        raise WrapperUnavailable(f"the wrapper is built on Linux only (this is {sys.platform})")
+    cxx = shlex.split(os.environ.get("CXX") or sysconfig.get_config_var("CXX") or "g++")
+    if not cxx or shutil.which(cxx[0]) is None:
+        raise WrapperUnavailable(f"no C++ compiler {cxx[0] if cxx else '(empty CXX)'!r} on PATH (Debian: apt-get "
+                                 f"install g++)")
+    include = Path(sysconfig.get_paths()["include"])
+    if not (include / "Python.h").is_file():
+        raise WrapperUnavailable(f"no Python headers in {include} (Debian: apt-get install "
+                                 f"python{sys.version_info.major}.{sys.version_info.minor}-dev)")
+    libdir = Path(sysconfig.get_config_var("LIBDIR") or "")
+    ldversion = sysconfig.get_config_var("LDVERSION") or f"{sys.version_info.major}.{sys.version_info.minor}"
+    if not sysconfig.get_config_var("Py_ENABLE_SHARED") or not (libdir / f"libpython{ldversion}.so").exists():
+        raise WrapperUnavailable(f"no shared libpython{ldversion}.so in {libdir}: this interpreter was built "
+                                 f"without --enable-shared")
+    return Toolchain(cxx=cxx, include=include, libdir=libdir, libpython=f"python{ldversion}")
+
+
+def cache_key(tc: Toolchain) -> str:
+    """Digest of everything the compiled library depends on: sources, compiler command, compiler and Python."""
+    h = hashlib.sha256()
+    for path in sorted(p for p in NATIVE.rglob("*") if p.is_file()):
+        h.update(path.relative_to(NATIVE).as_posix().encode() + b"\0" + path.read_bytes())
+    h.update(repr(tc.commands(Path("OUT"))).encode())
+    version = subprocess.run([*tc.cxx, "--version"], capture_output=True, text=True).stdout
+    h.update(version.encode() + sys.version.encode() + str(sysconfig.get_config_var("SOABI")).encode())
+    return h.hexdigest()[:20]
+
+
+def cache_folder() -> Path:
+    root = os.environ.get("EHSM_CACHE_DIR")
+    return (Path(root) if root else Path.home() / ".cache" / "ehsm") / "wrapper"
+
+
+def compiled_wrapper(report: dict | None = None) -> Path:
+    """The folder of the compiled wrapper (LIBRARY) and loader (LOADER) for the running interpreter, from the cache
+    or compiled now (``report``: filled with ``cached`` and ``seconds``). Raise WrapperUnavailable when it cannot be
+    compiled here."""
+    import time
+
+    tc = toolchain()
+    target = cache_folder() / cache_key(tc) / LIBRARY
+    if report is not None:
+        report.update(cached=target.is_file(), seconds=0.0, path=str(target.parent))
+    if target.is_file():
+        return target.parent
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError:  # a read-only cache: compile for this process only (a temporary folder, left for the FMUs)
+        target = Path(tempfile.mkdtemp(prefix="ehsm_wrapper_")) / cache_key(tc) / LIBRARY
+        target.parent.mkdir(parents=True)
+        if report is not None:
+            report["path"] = str(target.parent)
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent) as tmp:
+        *compiles, link = tc.commands(Path(tmp))
+        procs = [subprocess.Popen(c, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for c in compiles]
+        outputs = [(proc.communicate()[0], proc.returncode) for proc in procs]
+        if not any(rc for _, rc in outputs):
+            proc = subprocess.run(link, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            outputs.append((proc.stdout, proc.returncode))
+        failed = [text for text, rc in outputs if rc]
+        if failed:
+            raise WrapperUnavailable("compiling the FMU wrapper failed:\n" + failed[0][-3000:])
+        os.replace(Path(tmp) / LOADER, target.parent / LOADER)
+        os.replace(Path(tmp) / LIBRARY, target)  # last: its presence marks the folder complete
+    if report is not None:
+        report["seconds"] = time.perf_counter() - t0
+    return target.parent
+
+
+def site_record(self_contained: bool = False) -> dict:
+    """What ``ehsm_fmi/fmu_site.py`` reads in the FMU: the build's Python, site-packages and package versions."""
+    from importlib.metadata import version
+
+    folders = []
+    for p in sys.path:
+        if p and p.rstrip("/").endswith(("site-packages", "dist-packages")) and Path(p).is_dir() \
+                and p not in folders:
+            folders.append(p)
+    return {"format": 1, "python": list(sys.version_info[:2]), "python_version": sys.version.split()[0],
+            "site_packages": folders, "requires": {name: version(name) for name in RUNTIME_PACKAGES},
+            "self_contained": self_contained, "wrapper": f"ehsm-{ABI}"}
+
+
+VENDOR_COMPRESSLEVEL = 1
+"""Deflate level of the vendored packages: level 6 makes the 179 MB ``libllvmlite.so`` 10 % smaller than level 1
+at 2.6 times the compression time (measured on this project's build machine)."""
+
+_pyc_cache: dict[Path, bytes] = {}
+
+
+def unchecked_pyc(source: Path) -> bytes:
+    """The byte code of ``source`` as an unchecked-hash ``.pyc`` (PEP 552): valid whatever the extracted file's
+    modification time, so that a fresh extraction imports without compiling (and a read-only one at all)."""
+    import py_compile
+
+    if source not in _pyc_cache:
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "x.pyc"
+            py_compile.compile(str(source), cfile=str(out), dfile=source.name, doraise=True,
+                               invalidation_mode=py_compile.PycInvalidationMode.UNCHECKED_HASH)
+            _pyc_cache[source] = out.read_bytes()
+    return _pyc_cache[source]
+
+
+def install(fmu: Path, binary: Path, record: dict, vendor: dict[str, Path] | None = None) -> None:
+    """Rewrite ``fmu`` with the loader and the wrapper of the folder ``binary`` (:func:`compiled_wrapper`) as its
+    Linux binaries, the site record, and (self-contained) the ``vendor``
+    folders (name -> folder, copied under ``resources/site-packages/<name>`` with unchecked-hash byte code beside
+    every module, the installed caches left out)."""
+    fmu = Path(fmu)
+    tmp = fmu.with_name(fmu.name + ".tmp")
+    tag = sys.implementation.cache_tag
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED, compresslevel=6) as dst:
+        binaries = [n for n in src.namelist() if n.startswith(f"binaries/{PLATFORM}/") and n.endswith(".so")
+                    and n != f"binaries/{PLATFORM}/{LIBRARY}"]
+        if len(binaries) != 1:
+            raise RuntimeError(f"{fmu}: expected one binaries/{PLATFORM}/*.so, found {binaries}")
+        for info in src.infolist():
+            if info.filename == binaries[0]:
+                dst.write(Path(binary) / LOADER, binaries[0])
+                dst.write(Path(binary) / LIBRARY, f"binaries/{PLATFORM}/{LIBRARY}")
+            elif info.filename not in (f"resources/{RECORD}", f"binaries/{PLATFORM}/{LIBRARY}"):
+                dst.writestr(info, src.read(info))
+        dst.writestr(f"resources/{RECORD}", json.dumps(record, indent=1) + "\n")
+        for name, folder in (vendor or {}).items():
+            for path in sorted(Path(folder).rglob("*")):
+                if not path.is_file() or "__pycache__" in path.parts:
+                    continue
+                arc = f"resources/site-packages/{name}/{path.relative_to(folder).as_posix()}"
+                dst.write(path, arc, compresslevel=VENDOR_COMPRESSLEVEL)
+                if path.suffix == ".py":
+                    pyc = f"{arc.rsplit('/', 1)[0]}/__pycache__/{path.stem}.{tag}.pyc"
+                    dst.writestr(pyc, unchecked_pyc(path), compress_type=zipfile.ZIP_DEFLATED,
+                                 compresslevel=VENDOR_COMPRESSLEVEL)
+    os.replace(tmp, fmu)
+
