@@ -1,107 +1,111 @@
-"""Aborts at process exit: each FMU run RUNS times, each run a fresh process of the minimal C host
-(``tests/fmu/chost.c``: dlopen, FMI 2.0 CS calling sequence, fmi2FreeInstance, exit) started through
-the environment of ``ehsm host-env``, alternately leaving the library loaded at exit and unloading it (dlclose) first.
+"""Aborts at process exit: every FMU run in fresh processes of three hosts (``tests/fmu/teardown_hosts.py``): the
+minimal C host ``tests/fmu/chost.c`` and the same C host running a fmu-manipulation-toolbox container that embeds
+the FMU, both with only the environment of ``ehsm host-env``, and libcosim (libcosimpy) in a plain Python process.
+Runs alternate between unloading the FMU before exit (dlclose, or destroying the libcosim execution) and exiting
+with it loaded.
 
-Prints one line per FMU (runs, clean exits, aborts, hangs past --timeout, other failures, median seconds per run)
-and the totals as JSON.
-Runs at low priority (nice 10) and one process at a time: the machine is shared.
+The runs are interleaved in rounds (each round runs every FMU in every host its share of times), so a run stopped
+early still covers every host and FMU evenly. Each run is one JSON line in --log (written as it ends); at the end
+one line per host and FMU (runs, clean, aborts, hangs past --timeout, other failures, median seconds per run) and
+the totals as JSON. Runs at low priority (nice 10), one process at a time: the machine is shared.
 
-    python bench/teardown.py [--fmu-dir dist] [--runs 200] [--steps 100] [--only PDPI ...] [--keep-loaded]
+    python bench/teardown.py [--fmu-dir dist] [--rounds 50] [--per-round chost=2,container=1,libcosim=1]
+                             [--steps 100] [--only PDPI ...] [--log teardown.jsonl]
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
-import signal
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
-import zipfile
+from collections import defaultdict
 from pathlib import Path
 
-from ehsm.host_env import exit_status, host_environment
-
 ROOT = Path(__file__).resolve().parents[1]
-CHOST_SOURCE = ROOT / "tests" / "fmu" / "chost.c"
+sys.path.insert(0, str(ROOT / "tests" / "fmu"))
+
+from teardown_hosts import HOSTS, build_chost, build_container, run_c_host, run_libcosim, unpack, verdict  # noqa: E402
 
 
-def build_host(folder: Path) -> Path:
-    exe = folder / "chost"
-    subprocess.run(["gcc", "-O1", "-o", str(exe), str(CHOST_SOURCE), "-ldl"], check=True)
-    return exe
+def per_round(text: str) -> dict[str, int]:
+    shares = {}
+    for item in text.split(","):
+        host, _, count = item.partition("=")
+        if host not in HOSTS or not count.isdigit():
+            raise argparse.ArgumentTypeError(f"{item!r}: expected HOST=COUNT with HOST one of {', '.join(HOSTS)}")
+        shares[host] = int(count)
+    return shares
 
 
-def unpack(fmu: Path, folder: Path) -> tuple[Path, str, str, float]:
-    from fmpy import read_model_description
-
-    md = read_model_description(str(fmu))
-    with zipfile.ZipFile(fmu) as zf:
-        zf.extractall(folder)
-    return folder, md.coSimulation.modelIdentifier, md.guid, float(md.defaultExperiment.stepSize)
-
-
-def one_run(exe: Path, unpacked, steps: int, unload: bool, timeout: float) -> tuple[int | None, bool, float, str]:
-    """Exit status (None: killed after ``timeout``), whether the work was done, seconds, the end of stderr."""
-    folder, ident, guid, step = unpacked
-    args = [str(exe), str(folder), ident, guid, repr(step), str(steps)] + (["dlclose"] if unload else [])
-    tic = time.perf_counter()
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=folder,
-                            env={**os.environ, **host_environment()})
-    try:
-        out, err = proc.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, err = proc.communicate()
-        return None, f"{steps} steps of" in out, time.perf_counter() - tic, err.strip()[-200:]
-    return exit_status(proc.returncode), f"{steps} steps of" in out, time.perf_counter() - tic, err.strip()[-200:]
+def summary(records: list[dict]) -> list[str]:
+    groups = defaultdict(list)
+    for r in records:
+        groups[(r["host"], r["fmu"])].append(r)
+    lines = []
+    for (host, fmu), rs in sorted(groups.items()):
+        counts = {v: sum(r["verdict"] == v for r in rs) for v in ("clean", "abort", "hang", "other")}
+        last = next((r for r in reversed(rs) if r["verdict"] != "clean"), None)
+        lines.append(f"{host:10s} {fmu:14s} runs {len(rs):4d}  clean {counts['clean']:4d}  aborts {counts['abort']:4d}"
+                     f"  hangs {counts['hang']:4d}  other {counts['other']:4d}  "
+                     f"median {statistics.median(r['seconds'] for r in rs):.2f} s/run"
+                     + (f"  last failure: exit {last['status']}: {last['tail'][-120:]}" if last else ""))
+    return lines
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--fmu-dir", default=str(ROOT / "dist"))
-    p.add_argument("--runs", type=int, default=200)
+    p.add_argument("--rounds", type=int, default=50)
+    p.add_argument("--per-round", type=per_round, default=per_round("chost=2,container=1,libcosim=1"),
+                   help="runs of each FMU in each host per round (default chost=2,container=1,libcosim=1)")
     p.add_argument("--steps", type=int, default=100)
     p.add_argument("--only", action="append", default=[])
-    p.add_argument("--keep-loaded", action="store_true", help="never dlclose (every run exits with the library loaded)")
+    p.add_argument("--log", default="teardown.jsonl", help="one JSON line per run (appended)")
     p.add_argument("--timeout", type=float, default=120.0, help="seconds before a run counts as hanging")
     args = p.parse_args()
-    fmus = sorted(Path(args.fmu_dir).glob("*.fmu"))
+    fmus = sorted(Path(args.fmu_dir).resolve().glob("*.fmu"))
     if args.only:
         fmus = [f for f in fmus if f.stem in args.only]
-    totals = {"runs": 0, "clean": 0, "aborts": 0, "hangs": 0, "other": 0}
+    if not fmus:
+        p.error(f"no FMU in {args.fmu_dir}" + (f" named {args.only}" if args.only else ""))
     os.nice(10)
-    with tempfile.TemporaryDirectory(prefix="ehsm-teardown-") as tmp:
-        exe = build_host(Path(tmp))
-        for fmu in fmus:
-            unpacked = unpack(fmu, Path(tmp) / fmu.stem)
-            clean = aborts = hangs = other = 0
-            times, last = [], ""
-            for k in range(args.runs):
-                rc, done, seconds, tail = one_run(exe, unpacked, args.steps, not args.keep_loaded and k % 2 == 1,
-                                                  args.timeout)
-                times.append(seconds)
-                if rc == 0 and done:
-                    clean += 1
-                elif rc is None:
-                    hangs += 1
-                    last = f"killed after {args.timeout:g} s (work done: {done})"
-                elif rc == 128 + signal.SIGABRT:
-                    aborts += 1
-                    last = tail
-                else:
-                    other += 1
-                    last = f"exit {rc}: {tail}"
-            print(f"{fmu.stem:14s} runs {args.runs:4d}  clean {clean:4d}  aborts {aborts:4d}  hangs {hangs:4d}  "
-                  f"other {other:4d}  "
-                  f"median {statistics.median(times):.2f} s/run" + (f"  last: {last}" if last else ""), flush=True)
-            for key, value in (("runs", args.runs), ("clean", clean), ("aborts", aborts), ("hangs", hangs),
-                               ("other", other)):
-                totals[key] += value
-    print(json.dumps({"host": "chost (tests/fmu/chost.c) with the ehsm host-env environment", "steps": args.steps,
-                      "fmu_dir": args.fmu_dir, "keep_loaded": args.keep_loaded, **totals}))
+    records = []
+    with tempfile.TemporaryDirectory(prefix="ehsm-teardown-") as tmp, open(args.log, "a") as log:
+        tmp = Path(tmp)
+        exe = build_chost(tmp)
+        plain = {f.stem: unpack(f, tmp / "plain" / f.stem) for f in fmus}
+        contained = {f.stem: build_container(f, tmp / "container" / f.stem) for f in fmus}
+        counter = defaultdict(int)
+        for rnd in range(args.rounds):
+            for fmu in fmus:
+                for host, share in args.per_round.items():
+                    for _ in range(share):
+                        k = counter[(host, fmu.stem)]
+                        counter[(host, fmu.stem)] += 1
+                        unload = k % 2 == 1
+                        if host == "chost":
+                            out = run_c_host(exe, plain[fmu.stem], args.steps, unload, args.timeout)
+                        elif host == "container":
+                            out = run_c_host(exe, contained[fmu.stem], args.steps, unload, args.timeout)
+                        else:
+                            out = run_libcosim(fmu, plain[fmu.stem].step, args.steps, unload, tmp, args.timeout)
+                        rec = {"round": rnd, "host": host, "fmu": fmu.stem, "unload": unload,
+                               "verdict": verdict(out), "status": out.status, "done": out.done,
+                               "seconds": round(out.seconds, 3), "tail": "" if verdict(out) == "clean" else out.tail,
+                               "time": time.strftime("%H:%M:%S")}
+                        records.append(rec)
+                        log.write(json.dumps(rec) + "\n")
+                        log.flush()
+    print("\n".join(summary(records)), flush=True)
+    totals = {v: sum(r["verdict"] == v for r in records) for v in ("clean", "abort", "hang", "other")}
+    print(json.dumps({"hosts": {"chost": "tests/fmu/chost.c with the ehsm host-env environment",
+                                "container": "chost running a fmucontainer FMU embedding the FMU",
+                                "libcosim": "libcosimpy in a plain Python process"},
+                      "steps": args.steps, "rounds": args.rounds, "per_round": args.per_round,
+                      "fmu_dir": args.fmu_dir, "runs": len(records), **totals}))
 
 
 if __name__ == "__main__":

@@ -1,24 +1,23 @@
 """No abort at exit: each FMU run in fresh processes of a minimal C host (``chost.c``: dlopen, the FMI 2.0 CS calling
 sequence, fmi2FreeInstance, exit, with only the environment ``ehsm host-env`` prints), one run leaving the library
-loaded at exit, one unloading it first (dlclose).
+loaded at exit, one unloading it first (dlclose); PDPI, the FMU that aborted most often, also once in each of the two
+other hosts of ``teardown_hosts.py`` (a fmu-manipulation-toolbox container in the C host, libcosim).
 
 Before the fix in ``ehsm_fmi.bundle`` (item 3 of its docstring) runs that exit with the library loaded aborted
 ("free(): corrupted unsorted chunks", exit 134) or hung in the interpreter's finalisation (``docs/fmus.md``); any
-abort or hang now fails the test. Two runs per FMU keep it within a minute or
-two in CI; ``bench/teardown.py`` repeats the runs as often as asked.
+abort or hang now fails the test. Two runs per FMU keep it within a minute in CI; ``bench/teardown.py`` repeats the
+runs in all three hosts as often as asked.
 """
 from __future__ import annotations
 
-import os
 import shutil
-import subprocess
 import sys
-import zipfile
 from pathlib import Path
 
 import pytest
 
-HERE = Path(__file__).resolve().parent
+from teardown_hosts import build_chost, build_container, run_c_host, run_libcosim, unpack, verdict
+
 RUNS_PER_FMU = 2
 STEPS = 100
 
@@ -28,39 +27,14 @@ pytestmark = pytest.mark.skipif(shutil.which("gcc") is None or not sys.platform.
 
 @pytest.fixture(scope="module")
 def chost(tmp_path_factory) -> Path:
-    exe = tmp_path_factory.mktemp("chost") / "chost"
-    proc = subprocess.run(["gcc", "-O1", "-Wall", "-Wextra", "-Werror", "-o", str(exe), str(HERE / "chost.c"), "-ldl"],
-                          capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    return exe
+    return build_chost(tmp_path_factory.mktemp("chost"))
 
 
-def unpack(fmu: Path, folder: Path) -> tuple[Path, str, str, float]:
-    """Extract ``fmu``; return the folder, model identifier, GUID and default step size."""
-    from fmpy import read_model_description
-
-    md = read_model_description(str(fmu))
-    with zipfile.ZipFile(fmu) as zf:
-        zf.extractall(folder)
-    return folder, md.coSimulation.modelIdentifier, md.guid, float(md.defaultExperiment.stepSize)
-
-
-def run_c_host(chost: Path, unpacked: tuple[Path, str, str, float], steps: int, unload: bool,
-               timeout: float = 120.0) -> tuple[int | None, str, str]:
-    """Exit status as a shell reports it (None: still running after ``timeout``, killed), stdout, stderr."""
-    from ehsm.host_env import exit_status, host_environment
-
-    folder, ident, guid, step = unpacked
-    args = [str(chost), str(folder), ident, guid, repr(step), str(steps)] + (["dlclose"] if unload else [])
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=folder,
-                            env={**os.environ, **host_environment()})
-    try:
-        out, err = proc.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, err = proc.communicate()
-        return None, out, err
-    return exit_status(proc.returncode), out, err
+def _failure(what: str, out) -> str | None:
+    if verdict(out) == "clean":
+        return None
+    status = "hung at exit (killed)" if out.status is None else f"exit {out.status}"
+    return f"{what}: {status}, work done: {out.done}: {out.tail}"
 
 
 def test_every_fmu_exits_cleanly_from_a_c_host(built, chost, tmp_path):
@@ -70,10 +44,20 @@ def test_every_fmu_exits_cleanly_from_a_c_host(built, chost, tmp_path):
     for name, path in fmus.items():
         unpacked = unpack(Path(path), tmp_path / name)
         for k in range(RUNS_PER_FMU):
-            status, out, err = run_c_host(chost, unpacked, STEPS, unload=k % 2 == 1)
-            done = f"{STEPS} steps of" in out
-            if status != 0 or not done:
-                what = "hung at exit (killed)" if status is None else f"exit {status}"
-                failures.append(f"{name} run {k + 1} ({'unloaded' if k % 2 else 'loaded'} at exit): {what}, "
-                                f"work done: {done}: {err.strip()[-300:]}")
+            unload = k % 2 == 1
+            failures.append(_failure(f"{name} run {k + 1} ({'unloaded' if unload else 'loaded'} at exit)",
+                                     run_c_host(chost, unpacked, STEPS, unload)))
+    failures = [f for f in failures if f]
     assert not failures, f"{len(failures)} of {len(fmus) * RUNS_PER_FMU} runs failed:\n" + "\n".join(failures)
+
+
+def test_pdpi_exits_cleanly_from_a_container_and_from_libcosim(built, chost, tmp_path):
+    if isinstance(built["PDPI"], str):
+        pytest.skip(built["PDPI"])
+    fmu = Path(built["PDPI"])
+    contained = build_container(fmu, tmp_path / "container")
+    step = unpack(fmu, tmp_path / "plain").step
+    failures = [_failure("container in the C host", run_c_host(chost, contained, STEPS, unload=False)),
+                _failure("libcosim", run_libcosim(fmu, step, STEPS, unload=False, cwd=tmp_path))]
+    failures = [f for f in failures if f]
+    assert not failures, "\n".join(failures)
