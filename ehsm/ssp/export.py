@@ -12,7 +12,9 @@ The package holds
   ``ssd:DefaultExperiment`` with the start and stop time;
 - ``resources/NAME.ssv``: the scenario's parameter values as one ``ssv:ParameterSet`` (hierarchical names
   ``component.variable``, each with its unit), bound on the system; the same values are repeated inline per
-  component (``ParameterValues``) because libcosim reads component-level bindings only;
+  component (``ParameterValues``, bare names) because libcosim and Ecos read component-level bindings only, every
+  inline set named NAME like the .ssv: Ecos applies the sets of one name, chosen at run time
+  (``ecos simulate --parameterSet NAME``), so one name for all makes the whole parameterisation one choice;
 - the experiment the master needs and SSP 1.0 cannot express (communication step, algorithm and options, input
   signals, events, stop conditions, recording, plots, bonds) in an ``org.ehsm.experiment`` annotation of the
   default experiment, and, under Jacobi, libcosim's ``com.opensimulationplatform`` fixed-step annotation with the
@@ -302,8 +304,8 @@ class _Plan:
                 bindings = etree.SubElement(el, _tag("ssd", "ParameterBindings"))
                 b = etree.SubElement(bindings, _tag("ssd", "ParameterBinding"), type=PARAMETER_SET_TYPE)
                 pv = etree.SubElement(b, _tag("ssd", "ParameterValues"))
-                pv.append(self.parameter_set(f"{name}.{cname}", [(cname, p) for p in self.values[cname]],
-                                             units=False, bare=True))
+                pv.append(self.parameter_set(name, [(cname, p) for p in self.values[cname]], units=False,
+                                             bare=True))
             if comp.step_multiple > 1:
                 ann = etree.SubElement(etree.SubElement(el, _tag("ssd", "Annotations")), _tag("ssc", "Annotation"),
                                        type=OSP_ANNOTATION)

@@ -81,6 +81,9 @@ def test_parameter_set_holds_every_value_with_its_unit(axes_package):
     inline = root.find("ssd:System/ssd:Elements/ssd:Component[@name='motor2']/ssd:ParameterBindings/"
                        "ssd:ParameterBinding/ssd:ParameterValues/ssv:ParameterSet", NS)
     assert {p.get("name") for p in inline.iterfind("ssv:Parameters/ssv:Parameter", NS)} == {"T_line", "p_c0"}
+    # one set name throughout, the package's: Ecos applies the sets of the one name chosen at run time
+    names = {s.get("name") for s in root.iterfind(".//ssv:ParameterSet", NS)} | {ssv.get("name")}
+    assert names == {"axes"}
 
 
 def test_jacobi_package_carries_libcosims_step_annotation(loop_package):
