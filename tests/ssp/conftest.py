@@ -2,6 +2,8 @@
 fresh clone), and small scenarios written against them."""
 from __future__ import annotations
 
+import stat
+import subprocess
 import sys
 import textwrap
 from pathlib import Path
@@ -148,3 +150,19 @@ def axes_package(axes_scenario, tmp_path_factory):
     from ehsm.ssp.export import export_ssp
 
     return export_ssp(axes_scenario, tmp_path_factory.mktemp("axes-ssp") / "axes.ssp")
+
+
+@pytest.fixture(scope="session")
+def ecos_command() -> Path:
+    """The ``ecos`` command of the ecospy wheel, given its execute bit (the wheel installs its binaries without it)
+    and checked to start: it links Debian's libtbb12, which .ci/run installs."""
+    import ecospy
+
+    exe = Path(ecospy.__file__).parent / "binaries" / "ecos"
+    mode = exe.stat().st_mode
+    if not mode & stat.S_IXUSR:
+        exe.chmod(mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
+    proc = subprocess.run([str(exe), "--version"], capture_output=True, text=True)
+    assert proc.returncode == 0, (f"{exe} does not start (exit {proc.returncode}: {proc.stderr.strip()}); it needs "
+                                  f"libtbb.so.12: apt-get install libtbb12, as .ci/run does")
+    return exe

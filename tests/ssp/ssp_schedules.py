@@ -13,6 +13,12 @@ initialisation and in the time stamps they pass to fmi2DoStep (read from their s
   then N rounds (N = number of FMUs) of: set the inputs transferred so far, read the outputs, transfer every
   connection; then set inputs, exitInitializationMode, read, transfer. Time is an integer count of nanoseconds:
   ``t_k = (k * H_ns) / 1e9`` and the step passed is ``t_(k+1) - t_k``.
+- Ecos 0.7.2 (``src/ecos/simulation.cpp`` ``simulation::Impl::init``, ``property.hpp``,
+  ``fixed_step_algorithm.cpp``): setupExperiment and enterInitializationMode, then the chosen parameter set
+  (values cached, written by the first ``apply_sets``, so in initialisation mode); N rounds (N = number of FMUs) of:
+  set what is cached, read every variable, transfer every connection; then exitInitializationMode and a read per
+  FMU (the last round's transfer is set only after it), a transfer, set and read. Each step: set, doStep, read,
+  transfer. The time is accumulated, ``t += H``.
 
 The master's own initialisation instead exchanges values in dependency order three times in initialisation mode and
 once after it, and its time is ``start + k * H``.
@@ -92,6 +98,47 @@ class LibcosimScheduleExecution(Execution):
                 ex.pull(i)
         for i in range(n):
             ex.push(i, t)
+        for s in self.slaves:
+            s.exit_initialization()
+        for i in range(n):
+            ex.pull(i)
+
+
+class EcosScheduleExecution(Execution):
+    """Ecos: the parameters set in initialisation mode, N Jacobi rounds there without a set before
+    exitInitializationMode, the time accumulated step by step."""
+
+    def __init__(self, system, observers=()):
+        h = system.experiment.step
+        times = [system.experiment.start]
+
+        def stamps(tick):
+            while len(times) <= tick:
+                times.append(times[-1] + h)
+            return times[tick], h
+
+        super().__init__(system, observers, algorithm=_ToolJacobi(stamps))
+
+    def _instantiate(self):
+        exp = self.system.experiment
+        for comp in self.system.components.values():
+            s = comp.create_slave()
+            self.slaves.append(s)
+            s.instantiate()
+            s.setup_experiment(exp.start, exp.stop, exp.tolerance)
+            s.enter_initialization()
+            if comp.parameters:
+                s.set_values(comp.parameters)
+
+    def _initialize(self):
+        ex, n, t = self.exchange, len(self.slaves), self.system.experiment.start
+        for i in range(n):  # round 1 sets only the parameters (done above), reads and transfers
+            ex.pull(i)
+        for _ in range(n - 1):
+            for i in range(n):
+                ex.push(i, t)
+            for i in range(n):
+                ex.pull(i)
         for s in self.slaves:
             s.exit_initialization()
         for i in range(n):

@@ -2,7 +2,7 @@
 the time series of the named variables to an .npz file (written last, atomically: a complete file means a complete
 run, whatever the interpreter does at teardown).
 
-    python ssp_third_party.py {fmpy|libcosim} PACKAGE.ssp OUT.npz STEP STOP comp.var [comp.var ...]
+    python ssp_third_party.py {fmpy|libcosim|ecos} PACKAGE.ssp OUT.npz STEP STOP comp.var [comp.var ...]
 
 - ``fmpy``: ``fmpy.ssp.simulation.simulate_ssp(package, stop_time, step_size, parameter_set=...)`` with the
   package's own parameter set (``read_ssv`` of the .ssv bound on the system: simulate_ssp applies no binding
@@ -10,6 +10,10 @@ run, whatever the interpreter does at teardown).
 - ``libcosim``: ``CosimExecution.from_ssp_file(package, step in ns)`` (its SSP loader applies the component-level
   parameter bindings), a time-series observer on each variable, ``simulate_until(stop)``; sample k is after step
   k + 1.
+- ``ecos``: ``ecospy.EcosSimulation(step, ssp_path=package)`` (Ecos's SSP loader reads component-level bindings
+  and applies the sets of the one name passed to ``init``: the package name, which our export gives every set),
+  ``init(parameter_set=NAME)``, then one ``step()`` at a time reading each variable (``component::variable``, full
+  doubles, where the ``ecos`` command's CSV prints six decimals).
 
 The .npz holds ``values`` (one row per step, one column per variable, the state after that step) and ``names``.
 """
@@ -66,9 +70,25 @@ def run_libcosim(package: str, step: float, stop: float, names: list[str]) -> np
     return np.column_stack([np.asarray(c, dtype=float) for c in cols])
 
 
+def run_ecos(package: str, step: float, stop: float, names: list[str]) -> np.ndarray:
+    from ecospy import EcosSimulation
+
+    n = int(round(stop / step))
+    sim = EcosSimulation(step_size=step, ssp_path=package)
+    if not sim.init(parameter_set=Path(package).stem):
+        raise RuntimeError("Ecos init failed")
+    ids = [name.replace(".", "::", 1) for name in names]
+    rows = []
+    for _ in range(n):
+        sim.step()
+        rows.append([sim.get_real(i) for i in ids])
+    sim.terminate()
+    return np.array(rows, dtype=float)
+
+
 if __name__ == "__main__":
     tool, package, out, step, stop, *names = sys.argv[1:]
-    values = {"fmpy": run_fmpy, "libcosim": run_libcosim}[tool](package, float(step), float(stop), names)
+    values = {"fmpy": run_fmpy, "libcosim": run_libcosim, "ecos": run_ecos}[tool](package, float(step), float(stop), names)
     tmp = Path(out).with_name(f".{Path(out).name}.tmp.npz")
     np.savez(tmp, values=values, names=np.array(names))
     os.replace(tmp, out)

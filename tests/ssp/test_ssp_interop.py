@@ -1,14 +1,22 @@
-"""Third parties run the exported package: fmpy's ``simulate_ssp`` and libcosim's SSP loader (libcosimpy), each in
-a process of its own (ssp_third_party.py), against the master running the same package.
+"""Third parties run the exported package: fmpy's ``simulate_ssp``, libcosim's SSP loader (libcosimpy) and Ecos
+(ecospy in process, and its ``ecos`` command, a C++ host, through ``ehsm host-env``), each in a process of its own
+(ssp_third_party.py), against the master running the same package.
 
 The tools differ from the master's own schedule only in the initialisation and the time stamps (ssp_schedules.py,
 read from their sources); with the master following the same call sequence the runs agree bit for bit, so the
 stated tolerance is zero: any difference means a tool read a component, a connection or a parameter value of the
-package differently. With its own (consistent) initialisation the master's start-up differs from both tools by far
+package differently. With its own (consistent) initialisation the master's start-up differs from every tool by far
 more than any numerical effect (docs/ssp.md gives the figures); that is the initialisation, not the package.
+
+Ecos reads every variable again after setting the inputs just transferred (``simulation.cpp``, end of a step), so
+what it shows as ``pid.i``, an output that depends directly on the angle input, is the controller's answer to the
+next angle; the value the valve received, Ecos's ``valve1.i``, is what the master records as ``pid.i`` after the
+step, and that is compared. The ``ecos`` command prints six decimals (``std::to_string``, ``property.cpp``): its
+results are compared within half a unit of the sixth decimal.
 """
 from __future__ import annotations
 
+import csv
 import os
 import subprocess
 import sys
@@ -17,11 +25,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ssp_schedules import FmpyScheduleExecution, LibcosimScheduleExecution, run_recorded
+from ssp_schedules import EcosScheduleExecution, FmpyScheduleExecution, LibcosimScheduleExecution, run_recorded
 
 HERE = Path(__file__).resolve().parent
 VARIABLES = ["motor1.theta", "motor1.omega", "motor1.p_A", "motor1.p_B", "hps.p", "pid.i", "valve1.x"]
 STEP, STOP = 1e-5, 0.02
+READ_AS = {"ecos": {"pid.i": "valve1.i"}}
+"""What a tool is asked for in place of a variable of VARIABLES (Ecos: the module docstring)."""
 
 
 class ThirdPartyRun:
@@ -47,7 +57,9 @@ class ThirdPartyRun:
 
 @pytest.fixture(scope="module")
 def third_party(loop_package, tmp_path_factory):
-    runs = {tool: ThirdPartyRun(tool, loop_package, tmp_path_factory.mktemp(tool)) for tool in ("fmpy", "libcosim")}
+    runs = {tool: ThirdPartyRun(tool, loop_package, tmp_path_factory.mktemp(tool),
+                                variables=[READ_AS.get(tool, {}).get(v, v) for v in VARIABLES])
+            for tool in ("fmpy", "libcosim", "ecos")}
     yield runs
     for run in runs.values():
         if run.proc.poll() is None:
@@ -63,7 +75,8 @@ def _check_sensible(values):
     assert 0.0 <= min(p_a, p_b) and max(p_a, p_b, p_hps) < 250e5
 
 
-@pytest.mark.parametrize("tool, schedule", [("fmpy", FmpyScheduleExecution), ("libcosim", LibcosimScheduleExecution)])
+@pytest.mark.parametrize("tool, schedule", [("fmpy", FmpyScheduleExecution), ("libcosim", LibcosimScheduleExecution),
+                                            ("ecos", EcosScheduleExecution)])
 def test_third_party_run_of_the_package_equals_the_master(tool, schedule, third_party, loop_package, tmp_path):
     from ehsm.ssp.read import load_ssp
 
@@ -89,3 +102,55 @@ def test_the_comparison_sees_the_parameter_set(loop_package, tmp_path):
     without = run_recorded(defaults, FmpyScheduleExecution, VARIABLES)
     hps = VARIABLES.index("hps.p")
     assert abs(without[-1, hps] - with_set[-1, hps]) > 10e5  # 15 cm3/rev pump and 195 bar relief vs the defaults
+
+
+def _ecos_cli(exe: Path, package: Path, out: Path, stop: float, parameter_set: str | None) -> subprocess.Popen:
+    from ehsm.host_env import host_environment
+
+    out.mkdir(parents=True, exist_ok=True)
+    args = [str(exe), "simulate", "--path", str(package), "--stepSize", repr(STEP), "--stopTime", repr(stop),
+            "--logLevel", "warn"] + (["--parameterSet", parameter_set] if parameter_set else [])
+    return subprocess.Popen(args, cwd=out, env={**os.environ, **host_environment()}, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _ecos_csv(proc: subprocess.Popen, path: Path) -> dict[str, np.ndarray]:
+    """Columns of the ``ecos`` command's CSV by ``component.variable`` (rows: after initialisation, then after
+    each step)."""
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0 and path.is_file(), f"ecos failed (exit {proc.returncode}):\n{out[-2000:]}{err[-2000:]}"
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f, skipinitialspace=True))
+    names = [h.rsplit("[", 1)[0].replace("::", ".", 1) for h in rows[0]]
+    data = np.array(rows[1:], dtype=float)
+    return {name: data[:, k] for k, name in enumerate(names)}
+
+
+def test_the_ecos_command_applies_the_package_parameters_only_when_their_set_is_named(ecos_command, loop_package,
+                                                                                        tmp_path):
+    """Ecos (``simulation.cpp``, ``init``) applies the parameter sets of the one name given by ``--parameterSet``
+    and nothing without it; our export names every set after the package. Named, the C++ host's run equals the
+    master's under Ecos's schedule within the CSV's six decimals; unnamed, every parameter keeps the FMU's default."""
+    from ehsm.ssp.read import load_ssp
+
+    n = round(STOP / STEP)
+    named = _ecos_cli(ecos_command, loop_package, tmp_path / "named", (n + 0.5) * STEP, loop_package.stem)
+    unnamed = _ecos_cli(ecos_command, loop_package, tmp_path / "unnamed", 0.5 * STEP, None)
+    ours = run_recorded(load_ssp(loop_package, tmp_path / "work"), EcosScheduleExecution, VARIABLES)
+    theirs = _ecos_csv(named, tmp_path / "named" / f"{loop_package.stem}.csv")
+    assert len(theirs["time"]) == n + 1
+    for k, name in enumerate(VARIABLES):
+        got, want = theirs[READ_AS["ecos"].get(name, name)][1:], ours[:, k]
+        worst = int(np.argmax(np.abs(got - want)))
+        assert np.all(np.abs(got - want) <= 5e-7 + 2 * np.spacing(np.abs(want))), \
+            f"ecos: {name} at step {worst + 1}: {got[worst]!r} against the master's {want[worst]!r}"
+
+    defaults = _ecos_csv(unnamed, tmp_path / "unnamed" / f"{loop_package.stem}.csv")
+    package = {"hps.D_p": 1.5e-5, "hps.p_cr": 195e5, "pid.K_fb": 0.05, "pid.theta_ref": 0.5}
+    system = load_ssp(loop_package, tmp_path / "work2")
+    for ref, value in package.items():
+        comp, var = ref.split(".")
+        start = float(system.components[comp].info.variables[var].start)
+        assert system.components[comp].parameters[var] == value != start  # the package sets it, off the default
+        assert theirs[ref][0] == pytest.approx(value, rel=1e-6, abs=5e-7), f"--parameterSet: {ref}"
+        assert defaults[ref][0] == pytest.approx(start, rel=1e-6, abs=5e-7), f"no --parameterSet: {ref}"
