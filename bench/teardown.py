@@ -11,6 +11,7 @@ the totals as JSON. Runs at low priority (nice 10), one process at a time: the m
 
     python bench/teardown.py [--fmu-dir dist] [--rounds 50] [--per-round chost=2,container=1,libcosim=1]
                              [--steps 100] [--only PDPI ...] [--log teardown.jsonl]
+    python bench/teardown.py --table teardown.jsonl     # the counts of a log so far, as a Markdown table
 """
 from __future__ import annotations
 
@@ -55,6 +56,24 @@ def summary(records: list[dict]) -> list[str]:
     return lines
 
 
+def table(records: list[dict]) -> str:
+    """FMU x host: runs and aborts (hangs and other failures added where there are any)."""
+    hosts = [h for h in HOSTS if any(r["host"] == h for r in records)]
+    fmus = sorted({r["fmu"] for r in records})
+    lines = ["| FMU | " + " | ".join(f"{h} runs / aborts" for h in hosts) + " | all runs / aborts |",
+             "|---" * (len(hosts) + 2) + "|"]
+
+    def cell(rs):
+        bad = {v: sum(r["verdict"] == v for r in rs) for v in ("abort", "hang", "other")}
+        return f"{len(rs)} / {bad['abort']}" + "".join(f", {n} {v}" for v, n in bad.items() if n and v != "abort")
+
+    for fmu in fmus + ["all"]:
+        rs = [r for r in records if fmu in ("all", r["fmu"])]
+        lines.append(f"| {fmu} | " + " | ".join(cell([r for r in rs if r["host"] == h]) for h in hosts)
+                     + f" | {cell(rs)} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--fmu-dir", default=str(ROOT / "dist"))
@@ -65,7 +84,13 @@ def main() -> None:
     p.add_argument("--only", action="append", default=[])
     p.add_argument("--log", default="teardown.jsonl", help="one JSON line per run (appended)")
     p.add_argument("--timeout", type=float, default=120.0, help="seconds before a run counts as hanging")
+    p.add_argument("--table", metavar="LOG", help="print the counts of LOG (a --log of this script) and exit")
     args = p.parse_args()
+    if args.table:
+        with open(args.table) as f:
+            records = [json.loads(line) for line in f if line.strip()]
+        print("\n".join(summary(records)) + "\n\n" + table(records))
+        return
     fmus = sorted(Path(args.fmu_dir).resolve().glob("*.fmu"))
     if args.only:
         fmus = [f for f in fmus if f.stem in args.only]
@@ -99,7 +124,7 @@ def main() -> None:
                         records.append(rec)
                         log.write(json.dumps(rec) + "\n")
                         log.flush()
-    print("\n".join(summary(records)), flush=True)
+    print("\n".join(summary(records)) + "\n\n" + table(records), flush=True)
     totals = {v: sum(r["verdict"] == v for r in records) for v in ("clean", "abort", "hang", "other")}
     print(json.dumps({"hosts": {"chost": "tests/fmu/chost.c with the ehsm host-env environment",
                                 "container": "chost running a fmucontainer FMU embedding the FMU",
