@@ -5,7 +5,7 @@ other hosts of ``teardown_hosts.py`` (a fmu-manipulation-toolbox container in th
 
 Before the fix in ``ehsm_fmi.bundle`` (item 3 of its docstring) runs that exit with the library loaded aborted
 ("free(): corrupted unsorted chunks", exit 134) or hung in the interpreter's finalisation (``docs/fmus.md``); any
-abort or hang now fails the test. Two runs per FMU keep it within a minute in CI; ``bench/teardown.py`` repeats the
+abort or hang now fails the test. Two runs per FMU keep it to about a minute in CI; ``bench/teardown.py`` repeats the
 runs in all three hosts as often as asked.
 """
 from __future__ import annotations
