@@ -148,15 +148,6 @@ def has_ehsm_binary(unpacked: Path) -> bool:
     return (Path(unpacked) / "resources" / "ehsm_fmu_site.json").is_file()
 
 
-def c_host_environment(unpacked: Path) -> dict:
-    """The environment a C host gets: none for ehsm's binary, ``ehsm host-env``'s for pythonfmu's stock one."""
-    import os
-
-    from ehsm.host_env import host_environment
-
-    return dict(CLEAN_ENVIRONMENT) if has_ehsm_binary(unpacked) else {**os.environ, **host_environment()}
-
-
 def unpack(fmu: Path, folder: Path):
     """Extract ``fmu`` into ``folder``: (folder, model identifier, GUID, default step, name -> value reference)."""
     md = read_model_description(str(fmu))
