@@ -306,10 +306,12 @@ def check_bonded_parameters(r, port_bonds, components) -> None:
                                                                f"{b.key} ('{b}') connects; remove it")
 
 
-def own_line_delays(r, experiment, components: dict, port_bonds, round_trip: int) -> list[str]:
-    """Set ``line_delay_steps`` and ``T_line`` of every component with C-type ports from the schedule; refuse pinned
-    values that do not fit. Returns one line per component saying what was set (for the manifest)."""
-    variable_step = experiment.algorithm in ("variable", "adaptive")
+def own_line_delays(r, experiment, components: dict, port_bonds, algorithm) -> list[str]:
+    """Set ``line_delay_steps`` and ``T_line`` of every component with C-type ports from the schedule of
+    ``algorithm`` (the class: its exchange round trip, whether its step varies); refuse pinned values that do not
+    fit. Returns one line per component saying what was set (for the manifest)."""
+    round_trip = algorithm.round_trip_steps(experiment.params)
+    variable_step = algorithm.variable_step
     partners: dict[str, list[str]] = {}
     for b in port_bonds:
         partners.setdefault(b.c[0], []).append(b.q[0])

@@ -151,11 +151,11 @@ LIMITS = {"wall_s": 3600.0, "result_bytes": 2 ** 30}
 def scale_estimate(system) -> dict:
     """A-priori estimate of a run's wall time and result size, from its schedule and recording (upper bounds for
     the variable-step algorithms, which take at most one step per tick)."""
-    from .algorithms import tick_length
+    from .algorithms import algorithm_class, tick_length
 
     exp = system.experiment
     ticks = (exp.stop - exp.start) / tick_length(exp)
-    steps = round(ticks if exp.algorithm in ("variable", "adaptive") else (exp.stop - exp.start) / exp.step)
+    steps = round(ticks if algorithm_class(exp).variable_step else (exp.stop - exp.start) / exp.step)
     rows = steps / system.recording.decimation + 1
     values = rows * (len(system.recording.variables) + 1)
     per_value = CSV_BYTES_PER_VALUE * ("csv" in system.recording.formats) + 8 * ("mat" in system.recording.formats)
@@ -509,18 +509,15 @@ def _load_system(path, overrides, models, out: Path):
 def _step_halving(path, system, overrides, models, rec, out, compare_runs) -> dict:
     """Rerun at H/2 (tolerances / 4 for the variable-step scheme, whose step scales as tol^(1/2)) recording the
     same variables on the same time points, and compare."""
+    from .algorithms import algorithm_class
+
     exp = system.experiment
-    if exp.algorithm == "adaptive":
-        return {"skipped": "the adaptive step chooses its own communication points, so a run at H/2 shares few "
-                           "time points with it; compare against a reference or a fixed-step run instead"}
+    algorithm = algorithm_class(exp)
+    if algorithm.step_halving_unsupported:
+        return {"skipped": algorithm.step_halving_unsupported}
     ov = dict(overrides or {})
-    ov["experiment.step"] = exp.step / 2
-    if exp.algorithm == "variable":
-        o = exp.options
-        ov["experiment.options.rtol"] = o.get("rtol", 1e-4) / 4
-        ov["experiment.options.atol"] = o.get("atol", 1e-6) / 4
-        ov["experiment.options.min_step"] = o.get("min_step", exp.step / 1024)
-    else:
+    ov.update(algorithm.step_halving_overrides(exp))
+    if not algorithm.variable_step:
         ov["recording.decimation"] = 2 * system.recording.decimation
     ov["recording.variables"] = [str(v) for v in system.recording.variables]
     fine_sys = _load_system(path, ov, models, out)

@@ -26,18 +26,8 @@ from .parameters import constraint_problems, range_problem
 from .scenario import Constant, Event, Ramp, Signal, Sine, Step, StopCondition, Table
 from .slave import ModelInfo, Slave, fmu_slave, read_model_info
 
-ALGORITHMS = ("jacobi", "gauss-seidel", "iterative", "variable", "adaptive")
-ITERATING = ("iterative",)
 TOP_KEYS = ("title", "description", "experiment", "components", "connections", "inputs", "events", "recording",
             "plots", "bonds", "quality", "sweep")  # [sweep] is read by ehsm.sweep; a single run ignores it
-ALGORITHM_OPTIONS = {
-    "jacobi": {},
-    "gauss-seidel": {"order": list},
-    "iterative": {"max_iterations": int, "rtol": float, "atol": float, "relaxation": float,
-                  "on_nonconvergence": str, "order": list},
-    "variable": {"rtol": float, "atol": float, "min_step": float, "max_step": float, "coupling": str},
-    "adaptive": {"rtol": float, "atol": float, "max_step": float, "monitor": list, "coupling": str, "order": list},
-}
 
 
 @dataclass(frozen=True)
@@ -108,6 +98,8 @@ class Experiment:
     stop_when: list[StopCondition]
     call_timeout: float | None = None
     """Abort the run when no FMU call returns for this many seconds (the watchdog of ehsm.execution)."""
+    params: Any = None
+    """``options`` typed: an instance of the algorithm's ``Options`` (:mod:`ehsm.algorithms`)."""
 
 
 @dataclass
@@ -345,11 +337,12 @@ def system_from_data(data: dict, path: Path, sha256: str, base: Path, overrides:
     if exp.get("ok"):
         from .algorithms import REGISTRY
 
+        algorithm = REGISTRY[exp["algorithm"]]
         experiment = Experiment(exp["start"], exp["stop"], exp["step"], exp["algorithm"], exp["options"],
-                                exp["tolerance"], stops, exp["call_timeout"])
-        _check_algorithm(r, experiment, components, loops)
-        round_trip = REGISTRY[experiment.algorithm].round_trip_steps(experiment.options)
-        line_delays = own_line_delays(r, experiment, components, port_bonds, round_trip)
+                                exp["tolerance"], stops, exp["call_timeout"],
+                                algorithm.Options.from_dict(exp["options"]))
+        _check_algorithm(r, experiment, algorithm, components, loops)
+        line_delays = own_line_delays(r, experiment, components, port_bonds, algorithm)
     if r.problems:
         raise ScenarioError(_attribute(r.problems, touched, file, override_source), r.warnings)
     title = data.get("title", path.stem) if isinstance(data.get("title", ""), str) else path.stem
@@ -378,8 +371,11 @@ def _read_experiment(r: _Reader, data: dict) -> dict:
         r.error("experiment.call_timeout", f"expected a positive number of seconds, got {call_timeout}")
         call_timeout = None
     ok = None not in (start, stop, step, alg, options) and stop_when is not None
-    if alg is not None and alg not in ALGORITHMS:
-        r.error("experiment.algorithm", f"unknown algorithm '{alg}'; expected one of: {', '.join(ALGORITHMS)}")
+    from .algorithms import REGISTRY
+
+    if alg is not None and alg not in REGISTRY:
+        r.error("experiment.algorithm", f"unknown algorithm '{alg}'; expected one of: {', '.join(REGISTRY)}"
+                + did_you_mean(alg, REGISTRY))
         ok = False
     if step is not None and not step > 0:
         r.error("experiment.step", f"expected a positive number, got {step}")
@@ -393,14 +389,14 @@ def _read_experiment(r: _Reader, data: dict) -> dict:
             r.error("experiment.step", f"(stop - start) / step = {n:.9g} must be an integer number of steps")
             ok = False
     if ok and options is not None:
-        allowed = ALGORITHM_OPTIONS[alg]
+        allowed = REGISTRY[alg].Options.types()
         for k, v in options.items():
             if k not in allowed:
                 r.error(f"experiment.options.{k}", f"not an option of '{alg}'; expected one of: "
                         f"{', '.join(sorted(allowed)) or '(none)'}")
                 ok = False
-            else:
-                r.get(options, k, allowed[k], "experiment.options")
+            elif r.get(options, k, allowed[k], "experiment.options") is None:
+                ok = False
     return {"ok": ok, "start": start, "stop": stop, "step": step, "algorithm": alg, "options": options or {},
             "tolerance": tol, "stop_when_raw": stop_when or [], "call_timeout": call_timeout}
 
@@ -869,11 +865,16 @@ def _find_loops(components: dict[str, Component], connections: list[Connection])
     return loops
 
 
-def _check_algorithm(r: _Reader, exp: Experiment, components: dict[str, Component], loops) -> None:
+def _check_algorithm(r: _Reader, exp: Experiment, algorithm, components: dict[str, Component], loops) -> None:
+    """What the system asks of the algorithm (loops, step multiples, the stepping order), then the algorithm's own
+    checks of its options (``Options.validate``)."""
+    from .algorithms import REGISTRY
+
     for loop in loops:
-        if exp.algorithm not in ITERATING:
+        if not algorithm.solves_loops:
+            solvers = " or ".join(f'algorithm = "{n}"' for n, c in REGISTRY.items() if c.solves_loops)
             r.error("experiment.algorithm", f"algebraic loop (direct feedthrough cycle) through {', '.join(loop)}: "
-                    f"'{exp.algorithm}' cannot solve it; use algorithm = \"iterative\", or break the loop (a "
+                    f"'{exp.algorithm}' cannot solve it; use {solvers}, or break the loop (a "
                     "component output without direct feedthrough, declared in its ModelStructure or in "
                     "[components.<name>.dependencies])")
         else:
@@ -882,9 +883,10 @@ def _check_algorithm(r: _Reader, exp: Experiment, components: dict[str, Componen
                     r.error(f"components.{comp}", f"is in an algebraic loop solved by '{exp.algorithm}', which "
                             "rolls back through fmi2Get/SetFMUstate, but canGetAndSetFMUstate is false")
     for name, comp in components.items():
-        if comp.step_multiple != 1 and exp.algorithm in ("iterative", "variable", "adaptive"):
-            r.error(f"components.{name}.step_multiple", f"step multiples are supported by 'jacobi' and "
-                    f"'gauss-seidel', not by '{exp.algorithm}'")
+        if comp.step_multiple != 1 and not algorithm.supports_step_multiples:
+            multirate = [f"'{n}'" for n, c in REGISTRY.items() if c.supports_step_multiples]
+            r.error(f"components.{name}.step_multiple", f"step multiples are supported by "
+                    f"{' and '.join(multirate)}, not by '{exp.algorithm}'")
         n = round((exp.stop - exp.start) / exp.step)
         if comp.step_multiple > 1 and n % comp.step_multiple:
             r.error(f"components.{name}.step_multiple", f"the run has {n} steps, not a multiple of "
@@ -892,48 +894,5 @@ def _check_algorithm(r: _Reader, exp: Experiment, components: dict[str, Componen
     order = exp.options.get("order")
     if order is not None and sorted(order) != sorted(components):
         r.error("experiment.options.order", f"expected a permutation of the components {sorted(components)}")
-    if exp.algorithm == "variable":
-        o = exp.options
-        mn = o.get("min_step", exp.step / 1024)
-        mx = o.get("max_step", exp.step * 64)
-        levels = math.log2(exp.step / mn) if mn > 0 else -1
-        if mn <= 0 or abs(levels - round(levels)) > 1e-9:
-            r.error("experiment.options.min_step", f"step / min_step must be a power of two; got {exp.step}/{mn}")
-        if mx < exp.step:
-            r.error("experiment.options.max_step", f"must be at least the initial step {exp.step}")
-        if o.get("coupling", "jacobi") not in ("jacobi", "gauss-seidel"):
-            r.error("experiment.options.coupling", "expected 'jacobi' or 'gauss-seidel'")
-        ticks = (exp.stop - exp.start) / mn if mn > 0 else 0
-        if mn > 0 and abs(ticks - round(ticks)) > 1e-6 * max(1, ticks):
-            r.error("experiment.options.min_step", "(stop - start) must be a multiple of min_step")
-    if exp.algorithm == "adaptive":
-        _check_adaptive(r, exp, components)
-    if exp.algorithm == "iterative" and exp.options.get("on_nonconvergence", "error") not in ("error", "warn"):
-        r.error("experiment.options.on_nonconvergence", "expected 'error' or 'warn'")
-
-
-def _check_adaptive(r: _Reader, exp: Experiment, components: dict[str, Component]) -> None:
-    """Options of the adaptive step (ehsm.algorithms.adaptive) and what it needs of every FMU."""
-    o = exp.options
-    if o.get("max_step", exp.step) < exp.step:
-        r.error("experiment.options.max_step", f"must be at least the smallest step, experiment.step = {exp.step}")
-    for key in ("rtol", "atol"):
-        if key in o and not (o[key] >= 0.0):
-            r.error(f"experiment.options.{key}", f"must be >= 0, got {o[key]}")
-    if o.get("rtol", 1e-2) == 0.0 and o.get("atol", 0.0) == 0.0:
-        r.error("experiment.options.rtol", "rtol and atol are both 0: no step could ever grow")
-    if o.get("coupling", "jacobi") not in ("jacobi", "gauss-seidel"):
-        r.error("experiment.options.coupling", "expected 'jacobi' or 'gauss-seidel'")
-    for k, m in enumerate(o.get("monitor", [])):
-        key = f"experiment.options.monitor[{k}]"
-        comp, _, var = str(m).partition(".")
-        if comp not in components or not var:
-            r.error(key, f"'{m}': expected 'component.output' with one of the components {sorted(components)}")
-            continue
-        v = components[comp].info.variables.get(var)
-        if v is None or v.causality != "output" or v.type != "Real":
-            r.error(key, f"'{m}' is not a Real output of '{comp}'")
-    for name, comp in components.items():
-        if not comp.info.can_variable_step:
-            r.error(f"components.{name}", f"the adaptive step needs canHandleVariableCommunicationStepSize, which "
-                    f"'{name}' does not declare")
+    for key, message in exp.params.validate(exp, components):
+        r.error(key, message)

@@ -1,31 +1,59 @@
-"""Co-simulation algorithms behind one interface (:class:`~ehsm.algorithms.base.Algorithm`)."""
+"""Co-simulation algorithms behind one interface (:class:`~ehsm.algorithms.base.Algorithm`).
+
+:data:`REGISTRY` maps the name a scenario gives (``experiment.algorithm``) to the class; everything else about an
+algorithm (its typed options and defaults, what it validates, whether it is variable-step, its exchange round
+trip, its tick) is asked of the class. Adding one: docs/architecture.md.
+"""
 from __future__ import annotations
 
+import dataclasses
+
 from .adaptive import Adaptive
-from .base import Algorithm, Exchange, Plan, TimeBase, dependency_order, make_plan
+from .base import Algorithm, Exchange, Options, Plan, TimeBase, dependency_order, make_plan
 from .gauss_seidel import GaussSeidel
 from .iterative import Iterative
 from .jacobi import Jacobi
 from .variable_step import VariableStep
 
-REGISTRY = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel, "iterative": Iterative, "variable": VariableStep,
-            "adaptive": Adaptive}
+REGISTRY: dict[str, type[Algorithm]] = {}
+
+
+def register(cls: type[Algorithm]) -> type[Algorithm]:
+    """Make ``cls`` available as ``experiment.algorithm = cls.name`` (usable as a class decorator). Refuses a
+    class that is not a complete algorithm or a name already taken by another class."""
+    if not (isinstance(cls, type) and issubclass(cls, Algorithm)):
+        raise TypeError(f"{cls!r} is not a subclass of ehsm.algorithms.Algorithm")
+    if cls.do_step is Algorithm.do_step:
+        raise TypeError(f"{cls.__qualname__} does not implement do_step")
+    if not (isinstance(cls.Options, type) and issubclass(cls.Options, Options) and dataclasses.is_dataclass(cls.Options)):
+        raise TypeError(f"{cls.__qualname__}.Options must be a dataclass derived from ehsm.algorithms.Options")
+    if not cls.name or cls.name == Algorithm.name:
+        raise TypeError(f"{cls.__qualname__} has no name of its own")
+    if REGISTRY.get(cls.name, cls) is not cls:
+        raise ValueError(f"algorithm name '{cls.name}' is taken by {REGISTRY[cls.name].__qualname__}")
+    REGISTRY[cls.name] = cls
+    return cls
+
+
+for _cls in (Jacobi, GaussSeidel, Iterative, VariableStep, Adaptive):
+    register(_cls)
+
+
+def algorithm_class(experiment) -> type[Algorithm]:
+    """The class of the algorithm an experiment names."""
+    return REGISTRY[experiment.algorithm]
 
 
 def tick_length(experiment) -> float:
-    """The tick: the communication step, or ``min_step`` for the variable-step scheme."""
-    if experiment.algorithm == "variable":
-        return float(experiment.options.get("min_step", experiment.step / 1024))
-    return experiment.step
+    """The tick of the integer time base (the communication step, or the smallest step of a variable-step scheme)."""
+    return algorithm_class(experiment).tick_length(experiment)
 
 
 def create(experiment) -> Algorithm:
     """The algorithm an experiment names, with its options."""
-    if experiment.algorithm == "variable":
-        return VariableStep(experiment.options, initial_step=experiment.step)
-    opts = {k: v for k, v in experiment.options.items() if k != "order"}
-    return REGISTRY[experiment.algorithm](opts)
+    return algorithm_class(experiment).create(experiment)
 
 
-__all__ = ["Algorithm", "Exchange", "Plan", "TimeBase", "Jacobi", "GaussSeidel", "Iterative", "VariableStep", "Adaptive",
-           "REGISTRY", "create", "tick_length", "dependency_order", "make_plan"]
+__all__ = ["Algorithm", "Options", "Exchange", "Plan", "TimeBase", "Jacobi", "GaussSeidel", "Iterative",
+           "VariableStep", "Adaptive", "REGISTRY", "register", "algorithm_class", "create", "tick_length",
+           "dependency_order", "make_plan"]

@@ -22,10 +22,12 @@ canHandleVariableCommunicationStepSize (checked when the scenario is read); step
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numba import njit
 
-from .base import Algorithm, coupling_groups, step_groups
+from .base import Algorithm, Options, coupling_groups, step_groups
 
 GROW_BELOW = 0.25
 SHRINK_ABOVE = 1.0
@@ -56,21 +58,69 @@ def relative_change(Y, idx, last, nominal, atol, rtol):
     return d
 
 
+@dataclass(frozen=True)
+class AdaptiveOptions(Options):
+    rtol: float = 1e-2
+    atol: float = 0.0
+    """Bound of the change of a monitored output over a step: atol + rtol (its largest |y| so far)."""
+    max_step: float | None = None
+    """Largest step (s); default 64 experiment.step."""
+    monitor: list[str] | None = None
+    """Outputs ("component.variable") whose change sets the step; default every connected Real output."""
+    coupling: str = "jacobi"
+    """'jacobi' or 'gauss-seidel' inside a step."""
+    order: list[str] | None = None
+    """Component names in stepping order for the Gauss-Seidel coupling (default: dependency order)."""
+
+    def validate(self, experiment, components):
+        """The options, and what the scheme needs of every FMU."""
+        problems = []
+        if (self.max_step if self.max_step is not None else experiment.step) < experiment.step:
+            problems.append(("experiment.options.max_step",
+                             f"must be at least the smallest step, experiment.step = {experiment.step}"))
+        for key in ("rtol", "atol"):
+            if not (getattr(self, key) >= 0.0):
+                problems.append((f"experiment.options.{key}", f"must be >= 0, got {getattr(self, key)}"))
+        if self.rtol == 0.0 and self.atol == 0.0:
+            problems.append(("experiment.options.rtol", "rtol and atol are both 0: no step could ever grow"))
+        if self.coupling not in ("jacobi", "gauss-seidel"):
+            problems.append(("experiment.options.coupling", "expected 'jacobi' or 'gauss-seidel'"))
+        for k, m in enumerate(self.monitor or []):
+            key = f"experiment.options.monitor[{k}]"
+            comp, _, var = str(m).partition(".")
+            if comp not in components or not var:
+                problems.append((key, f"'{m}': expected 'component.output' with one of the components "
+                                      f"{sorted(components)}"))
+                continue
+            v = components[comp].info.variables.get(var)
+            if v is None or v.causality != "output" or v.type != "Real":
+                problems.append((key, f"'{m}' is not a Real output of '{comp}'"))
+        for name, comp in components.items():
+            if not comp.info.can_variable_step:
+                problems.append((f"components.{name}", f"the adaptive step needs "
+                                 f"canHandleVariableCommunicationStepSize, which '{name}' does not declare"))
+        return problems
+
+
 class Adaptive(Algorithm):
     name = "adaptive"
+    Options = AdaptiveOptions
+    variable_step = True
+    step_halving_unsupported = ("the adaptive step chooses its own communication points, so a run at H/2 shares "
+                                "few time points with it; compare against a reference or a fixed-step run instead")
 
     @classmethod
-    def round_trip_steps(cls, options: dict) -> int:
-        return 1 if options.get("coupling", "jacobi") == "gauss-seidel" else 2
+    def round_trip_steps(cls, options: Options) -> int:
+        return 1 if options.coupling == "gauss-seidel" else 2
 
-    def __init__(self, options=None):
+    def __init__(self, options: Options | dict | None = None):
         super().__init__(options)
         o = self.options
-        self.rtol = float(o.get("rtol", 1e-2))
-        self.atol = float(o.get("atol", 0.0))
-        self.coupling = o.get("coupling", "jacobi")
-        self.max_step = o.get("max_step")
-        self.monitor = o.get("monitor")
+        self.rtol = o.rtol
+        self.atol = o.atol
+        self.coupling = o.coupling
+        self.max_step = o.max_step
+        self.monitor = o.monitor
         self.stats.update(smallest_step=None, largest_step=None, step_changes=0)
 
     def setup(self, exchange, slaves, timebase, plan):

@@ -13,11 +13,19 @@ Contract of an :class:`Algorithm` (the execution calls, in this order):
    to the next, so that a run resumed from a checkpoint takes the same steps as one that was never stopped.
 
 Time is an integer tick count; ``t = start + tick * dt`` is recomputed, never accumulated.
+
+What an algorithm *is* (read before anything runs, by system validation, the runner and the line-delay owner) is
+declared on its class: ``name``, ``Options`` (a frozen dataclass of typed options with defaults and its own
+``validate``, as libcosim's ``fixed_step_algorithm_params``), ``variable_step``, ``solves_loops``,
+``supports_step_multiples``, :meth:`Algorithm.round_trip_steps`, :meth:`Algorithm.tick_length`,
+:meth:`Algorithm.step_halving_overrides`. How to add one: docs/architecture.md.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import typing
+from dataclasses import dataclass, fields
+from types import NoneType, UnionType
 
 import numpy as np
 
@@ -212,21 +220,83 @@ def make_plan(system, exchange: Exchange) -> Plan:
     return Plan(order, [c.step_multiple for c in system.components.values()], loop_blocks, coupled, sources)
 
 
+@dataclass(frozen=True)
+class Options:
+    """Typed options of an algorithm (none here). A subclass declares one field per option with its type and
+    default; ``experiment.options`` in a scenario may give any of them. Types: ``int``, ``float``, ``str``,
+    ``list[...]``, each optionally ``| None`` (None: a default that depends on the experiment, resolved by the
+    algorithm)."""
+
+    @classmethod
+    def types(cls) -> dict[str, type]:
+        """Option name -> the type a scenario value must have (``float`` accepts integers)."""
+        hints = typing.get_type_hints(cls)
+        out = {}
+        for f in fields(cls):
+            t = hints[f.name]
+            if typing.get_origin(t) in (typing.Union, UnionType):
+                t = next(a for a in typing.get_args(t) if a is not NoneType)
+            out[f.name] = typing.get_origin(t) or t
+        return out
+
+    @classmethod
+    def from_dict(cls, raw: dict | None) -> "Options":
+        """The options from a scenario's ``experiment.options`` (already type-checked against :meth:`types`);
+        numbers are converted to the declared type. Unknown keys raise ``ValueError``."""
+        raw = dict(raw or {})
+        types = cls.types()
+        unknown = sorted(set(raw) - set(types))
+        if unknown:
+            raise ValueError(f"not an option of {cls.__qualname__}: {', '.join(unknown)}")
+        conv = {k: (types[k](v) if types[k] in (int, float) and v is not None else v) for k, v in raw.items()}
+        return cls(**conv)
+
+    def validate(self, experiment, components: dict) -> list[tuple[str, str]]:
+        """Problems of these options for this experiment and these components, as (scenario key, message): the
+        checks that only the algorithm knows (ranges, what it needs of every FMU). Empty when fine."""
+        return []
+
+
 class Algorithm:
     """Base of every co-simulation algorithm; see the module docstring for the contract."""
 
     name = "algorithm"
+    Options: type[Options] = Options
+    variable_step = False
+    """True when the scheme chooses its own communication points (line delays must follow the step, runs at H/2
+    share few time points with it)."""
+    solves_loops = False
+    """True when it iterates algebraic loops (rolling back through fmi2Get/SetFMUstate)."""
+    supports_step_multiples = False
+    """True when it runs per-component ``step_multiple`` (multirate)."""
+    step_halving_unsupported: str | None = None
+    """Why ``--step-halving`` cannot estimate this scheme's error, or None when it can."""
 
     @classmethod
-    def round_trip_steps(cls, options: dict) -> int:
+    def create(cls, experiment) -> "Algorithm":
+        """The algorithm an experiment names, with its typed options (``experiment.params``)."""
+        return cls(experiment.params)
+
+    @classmethod
+    def tick_length(cls, experiment) -> float:
+        """The integer time base's tick: the communication step (the smallest step for a variable-step scheme)."""
+        return experiment.step
+
+    @classmethod
+    def step_halving_overrides(cls, experiment) -> dict:
+        """Scenario overrides of the comparison run at half the step (``ehsm run --step-halving``)."""
+        return {"experiment.step": experiment.step / 2}
+
+    @classmethod
+    def round_trip_steps(cls, options: Options) -> int:
         """Communication steps from a slave publishing an output to the answer of a partner without feedthrough
         reaching its next step: 2 when every slave steps on the previous communication point's outputs (Jacobi),
         1 when one of the two steps on the other's outputs of the same step (Gauss-Seidel). A TLM line carries
         its volume when its delay is half of that (:mod:`ehsm.bonds`)."""
         return 2
 
-    def __init__(self, options: dict | None = None):
-        self.options = dict(options or {})
+    def __init__(self, options: Options | dict | None = None):
+        self.options = options if isinstance(options, self.Options) else self.Options.from_dict(options)
         self.stats = {"steps": 0, "rollbacks": 0, "iterations": 0, "max_iterations_in_step": 0}
         self.notes: list[str] = []
 

@@ -9,13 +9,15 @@ from __future__ import annotations
 
 import math
 
-from .base import Algorithm
+from .base import Algorithm, Options
 
 
 class FixedStep(Algorithm):
     """Shared schedule; ``macro`` is the number of ticks in one base step (1 unless used as a fallback)."""
 
-    def __init__(self, options=None, macro: int = 1):
+    supports_step_multiples = True
+
+    def __init__(self, options: Options | dict | None = None, macro: int = 1):
         super().__init__(options)
         self.macro = macro
 

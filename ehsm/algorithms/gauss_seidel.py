@@ -3,16 +3,26 @@ published at the end of the step (derived from the connections and the ModelStru
 :func:`~ehsm.algorithms.base.dependency_order`)."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+from .base import Options
 from .fixed import FixedStep
+
+
+@dataclass(frozen=True)
+class GaussSeidelOptions(Options):
+    order: list[str] | None = None
+    """Component names in stepping order (default: dependency order, :func:`~ehsm.algorithms.base.dependency_order`)."""
 
 
 class GaussSeidel(FixedStep):
     """First order in the communication step like Jacobi, usually with a smaller error constant."""
 
     name = "gauss-seidel"
+    Options = GaussSeidelOptions
 
     @classmethod
-    def round_trip_steps(cls, options: dict) -> int:
+    def round_trip_steps(cls, options: Options) -> int:
         return 1
 
     def setup(self, exchange, slaves, timebase, plan):

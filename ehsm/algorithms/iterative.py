@@ -9,17 +9,46 @@ loop of algebraic slaves exactly. ``relaxation`` (0 < w <= 1) under-relaxes the 
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..errors import AlgorithmError
-from .base import Algorithm, step_groups
+from .base import Algorithm, Options, step_groups
+
+
+@dataclass(frozen=True)
+class IterativeOptions(Options):
+    max_iterations: int = 20
+    """Iterations of one step's loop before it counts as not converged."""
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    """Convergence: max |y_k - y_(k-1)| / (atol + rtol |y_k|) <= 1 over the loop outputs."""
+    relaxation: float = 1.0
+    """Under-relaxation w of the loop update, 0 < w <= 1."""
+    on_nonconvergence: str = "error"
+    """'error' (stop the run) or 'warn' (count it in the stats and go on)."""
+    order: list[str] | None = None
+    """Component names in stepping order (default: dependency order)."""
+
+    def validate(self, experiment, components):
+        problems = []
+        if self.on_nonconvergence not in ("error", "warn"):
+            problems.append(("experiment.options.on_nonconvergence", "expected 'error' or 'warn'"))
+        if self.max_iterations < 1:
+            problems.append(("experiment.options.max_iterations", f"must be at least 1, got {self.max_iterations}"))
+        if not 0.0 < self.relaxation <= 1.0:
+            problems.append(("experiment.options.relaxation", f"expected 0 < relaxation <= 1, got {self.relaxation}"))
+        return problems
 
 
 class Iterative(Algorithm):
     name = "iterative"
+    Options = IterativeOptions
+    solves_loops = True
 
     @classmethod
-    def round_trip_steps(cls, options: dict) -> int:
+    def round_trip_steps(cls, options: Options) -> int:
         """Slaves outside algebraic loops step once in Gauss-Seidel order (TLM ports have no feedthrough, so a
         bond never closes a loop)."""
         return 1
@@ -27,11 +56,11 @@ class Iterative(Algorithm):
     def __init__(self, options=None):
         super().__init__(options)
         o = self.options
-        self.max_iter = int(o.get("max_iterations", 20))
-        self.rtol = float(o.get("rtol", 1e-8))
-        self.atol = float(o.get("atol", 1e-10))
-        self.omega = float(o.get("relaxation", 1.0))
-        self.strict = o.get("on_nonconvergence", "error") == "error"
+        self.max_iter = o.max_iterations
+        self.rtol = o.rtol
+        self.atol = o.atol
+        self.omega = o.relaxation
+        self.strict = o.on_nonconvergence == "error"
         self.stats.update(unconverged_steps=0, largest_residual=0.0)
 
     def setup(self, exchange, slaves, timebase, plan):

@@ -14,10 +14,13 @@ not, the scheme falls back to a fixed step of ``experiment.step`` with the chose
 """
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..errors import SlaveError
-from .base import Algorithm, coupling_groups, step_groups
+from .base import Algorithm, Options, coupling_groups, step_groups
 from .gauss_seidel import GaussSeidel
 from .jacobi import Jacobi
 
@@ -26,21 +29,74 @@ def _pow2_floor(n: int) -> int:
     return 1 << (max(1, int(n)).bit_length() - 1)
 
 
+COUPLINGS = ("jacobi", "gauss-seidel")
+
+
+@dataclass(frozen=True)
+class VariableStepOptions(Options):
+    rtol: float = 1e-4
+    atol: float = 1e-6
+    """Acceptance: err = max |y_small - y_big| / (atol + rtol max(|y_small|, |y_big|)) <= 1."""
+    min_step: float | None = None
+    """The tick (s): every step is a power of two of it; default experiment.step / 1024."""
+    max_step: float | None = None
+    """Largest step (s); default 64 experiment.step."""
+    coupling: str = "jacobi"
+    """'jacobi' or 'gauss-seidel' inside a step."""
+
+    def smallest(self, step: float) -> float:
+        return self.min_step if self.min_step is not None else step / 1024
+
+    def validate(self, experiment, components):
+        problems = []
+        mn = self.smallest(experiment.step)
+        mx = self.max_step if self.max_step is not None else experiment.step * 64
+        levels = math.log2(experiment.step / mn) if mn > 0 else -1
+        if mn <= 0 or abs(levels - round(levels)) > 1e-9:
+            problems.append(("experiment.options.min_step",
+                             f"step / min_step must be a power of two; got {experiment.step}/{mn}"))
+        if mx < experiment.step:
+            problems.append(("experiment.options.max_step", f"must be at least the initial step {experiment.step}"))
+        if self.coupling not in COUPLINGS:
+            problems.append(("experiment.options.coupling", "expected 'jacobi' or 'gauss-seidel'"))
+        ticks = (experiment.stop - experiment.start) / mn if mn > 0 else 0
+        if mn > 0 and abs(ticks - round(ticks)) > 1e-6 * max(1, ticks):
+            problems.append(("experiment.options.min_step", "(stop - start) must be a multiple of min_step"))
+        return problems
+
+
 class VariableStep(Algorithm):
     name = "variable"
+    Options = VariableStepOptions
+    variable_step = True
 
     @classmethod
-    def round_trip_steps(cls, options: dict) -> int:
-        return 1 if options.get("coupling", "jacobi") == "gauss-seidel" else 2
+    def round_trip_steps(cls, options: Options) -> int:
+        return 1 if options.coupling == "gauss-seidel" else 2
 
-    def __init__(self, options=None, initial_step: float = 1.0):
+    @classmethod
+    def create(cls, experiment) -> "VariableStep":
+        return cls(experiment.params, initial_step=experiment.step)
+
+    @classmethod
+    def tick_length(cls, experiment) -> float:
+        return float(experiment.params.smallest(experiment.step))
+
+    @classmethod
+    def step_halving_overrides(cls, experiment) -> dict:
+        """Half the initial step, tolerances / 4 (the step scales as tol^(1/2)), the same tick."""
+        o = experiment.params
+        return {"experiment.step": experiment.step / 2, "experiment.options.rtol": o.rtol / 4,
+                "experiment.options.atol": o.atol / 4, "experiment.options.min_step": o.smallest(experiment.step)}
+
+    def __init__(self, options: Options | dict | None = None, initial_step: float = 1.0):
         super().__init__(options)
         o = self.options
-        self.rtol = float(o.get("rtol", 1e-4))
-        self.atol = float(o.get("atol", 1e-6))
-        self.coupling = o.get("coupling", "jacobi")
+        self.rtol = o.rtol
+        self.atol = o.atol
+        self.coupling = o.coupling
         self.initial_step = initial_step
-        self.max_step = o.get("max_step")
+        self.max_step = o.max_step
         self.fallback = None
         self.stats.update(rejected_steps=0, accepted_at_min_step=0, state_restores=0, smallest_step=None,
                           largest_step=None)
