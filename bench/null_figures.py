@@ -12,7 +12,7 @@ Prints, for the physics as it stands in the checkout it is run from:
    of the four chambers a line feeds at theta_m = 0) and the valve's total draw at null (spool and pilot);
 4. closed-loop step metrics of both controllers on the monolithic reference model (scipy Radau), in three set-ups:
    "validation" (docs/validation.md: constant 200 bar supply, chambers and lines at the settled null pressure,
-   1 rad set-point step at 20 ms, 0.3 s horizon), "report" (the same, chambers and lines at ehsm.report.P_C0,
+   1 rad set-point step at 20 ms, 0.3 s horizon), "report" (the same, chambers and lines at ehsm_report.paper.P_C0,
    the start the validation report uses) and "default" (scenarios/default.toml: the HPS with its
    parameters charging from rest, step at 50 ms, stop 0.35 s).
 
@@ -157,7 +157,7 @@ def main(argv=None) -> int:
     print(f"4. closed loop, reference model (Radau rtol {args.rtol:g}); gains from {DEFAULT.name}: {gains}")
     print(f"{'set-up':>11s} {'ctrl':>5s} {'rise ms':>8s} {'M_p %':>7s} {'t_s ms':>8s} {'e_end rad':>10s} "
           f"{'ITAE':>10s} {'p_min bar':>9s} {'p_A(step)':>9s} {'wall s':>7s}")
-    from ehsm.report import P_C0
+    from ehsm_report.paper import P_C0
 
     for setup in ("validation", "report", "default"):
         for ctrl in ("PID", "PDPI"):

@@ -20,7 +20,7 @@ COMMANDS = {
     "run": ("ehsm.runner", "run a co-simulation scenario (TOML) or SSP package and write results, manifest and quality report"),
     "export-ssp": ("ehsm.ssp.command", "export a scenario as an SSP 1.0 package (.ssp) that other SSP tools run"),
     "sweep": ("ehsm.sweep.command", "run the [sweep] of a scenario on Dask: one co-simulation per variant, a table, plots"),
-    "report": ("ehsm.report", "rerun every result of the paper and regenerate docs/validation.md with its figures"),
+    "report": ("ehsm_report.report", "rerun every result of the paper and regenerate docs/validation.md with its figures"),
 }
 
 

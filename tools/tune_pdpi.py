@@ -33,7 +33,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from ehsm.metrics import step_metrics
-from ehsm.report import reference_model
+from ehsm_report.paper import reference_model
 
 T_STEP = 0.02
 HORIZON = 0.3

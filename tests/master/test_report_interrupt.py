@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from ehsm.report import Eta, jobs
+from ehsm_report.report import Eta, jobs
 
 
 def _children(pid: int) -> list[int]:

@@ -2,7 +2,7 @@
 within 1 % of the step at the default communication step 1e-5 s (the acceptance of the validation issue)."""
 import numpy as np
 
-from ehsm.report import PID_GAINS, P_C0, reference_model
+from ehsm_report.paper import PID_GAINS, P_C0, reference_model
 
 T_STEP, T_END = 0.02, 0.08
 

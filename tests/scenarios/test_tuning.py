@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from ehsm.report import PID_GAINS, pdpi_gains
+from ehsm_report.paper import PID_GAINS, pdpi_gains
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -4,7 +4,7 @@ new report) and that every figure it shows exists."""
 import re
 from pathlib import Path
 
-from ehsm.report import SCENARIO_FILES, scenario_hashes
+from ehsm_report.paper import SCENARIO_FILES, scenario_hashes
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "validation.md"
 

@@ -13,13 +13,13 @@ themselves, so a terminal's Ctrl-C reaching the whole process group prints no tr
 so an interrupted report leaves the previous ``docs/validation.md`` as it was. ``--only PATTERN`` runs the jobs
 whose keys match (shell patterns, ``--list`` shows the keys) and writes no document unless ``--out`` is given.
 
-Step metrics: :mod:`ehsm.metrics`. PD-PI tuning: ``tools/tune_pdpi.py`` (its log, if present, is
-``docs/validation/tune_pdpi.json``; the report reads it, it does not rerun the search).
+Part of the application :mod:`ehsm_report`, not of the master ``ehsm``; the paper's constants are in
+:mod:`ehsm_report.paper`. Step metrics: :mod:`ehsm.metrics`. PD-PI tuning: ``tools/tune_pdpi.py`` (its log, if
+present, is ``docs/validation/tune_pdpi.json``; the report reads it, it does not rerun the search).
 """
 from __future__ import annotations
 
 import fnmatch
-import hashlib
 import math
 import os
 import signal
@@ -27,33 +27,8 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-SCEN = ROOT / "scenarios"
-
-SCENARIO_FILES = ("fig02_hps.toml", "fig06_ehsv.toml", "fig09_motor.toml", "fig13_open_loop.toml",
-                  "fig14_pid.toml", "fig14_pid_literal.toml", "fig15_pdpi.toml", "fig17_supply.toml",
-                  "default.toml")
-"""Every scenario file the report is produced from (their hashes are written into the document)."""
-
-P_C0 = 67.54e5          # settled null line pressure at 200 bar (scenarios' p_c0)
-P_C0_RATIO = P_C0 / 200e5
-H_DEFAULT = 1e-5
-HALVING_STEPS = (2e-5, 1e-5, 5e-6)
-DT_OUT = 1e-4           # recorded output interval of every closed-loop / open-loop run
-FIG17_PS = (100e5, 150e5, 200e5)
-FIG17_I = (2e-3, 4e-3, 6e-3, 8e-3, 10e-3)
-KFB_GRID = (0.05, 0.06, 0.08, 0.1, 0.12, 0.15, 0.2, 0.5, 1.0)
-PID_GAINS = {"K_fb": 0.1, "Kp": 21.0, "Ki": 5.0, "Kd": 0.0}
-T_STEP_CL = 0.02        # set-point step time of the closed-loop scenarios
-T_STEP_OL = 0.01        # current step time of fig13
-
-
-def sha256(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
-def scenario_hashes() -> dict[str, str]:
-    return {name: sha256(SCEN / name) for name in SCENARIO_FILES}
+from .paper import (DT_OUT, FIG17_I, FIG17_PS, H_DEFAULT, HALVING_STEPS, KFB_GRID, P_C0, P_C0_RATIO, PID_GAINS,
+                    ROOT, SCEN, T_STEP_CL, T_STEP_OL, pdpi_gains, reference_model, scenario_hashes, sha256)
 
 
 # --- jobs (run in worker processes) --------------------------------------------------------------------------------
@@ -64,7 +39,7 @@ def step_overrides(path: Path, H: float) -> dict:
 
 
 def _cosim(job: dict) -> dict:
-    from .runner import run_scenario
+    from ehsm.runner import run_scenario
 
     t0 = time.perf_counter()
     res = run_scenario(job["scenario"], job["out"], plot=False, overrides=job.get("overrides"), progress=False)
@@ -82,14 +57,6 @@ def _inputs(spec):
     if kind == "current":
         return lambda t: (amp if t >= t_s else 0.0, 0.0, 0.0)
     return lambda t: (0.0, amp if t >= t_s else 0.0, 0.0)
-
-
-def reference_model(controller: str, p_supply: float = 200e5, gains: dict | None = None, p_c0: float = P_C0):
-    """The monolithic reference with a constant supply and the chambers and lines starting at p_c0."""
-    from ehsm_physics.reference import ReferenceModel
-
-    return ReferenceModel(controller=controller, supply="constant", p_supply=p_supply, controller_params=gains,
-                          motor={"p_c0": p_c0})
 
 
 def _reference(job: dict) -> dict:
@@ -161,14 +128,6 @@ def jobs(work: Path) -> list[dict]:
             ref(f"ref17_p{ps / 1e5:g}_i{i * 1e3:g}", "open", 0.12, ("current", 0.0, i), p_supply=ps,
                 p_c0=P_C0_RATIO * ps, rtol=1e-6)
     return J
-
-
-def pdpi_gains() -> dict:
-    """The PD-PI gains as written in fig15_pdpi.toml (the scenario is the source of truth)."""
-    import tomllib
-
-    data = tomllib.loads((SCEN / "fig15_pdpi.toml").read_text())
-    return dict(data["components"]["pdpi"]["parameters"])
 
 
 class Interrupted(BaseException):
@@ -347,7 +306,7 @@ def _style():
 
 def _write_atomic(path: Path, write) -> None:
     """``write(tmp)`` then rename into place: a file of the report is complete or as it was before."""
-    from .runner import _atomic
+    from ehsm.runner import _atomic
 
     _atomic(path, write)
 
@@ -560,7 +519,7 @@ current is a constant speed). Against the monolithic reference: largest angle er
     def scaling(self):
         import numpy as np
 
-        from .metrics import step_metrics
+        from ehsm.metrics import step_metrics
         self.add("## The paper's PID gains under a feedback scaling")
         keys = [f"kfb_{k:g}" for k in KFB_GRID]
         if not self.need(*keys, "ref_pid_long"):
@@ -649,7 +608,7 @@ not gone.""")
 
     # Fig. 14 ----------------------------------------------------------------------------------------------
     def fig14(self):
-        from .metrics import step_metrics
+        from ehsm.metrics import step_metrics
         self.add("## Fig. 14: EHSM under the paper's PID against open loop (`scenarios/fig14_pid.toml`)")
         if not self.need("fig14", "ref_pid", "ref_open_cl"):
             return
@@ -723,7 +682,7 @@ over the 150 ms.""")
 
     # Fig. 15 and tuning --------------------------------------------------------------------------------------
     def fig15(self, tune: dict | None):
-        from .metrics import step_metrics
+        from ehsm.metrics import step_metrics
         self.add("## Fig. 15: PD-PI against PID (`scenarios/fig15_pdpi.toml`)")
         key = f"fig15_H{H_DEFAULT:g}"
         if not self.need(key, "ref_pid", "ref_pdpi"):
@@ -939,7 +898,7 @@ with a time constant of about 15 ms); the Dask sweep over the HPS relief setting
 
     # default -------------------------------------------------------------------------------------------------
     def default(self):
-        from .metrics import step_metrics
+        from ehsm.metrics import step_metrics
         self.add("## The default scenario (`scenarios/default.toml`): HPS-fed axes, PD-PI and PID side by side")
         if not self.need("default"):
             return

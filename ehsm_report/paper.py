@@ -1,0 +1,55 @@
+"""The paper's reproduction settings: which scenarios the report is produced from, the hydraulic constants of its
+runs (null line pressure, the PID gains, step times, grids) and the monolithic reference it measures against.
+
+These belong to the application (``ehsm report``, tools/tune_pdpi.py, bench/null_figures.py and the scenario tests),
+not to the master ``ehsm``, which knows FMI and nothing about hydraulics.
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SCEN = ROOT / "scenarios"
+
+SCENARIO_FILES = ("fig02_hps.toml", "fig06_ehsv.toml", "fig09_motor.toml", "fig13_open_loop.toml",
+                  "fig14_pid.toml", "fig14_pid_literal.toml", "fig15_pdpi.toml", "fig17_supply.toml",
+                  "default.toml")
+"""Every scenario file the report is produced from (their hashes are written into the document)."""
+
+P_C0 = 67.54e5          # settled null line pressure at 200 bar (scenarios' p_c0)
+P_C0_RATIO = P_C0 / 200e5
+H_DEFAULT = 1e-5
+HALVING_STEPS = (2e-5, 1e-5, 5e-6)
+DT_OUT = 1e-4           # recorded output interval of every closed-loop / open-loop run
+FIG17_PS = (100e5, 150e5, 200e5)
+FIG17_I = (2e-3, 4e-3, 6e-3, 8e-3, 10e-3)
+KFB_GRID = (0.05, 0.06, 0.08, 0.1, 0.12, 0.15, 0.2, 0.5, 1.0)
+PID_GAINS = {"K_fb": 0.1, "Kp": 21.0, "Ki": 5.0, "Kd": 0.0}
+T_STEP_CL = 0.02        # set-point step time of the closed-loop scenarios
+T_STEP_OL = 0.01        # current step time of fig13
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def scenario_hashes() -> dict[str, str]:
+    """SHA-256 of every scenario file the report is produced from (written into the document)."""
+    return {name: sha256(SCEN / name) for name in SCENARIO_FILES}
+
+
+def reference_model(controller: str, p_supply: float = 200e5, gains: dict | None = None, p_c0: float = P_C0):
+    """The monolithic reference with a constant supply and the chambers and lines starting at p_c0."""
+    from ehsm_physics.reference import ReferenceModel
+
+    return ReferenceModel(controller=controller, supply="constant", p_supply=p_supply, controller_params=gains,
+                          motor={"p_c0": p_c0})
+
+
+def pdpi_gains() -> dict:
+    """The PD-PI gains as written in fig15_pdpi.toml (the scenario is the source of truth)."""
+    import tomllib
+
+    data = tomllib.loads((SCEN / "fig15_pdpi.toml").read_text())
+    return dict(data["components"]["pdpi"]["parameters"])
