@@ -138,6 +138,7 @@ class Execution:
                 refs.append(b.stored)
         from .system import VarRef
         refs += [VarRef(*c.variable.split(".", 1)) for c in s.experiment.stop_when]
+        refs += [VarRef(*v.split(".", 1)) for v in self.algorithm.reads()]
         return refs
 
     def settings(self) -> dict:

@@ -123,6 +123,9 @@ class Adaptive(Algorithm):
         self.monitor = o.monitor
         self.stats.update(smallest_step=None, largest_step=None, step_changes=0)
 
+    def reads(self):
+        return list(self.monitor or [])
+
     def setup(self, exchange, slaves, timebase, plan):
         super().setup(exchange, slaves, timebase, plan)
         from ..system import VarRef

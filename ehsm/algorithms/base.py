@@ -314,6 +314,11 @@ class Algorithm:
             ex.push(i, t)
             ex.pull(i)
 
+    def reads(self) -> list[str]:
+        """Outputs ("component.variable") the scheme reads from the exchange besides the connected ones; the
+        execution has the exchange read them whether or not they are connected or recorded."""
+        return []
+
     def do_step(self, tick: int, limit: int) -> int:
         raise NotImplementedError
 

@@ -125,3 +125,23 @@ def test_step_multiples_are_refused(scenario):
     text = damped().replace('[components.a]\n', '[components.a]\n    step_multiple = 2\n')
     with pytest.raises(ScenarioError, match="step multiples"):
         load_system(scenario(text))
+
+
+def test_a_monitored_output_neither_connected_nor_recorded_is_read(scenario):
+    """The exchange reads what the algorithm monitors (Algorithm.reads): monitoring z = 2 y, an output nothing else
+    reads, takes the steps monitoring y takes (atol = 0: the relative change is the same, and doubling is exact),
+    so b.y is the same to the bit."""
+    two = ', outputs = ["y", "z"], C = [[1.0], [2.0]], D = [[0.0], [0.0]]'
+    base = damped(options=', max_step = 0.256, atol = 0.0, monitor = ["a.MON"]',
+                  extra='[recording]\n    variables = ["b.y"]').replace(
+        'C = [[1.0]], D = [[0.0]], x0 = [1.0], inputs = ["u"], outputs = ["y"]',
+        'x0 = [1.0], inputs = ["u"]' + two, 1)
+    runs = {}
+    for m in ("y", "z"):
+        system = load_system(scenario(base.replace("MON", m), f"{m}.toml"))
+        rec = Recorder(system.recording.variables, 1)
+        ex = Execution(system, [rec])
+        assert ex.run().status == "completed"
+        runs[m] = (rec.column("time").copy(), rec.column("b.y").copy(), ex.algorithm.stats["step_changes"])
+    assert runs["z"][2] == runs["y"][2] > 2
+    assert np.array_equal(runs["z"][0], runs["y"][0]) and np.array_equal(runs["z"][1], runs["y"][1])
