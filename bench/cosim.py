@@ -9,7 +9,7 @@ One closed-loop axis (``scenarios/bench_axis.toml``: HPS, EHSV, BentAxisMotor, P
 (b) ``plain``: a fixed-step loop over the same FMUs in the shape of ``fmpy.ssp.simulation.simulate_ssp`` (per FMU:
     set each input, doStep, get each output, one fmpy call per variable as fmpy's ``set_value`` / ``get_value``
     do), outputs read once after initialisation, on the same schedule and step as (c) but every FMU every step;
-(c) ``master``: ``ehsm`` (``Execution`` on the scenario, the angle recorded every 1 ms).
+(c) ``master``: ``ehsm`` (``ehsm.simulate`` on the scenario, the angle recorded every 1 ms).
 
 Schedule of (b) and (c) (``--step``, default 1e-4 s): Gauss-Seidel in the order motor, controller, valve, supply,
 so the controller reads the angle of the same step and every TLM line has T_line = H / 2 (half the exchange round
@@ -101,24 +101,27 @@ def fixed_schedule(scenario: Path, step: float, supply_multiple: int = 1, jacobi
 
 
 def master(scenario: Path, stop: float, overrides: dict, record: list[str]):
-    """The master on a scenario; the recorded angle is interpolated onto the 1 ms grid of the reference."""
-    from ehsm.execution import Execution
-    from ehsm.observers import Recorder
-    from ehsm.slave import timed_calls
-    from ehsm.system import load_system
+    """The master on a scenario (``ehsm.simulate``, kept in memory); the recorded angle is interpolated onto the
+    1 ms grid of the reference."""
+    import tomllib
 
-    system = load_system(scenario, {"experiment.stop": stop, **overrides})
-    fixed = system.experiment.algorithm != "adaptive"
-    rec = Recorder(record, decimation=max(1, round(DT_OUT / system.experiment.step)) if fixed else 1)
+    from ehsm import simulate
+    from ehsm.algorithms import REGISTRY
+    from ehsm.slave import timed_calls
+
+    exp = tomllib.loads(scenario.read_text())["experiment"]
+    algorithm = REGISTRY[overrides.get("experiment.algorithm", exp.get("algorithm", "jacobi"))]
+    step = overrides.get("experiment.step", exp["step"])
+    decimation = 1 if algorithm.variable_step else max(1, round(DT_OUT / step))
     with timed_calls() as timer:
-        ex = Execution(system, [rec])
-        res = ex.run()
+        res = simulate(scenario, overrides={**overrides, "recording.decimation": decimation}, stop=stop,
+                       record=record)
     if res.status != "completed":
         raise RuntimeError(f"master run failed: {res.reason}")
     grid = np.linspace(0.0, stop, int(round(stop / DT_OUT)) + 1)
-    t = rec.column("time")
-    series = {v: np.interp(grid, t, rec.column(v)) for v in record}
-    return res, timer, series, len(system.components), ex.algorithm.stats
+    t = res["time"]
+    series = {v: np.interp(grid, t, res[v]) for v in record}
+    return res, timer, series, len(res.manifest["components"]), res.quality["counters"]
 
 
 # --- (b) plain fmpy loop (the shape of fmpy.ssp.simulation.simulate_ssp) -------------------------------------------

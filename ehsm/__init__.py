@@ -1,5 +1,19 @@
 """Tools around the EHSM FMUs: the co-simulation master, scenario runner, builder and validators.
 
-This layer knows FMI and nothing about hydraulics.
+This layer knows FMI and nothing about hydraulics. The Python API: :func:`ehsm.simulate` (:mod:`ehsm.api`), imported
+on first use so that ``import ehsm`` stays cheap for the command line.
 """
 __version__ = "0.1.0"
+
+_API = ("simulate", "Result", "DEFAULT_OUT")
+
+
+def __getattr__(name: str):
+    if name in _API:
+        from . import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'ehsm' has no attribute {name!r}")
+
+
+__all__ = ["__version__", *_API]

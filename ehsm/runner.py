@@ -46,6 +46,10 @@ class RunResult:
     message: str = ""
     fmu_warnings: dict[str, int] = field(default_factory=dict)
     """Messages of status Warning or worse each FMU logged during the run (all kept in fmu_warnings.txt)."""
+    warnings: list[str] = field(default_factory=list)
+    """The master's warnings (warnings.txt)."""
+    fmu_log: list[str] = field(default_factory=list)
+    """Every message of status Warning or worse the FMUs logged, "component: message" (fmu_warnings.txt)."""
 
     def warning_summary(self) -> str:
         """One line: how many warnings the FMUs logged, by component, and where they are kept."""
@@ -243,8 +247,7 @@ def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None 
     (tunable parameters and input signals only). Both raise :class:`~ehsm.checkpoint.CheckpointError` for a
     checkpoint they refuse."""
     from .checkpoint import CheckpointError
-    from .observers import Progress, build_manifest, compare_runs
-    from .observers.quality import THRESHOLDS, VERDICTS
+    from .observers import Progress
 
     ckpt, ckpt_source, new_overrides = None, None, None
     if resume is not None and start_from is not None:
@@ -328,23 +331,8 @@ def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None 
                                 f"the rows written before; the run went on)")
     if "mat" in system.recording.formats:
         save("mat", lambda: _atomic(out / "results.mat", rec.write_mat))
-    warnings = [str(w) for w in system.warnings] + list(ex.algorithm.notes)
-    for s in ex.slaves:
-        warnings += [f"{s.name}: {w}" for w in getattr(s, "warnings", [])]
-    fmu_warnings = {s.name: s.logged_warnings() for s in ex.slaves}
-    fmu_warnings = {name: w for name, w in fmu_warnings.items() if w[0]}
-    quality = {"algorithm": system.experiment.algorithm, "status": result.status,
-               "counters": dict(ex.algorithm.stats), "notes": list(ex.algorithm.notes),
-               "algebraic_loops": system.loops, "bonds": bonds.report() if bonds else [],
-               "thresholds": [vars(th) for th in THRESHOLDS]}
-    quality["verdict"] = max((b["verdict"] for b in quality["bonds"]), key=VERDICTS.index, default="ok")
-    want_halving = system.quality.get("step_halving", False) if step_halving is None else step_halving
-    if want_halving and result.status in ("completed", "stopped"):
-        quality["step_halving"] = _step_halving(path, system, overrides, models, rec, out, compare_runs)
-    settings = ex.settings() if ex.exchange is not None else {"algorithm": system.experiment.algorithm}
-    manifest = build_manifest(system, result, settings, overrides)
-    manifest["line_delays"] = list(system.line_delays)
-    manifest["fmu_warnings"] = {name: count for name, (count, _) in fmu_warnings.items()}
+    warnings, fmu_warnings, quality, manifest = _outcome(path, system, overrides, models, ex, result, rec, bonds,
+                                                         step_halving, out)
     manifest["checkpoints"] = {"written": [str(Path(p).relative_to(stage)) for p in ex.checkpoints_written],
                                "resumed_from": None if ckpt is None else {
                                    "file": ckpt_source, "time": ckpt.time, "tick": ckpt.tick,
@@ -384,7 +372,35 @@ def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None 
         message = (message + "\n" if message else "") + \
             f"the earlier results in {out_final} are kept; this run's are in {final}"
     return RunResult(status, reason, final, files, rec, quality, manifest, result.error, message,
-                     {name: count for name, (count, _) in fmu_warnings.items()})
+                     {name: count for name, (count, _) in fmu_warnings.items()}, warnings,
+                     [f"{name}: {line}" for name, (_, lines) in fmu_warnings.items() for line in lines])
+
+
+def _outcome(path, system, overrides, models, ex, result, rec, bonds, step_halving, scratch: Path):
+    """What a finished run says besides its time series: the master's warnings, each FMU's logged warnings
+    (component -> (count, lines)), the quality report (with the step-halving estimate when asked for; its rerun
+    unpacks an SSP package into ``scratch``) and the manifest. Nothing is written."""
+    from .observers import build_manifest, compare_runs
+    from .observers.quality import THRESHOLDS, VERDICTS
+
+    warnings = [str(w) for w in system.warnings] + list(ex.algorithm.notes)
+    for s in ex.slaves:
+        warnings += [f"{s.name}: {w}" for w in getattr(s, "warnings", [])]
+    fmu_warnings = {s.name: s.logged_warnings() for s in ex.slaves}
+    fmu_warnings = {name: w for name, w in fmu_warnings.items() if w[0]}
+    quality = {"algorithm": system.experiment.algorithm, "status": result.status,
+               "counters": dict(ex.algorithm.stats), "notes": list(ex.algorithm.notes),
+               "algebraic_loops": system.loops, "bonds": bonds.report() if bonds else [],
+               "thresholds": [vars(th) for th in THRESHOLDS]}
+    quality["verdict"] = max((b["verdict"] for b in quality["bonds"]), key=VERDICTS.index, default="ok")
+    want_halving = system.quality.get("step_halving", False) if step_halving is None else step_halving
+    if want_halving and result.status in ("completed", "stopped"):
+        quality["step_halving"] = _step_halving(path, system, overrides, models, rec, scratch, compare_runs)
+    settings = ex.settings() if ex.exchange is not None else {"algorithm": system.experiment.algorithm}
+    manifest = build_manifest(system, result, settings, overrides)
+    manifest["line_delays"] = list(system.line_delays)
+    manifest["fmu_warnings"] = {name: count for name, (count, _) in fmu_warnings.items()}
+    return warnings, fmu_warnings, quality, manifest
 
 
 def _read_checkpoint(source):
@@ -597,21 +613,19 @@ def run(args) -> int:
 
     try:
         overrides = _parse_overrides(args.set)
-        if args.step is not None:
-            overrides["experiment.step"] = args.step
-        if getattr(args, "fmu_dir", None) and args.scenario:
-            from .system import fmu_dir_overrides
-            overrides = {**fmu_dir_overrides(args.scenario, args.fmu_dir), **overrides}
         if not args.progress and not sys.stderr.isatty():
             what = args.scenario or f"the scenario of {args.resume}"
             print(f"ehsm run: running {what} (no terminal: add --progress for progress lines)",
                   file=sys.stderr, flush=True)
         checkpoints = {"at": args.checkpoint_at, "every": args.checkpoint_every,
                        "every_wall": args.checkpoint_every_wall, "on_interrupt": args.checkpoint_on_interrupt}
-        res = run_scenario(args.scenario, args.out, args.plot, overrides,
-                           progress=True if args.progress else None,
-                           step_halving=True if args.step_halving else None, handle_sigint=True,
-                           yes=args.yes, checkpoints=checkpoints, resume=args.resume, start_from=args.start_from)
+        from .api import DEFAULT_OUT, simulate
+
+        res = simulate(args.scenario, overrides=overrides, step=args.step, out=args.out or DEFAULT_OUT,
+                       fmu_dir=getattr(args, "fmu_dir", None) or None, plot=args.plot,
+                       progress=True if args.progress else None,
+                       step_halving=True if args.step_halving else None, handle_sigint=True,
+                       yes=args.yes, checkpoints=checkpoints, resume=args.resume, start_from=args.start_from)
     except ScenarioError as exc:
         print(f"ehsm run: invalid scenario\n{exc}", file=sys.stderr)
         return 2
