@@ -14,7 +14,7 @@ import importlib.util
 import sys
 import time
 
-from . import Observer
+from .base import Observer
 
 
 class Compilations:

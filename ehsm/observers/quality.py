@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import Observer
+from .base import Observer
 
 
 @dataclass(frozen=True)

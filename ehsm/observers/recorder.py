@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import Observer
+from .base import Observer
 
 
 class Recorder(Observer):

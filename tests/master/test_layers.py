@@ -1,5 +1,6 @@
 """The master ``ehsm`` knows FMI and nothing about hydraulics: it imports nothing of the physics (``ehsm_physics``)
-or of the paper's reproduction (``ehsm_report``, an application of the master).
+or of the paper's reproduction (``ehsm_report``, an application of the master); and its modules import each other
+without a cycle when they are loaded.
 
 Two checks, because neither alone is sound: the syntax tree of every module of ``ehsm/`` finds every import
 statement, including the ones inside functions that run only on some paths (a runtime check misses those);
@@ -68,3 +69,49 @@ def test_importing_every_module_of_the_master_loads_no_more_of_the_physics():
     assert loaded <= TRANSITIVE, f"importing ehsm now also loads {sorted(loaded - TRANSITIVE)}"
     assert loaded == TRANSITIVE, (f"ehsm no longer loads {sorted(TRANSITIVE - loaded)}: shrink TRANSITIVE in "
                                   f"{Path(__file__).name}")
+
+
+def _module_level_imports(path: Path, name: str, is_package: bool):
+    """Modules of ehsm that ``path`` imports when it is loaded (statements at module level, inside ``if`` and
+    ``try`` included; imports inside functions run later and cannot meet a half-initialised module)."""
+    package = name.split(".") if is_package else name.split(".")[:-1]
+    stack = list(ast.parse(path.read_text()).body)
+    while stack:
+        node = stack.pop()
+        if isinstance(node, (ast.If, ast.Try)):
+            stack += [*node.body, *node.orelse, *getattr(node, "finalbody", []),
+                      *(s for h in getattr(node, "handlers", []) for s in h.body)]
+        elif isinstance(node, ast.ImportFrom):
+            base = ".".join(package[:len(package) - node.level + 1] + ([node.module] if node.module else [])) \
+                if node.level else node.module
+            yield base
+            yield from (f"{base}.{a.name}" for a in node.names)
+        elif isinstance(node, ast.Import):
+            yield from (a.name for a in node.names)
+
+
+def test_no_import_cycle_when_the_master_is_loaded():
+    modules = {}
+    for path in sorted(MASTER.rglob("*.py")):
+        parts = list(path.relative_to(ROOT).with_suffix("").parts)
+        is_package = parts[-1] == "__init__"
+        name = ".".join(parts[:-1] if is_package else parts)
+        modules[name] = (path, is_package)
+    graph = {m: {d for d in _module_level_imports(p, m, pkg) if d in modules and d != m}
+             for m, (p, pkg) in modules.items()}
+    state: dict[str, int] = {}
+    cycles = []
+
+    def visit(m, trail):
+        state[m] = 1
+        for d in sorted(graph[m]):
+            if state.get(d) == 1:
+                cycles.append(" -> ".join(trail[trail.index(d):] + [d]))
+            elif d not in state:
+                visit(d, trail + [d])
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [m])
+    assert not cycles, "import cycles at load time:\n" + "\n".join(cycles)
