@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import Problem, ScenarioError
-from .metrics import METRIC_KINDS, Metric
+from .summary import METRIC_KINDS, Metric
 
 METHODS = ("grid", "random", "lhs")
 SWEEP_KEYS = ("method", "samples", "seed", "name", "factors", "metrics", "plots", "fork_at")

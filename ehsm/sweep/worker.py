@@ -75,7 +75,7 @@ def _run(task: dict, checkpoint: bytes | None = None, checkpoints: dict | None =
     from ..checkpoint import CheckpointError
     from ..errors import ScenarioError
     from ..runner import run_scenario
-    from .metrics import summary
+    from .summary import summary
 
     folder = Path(task["folder"])
     if folder.exists():

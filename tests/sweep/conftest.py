@@ -10,7 +10,8 @@ import pytest
 
 @pytest.fixture(scope="session")
 def client():
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a dependency (dask[distributed]): missing, the sweep tests fail, they are not skipped
+
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
                                   silence_logs=logging.ERROR) as cluster, distributed.Client(cluster) as c:
         yield c

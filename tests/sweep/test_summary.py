@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from ehsm.sweep.metrics import Metric, summary
+from ehsm.sweep.summary import Metric, summary
 
 TAU = 0.1
 DT = 1e-3
