@@ -1,8 +1,8 @@
 """Every FMU of this project passes ``ehsm validate`` with no error and no warning.
 
 The FMUs are built once per session with ``ehsm build --out <tmp> --no-smoke`` (the validator's dynamic checks
-cover more than the build's smoke run). Skipped, with the reason, while ``ehsm/build.py`` or ``fmu_src/`` are not
-there yet.
+cover more than the build's smoke run). A build that fails, or an FMU script missing from fmu_src/, fails the
+tests: nothing here is skipped.
 """
 from __future__ import annotations
 
@@ -18,11 +18,8 @@ NAMES = ("HPS", "HPS2", "HPS4", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDP
 
 @pytest.fixture(scope="session")
 def project_fmus(tmp_path_factory) -> dict[str, Path]:
-    if not (ROOT / "ehsm" / "build.py").is_file():
-        pytest.skip("ehsm/build.py does not exist yet: the project FMUs cannot be built")
     missing = [n for n in NAMES if not (ROOT / "fmu_src" / f"{n}.py").is_file()]
-    if missing:
-        pytest.skip(f"fmu_src/ has no script yet for {', '.join(missing)}")
+    assert not missing, f"fmu_src/ has no script for {', '.join(missing)}"
     out = tmp_path_factory.mktemp("project_fmus")
     proc = subprocess.run([sys.executable, "-m", "ehsm.cli", "build", "--out", str(out), "--no-smoke"],
                           capture_output=True, text=True, timeout=600, cwd=ROOT)
