@@ -206,10 +206,13 @@ def axes_scenario(n: int, directory: Path) -> Path:
     lines = ["connections = ["]
     for k in range(1, n + 1):
         port = "P" if n == 1 else f"P{k}"
+
+        def ren(s, port=port, k=k):
+            return s.replace("hps1.P_", f"hps.{port}_").replace("valve1.", f"valve{k}.").replace(
+                "motor1.", f"motor{k}.").replace("pid.", f"pid{k}.")
+
         for c in base["connections"]:
             a, b = (s.strip() for s in c.split("->"))
-            ren = lambda s: s.replace("hps1.P_", f"hps.{port}_").replace("valve1.", f"valve{k}.").replace(
-                "motor1.", f"motor{k}.").replace("pid.", f"pid{k}.")
             lines.append(f'  "{ren(a)} -> {ren(b)}",')
     lines += ["]", "[experiment]", "stop = 0.01", "step = 1e-4", 'algorithm = "jacobi"']
     hps = dict(comps["hps1"]["parameters"])

@@ -226,7 +226,10 @@ def main(argv=None) -> int:
     parser.add_argument("--save", metavar="JSON", help="also write the figures to this file")
     parser.add_argument("--fmu-dir", default=str(ROOT / "dist"), help="the FMUs (default dist/)")
     args = parser.parse_args(argv)
-    log = (lambda text: print(text, file=sys.stderr, flush=True))
+
+    def log(text):
+        print(text, file=sys.stderr, flush=True)
+
     if args.from_json:
         out = json.loads(Path(args.from_json).read_text())
     else:

@@ -460,8 +460,8 @@ class Execution:
             for ob in started:
                 try:
                     ob.finish(self)
-                except Exception:
-                    pass
+                except Exception as exc:  # noqa: BLE001 - the run has ended: say what failed, still free the slaves
+                    message += f"\nwhile finishing the observer {type(ob).__name__}: {type(exc).__name__}: {exc}"
             for s in self.slaves:
                 try:
                     if status != "failed":
@@ -469,7 +469,7 @@ class Execution:
                     s.free()
                 except SlaveError as exc:
                     message += f"\nwhile shutting down: {exc}"
-                except Exception as exc:
+                except Exception as exc:  # noqa: BLE001 - a slave that breaks at shutdown must not lose the result
                     message += f"\nwhile shutting down '{s.name}': {exc}"
         return ExecutionResult(status, reason, self.time, int(alg.stats.get("steps", 0)),
                                time.perf_counter() - wall0, error, message)

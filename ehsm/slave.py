@@ -454,7 +454,7 @@ class FmuSlave(Slave):
         try:
             _, _, self._fmu = self._unpacked(FMU2Slave)
             self._fmu.instantiate(callbacks=LOGBOOK.callbacks_structure(), loggingOn=self.logging_on)
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 - whatever the FMU library raises becomes the typed SlaveError
             raise SlaveError(SlaveFailure(self.name, "fmi2Instantiate", self.time, 3, LOGBOOK.take(self.name)),
                              str(exc)) from None
         self._c = self._fmu.component
@@ -527,7 +527,7 @@ class FmuSlave(Slave):
         method, function = self.STATE_API.serialize
         try:
             return getattr(self._fmu, method)(state[0])
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 - whatever the FMU library raises becomes the typed SlaveError
             raise SlaveError(SlaveFailure(self.name, function, self.time, 3, LOGBOOK.take(self.name)),
                              str(exc)) from None
 
@@ -536,7 +536,7 @@ class FmuSlave(Slave):
         method, function = self.STATE_API.deserialize
         try:
             return (getattr(self._fmu, method)(data), self.time)
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 - whatever the FMU library raises becomes the typed SlaveError
             raise SlaveError(SlaveFailure(self.name, function, self.time, 3, LOGBOOK.take(self.name)),
                              str(exc)) from None
 
@@ -600,7 +600,7 @@ class Fmu3Slave(FmuSlave):
             if not component:
                 raise RuntimeError("fmi3InstantiateCoSimulation returned NULL")
             self._fmu.component = component
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 - whatever the FMU library raises becomes the typed SlaveError
             raise SlaveError(SlaveFailure(self.name, "fmi3InstantiateCoSimulation", self.time, 3,
                                           LOGBOOK.take(self.name)), str(exc)) from None
         self._c = self._fmu.component

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from . import units as U
-from .bonds import (Bond, BondSide, PortBond, check_bonded_parameters, did_you_mean, own_line_delays, read_bonds,
+from .bonds import (Bond, PortBond, check_bonded_parameters, did_you_mean, own_line_delays, read_bonds,
                     read_boundaries)
 from .errors import Problem, ScenarioError
 from .parameters import constraint_problems, range_problem
@@ -476,7 +476,7 @@ def _read_components(r: _Reader, data: dict, base: Path, models: dict) -> dict[s
                 slave = factory(name, **copy.deepcopy(options or {}))
                 comp = Component(name, slave.info, factory=factory, options=options or {}, parameters=params or {},
                                  step_multiple=mult or 1)
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 - an FMU or factory that cannot load is a problem of the scenario
             r.error(f"{where}.{'fmu' if fmu is not None else 'model'}", f"cannot load: {exc}")
             continue
         deps = r.get(c, "dependencies", dict, where, {})

@@ -62,7 +62,7 @@ from .component import StepError, Subsystem, Variable
 from .fluid import (P_VAPOUR_GAUGE, area_orifice_flow, cavitation_clamp, clearance_channel_resistance,
                     effective_bulk_modulus, fluid_params, orifice_flow, orifice_flow_dp, series_orifice_flow,
                     series_orifice_flow_dp, slot_hydraulic_diameter, transition_pressure_dh)
-from .params import Constraint, ParameterError, ParameterSet, nonnegative, positive
+from .params import Constraint, ParameterSet, nonnegative, positive
 from .tlm import Port
 
 # --- parameters ------------------------------------------------------------------------------------------------

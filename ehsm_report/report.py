@@ -74,7 +74,7 @@ def run_job(job: dict) -> dict:
     """Entry point of a worker: one co-simulation or one reference solution."""
     try:
         out = _cosim(job) if job["kind"] == "cosim" else _reference(job)
-    except Exception as exc:  # a failed job is reported in the document, not fatal to the others
+    except Exception as exc:  # noqa: BLE001 - a failed job is reported in the document, not fatal to the others
         out = {"status": "failed", "reason": f"{type(exc).__name__}: {exc}", "wall": 0.0, "columns": {}}
     out["key"] = job["key"]
     return out
@@ -648,7 +648,6 @@ its final angle).""")
                              "agrees under the stated scaling"])
 
     def literal(self):
-        import numpy as np
         self.add("### The literal reading, K_fb = 1 (`scenarios/fig14_pid_literal.toml`)")
         if not self.need("fig14_literal", "ref_literal"):
             return
@@ -943,7 +942,7 @@ def build_document(R: dict, figdir: Path, hashes: dict, tune: dict | None, tune_
     for section in sections:
         try:
             section()
-        except Exception as exc:  # one broken section must not hide the others; it is reported in the document
+        except Exception as exc:  # noqa: BLE001 - one broken section must not hide the others; reported in the document
             rep.failures.append(f"{getattr(section, '__name__', 'fig15')}: {type(exc).__name__}: {exc}")
             rep.add(f"**This section could not be produced:** {type(exc).__name__}: {exc}")
     build_document.failures = rep.failures

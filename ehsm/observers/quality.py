@@ -94,7 +94,10 @@ class BondMonitor(Observer):
 
     def start(self, execution):
         ex = execution.exchange
-        idx = lambda refs: np.array([ex.index[str(r)][1] for r in refs], np.intp)
+
+        def idx(refs):
+            return np.array([ex.index[str(r)][1] for r in refs], np.intp)
+
         B = self.bonds
         self.Y = ex.Y["Real"]
         self.ea, self.fa = idx([b.a.effort for b in B]), idx([b.a.flow for b in B])

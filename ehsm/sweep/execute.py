@@ -256,7 +256,7 @@ def _execute(client, spec, todo, runs, extra, fingerprint, progress, n_skipped, 
             task = tasks[fut]
             try:
                 st = fut.result()
-            except Exception as exc:  # the worker process died or the task was lost: record it, rerun later
+            except Exception as exc:  # noqa: BLE001 - the worker process died or the task was lost: record it, rerun later
                 st = _lost(task, exc)
                 write_status(Path(task["folder"]), st)
             ran.append(task["run_id"])

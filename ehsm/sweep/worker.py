@@ -104,7 +104,7 @@ def _run(task: dict, checkpoint: bytes | None = None, checkpoints: dict | None =
         status.update(status="invalid", reason="invalid scenario for these values", message=str(exc))
     except CheckpointError as exc:
         status.update(status="invalid", reason="the fork's checkpoint was refused", message=str(exc))
-    except Exception as exc:  # isolate the run: anything else is recorded, the sweep goes on
+    except Exception as exc:  # noqa: BLE001 - isolate the run: anything else is recorded, the sweep goes on
         status.update(status="error", reason=type(exc).__name__, message=f"{type(exc).__name__}: {exc}",
                       error={"traceback": traceback.format_exc()})
     status["wall_time_s"] = time.perf_counter() - t0

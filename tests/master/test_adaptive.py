@@ -1,7 +1,6 @@
 """The adaptive communication step (bounded difference, no rollback) on mock slaves against scipy references."""
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest

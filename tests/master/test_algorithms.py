@@ -5,7 +5,6 @@ error measured here is the coupling error of the algorithm.
 """
 from __future__ import annotations
 
-import textwrap
 
 import numpy as np
 import pytest

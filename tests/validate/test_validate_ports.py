@@ -1,7 +1,6 @@
 """``ehsm validate`` checks the TLM port declarations of an FMU against its variables and lists them."""
 from __future__ import annotations
 
-import shutil
 import zipfile
 from pathlib import Path
 
