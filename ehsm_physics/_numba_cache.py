@@ -19,6 +19,12 @@ entries.
 
 Read-only or missing cache. A cache folder that cannot be created or written is still read; what cannot be stored
 is compiled in the process and one warning (:class:`KernelCacheWarning`) says so; the run never fails for it.
+
+numba's private API. The locator and the locked index extend private classes of ``numba.core.caching`` (numba is
+bounded from above in pyproject.toml for that reason). A numba without them (:data:`PRIVATE_API_MISSING` says what
+is missing) gets numba's own locators with ``numba.config.CACHE_DIR`` set to :func:`cache_root`: still one folder
+per package content, so no stale kernel is ever loaded, but keyed by each source file's absolute path (every new
+extraction folder compiles again) and without the index lock; one :class:`KernelCacheWarning` says so.
 """
 from __future__ import annotations
 
@@ -31,9 +37,19 @@ import sys
 import warnings
 from pathlib import Path
 
-from numba.core import caching
-
 PACKAGE_DIR = Path(__file__).resolve().parent
+
+try:
+    from numba.core import caching
+
+    _LOCATOR_BASES = (caching._SourceFileBackedLocatorMixin, caching._CacheLocator)
+    _LOCATOR_CLASSES = (getattr(caching, "CacheImpl", None) or caching._CacheImpl)._locator_classes
+    _INDEX_FILE = caching.IndexDataCacheFile
+except (ImportError, AttributeError) as _exc:
+    PRIVATE_API_MISSING: str | None = f"{type(_exc).__name__}: {_exc}"
+    _LOCATOR_BASES, _INDEX_FILE = (object,), object
+else:
+    PRIVATE_API_MISSING = None
 
 
 class KernelCacheWarning(UserWarning):
@@ -112,7 +128,7 @@ def compile_reason() -> str:
     return f"kernels missing from the cache {root}; cached there now"
 
 
-class PackageContentCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
+class PackageContentCacheLocator(*_LOCATOR_BASES):
     """Cache path derived from the package content, not from where the package lies."""
 
     def __init__(self, py_func, py_file):
@@ -146,7 +162,7 @@ class PackageContentCacheLocator(caching._SourceFileBackedLocatorMixin, caching.
         return super().from_function(py_func, py_file)
 
 
-class LockedIndexDataCacheFile(caching.IndexDataCacheFile):
+class LockedIndexDataCacheFile(_INDEX_FILE):
     """numba's index and data files, with the index update under a file lock and I/O errors in this package's
     cache reported once instead of raised (outside it, numba's behaviour is unchanged)."""
 
@@ -222,8 +238,25 @@ def cache_statistics(modules=None) -> dict[str, dict[str, int]]:
 
 
 def install() -> None:
-    classes = (getattr(caching, "CacheImpl", None) or caching._CacheImpl)._locator_classes
-    if PackageContentCacheLocator not in classes:
-        classes.insert(0, PackageContentCacheLocator)
+    """Put this package's locator and locked index in front of numba's (or, without numba's private caching API,
+    point numba's own locators at :func:`cache_root`)."""
+    if PRIVATE_API_MISSING is not None:
+        _install_fallback()
+        return
+    if PackageContentCacheLocator not in _LOCATOR_CLASSES:
+        _LOCATOR_CLASSES.insert(0, PackageContentCacheLocator)
     if not issubclass(caching.IndexDataCacheFile, LockedIndexDataCacheFile):
         caching.IndexDataCacheFile = LockedIndexDataCacheFile
+
+
+def _install_fallback() -> None:
+    import numba
+
+    root = str(cache_root())
+    if numba.config.CACHE_DIR == root:
+        return
+    numba.config.CACHE_DIR = root
+    warnings.warn(f"ehsm_physics: numba {numba.__version__} lacks the caching API this package extends "
+                  f"({PRIVATE_API_MISSING}); numba's own cache locators keep the compiled kernels in {root}, keyed "
+                  f"by the path of each source file (a copy of the package in another folder compiles again)",
+                  KernelCacheWarning, stacklevel=2)

@@ -152,3 +152,31 @@ def test_an_unwritable_cache_still_runs_with_one_warning(filled, base, kind):
     assert len(r["warnings"]) == 1 and r["warnings"][0].startswith("KernelCacheWarning: ") and \
         str(cache) in r["warnings"][0], r["warnings"]
     assert r["outputs"] == {k: first["outputs"][k] for k in ("PID", "Throttle")}
+
+
+def _start_without_private_api(cache, names):
+    """The child with numba's private caching class removed before ehsm_physics is imported (a numba that no
+    longer has it)."""
+    code = ("import runpy, sys\nimport numba.core.caching as c\ndel c._SourceFileBackedLocatorMixin\n"
+            f"sys.argv = ['child', *{list(names)!r}]\nrunpy.run_path({str(CHILD)!r}, run_name='__main__')\n")
+    env = dict(os.environ, EHSM_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT))
+    env.pop("NUMBA_CACHE_DIR", None)
+    return subprocess.Popen([sys.executable, "-c", code], env=env, cwd=tempfile.gettempdir(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_without_numbas_private_caching_api_numbas_own_locators_keep_the_kernels(base):
+    """The fallback: one warning naming what is missing, the outputs of the normal cache to the bit, and the kernels
+    cached by numba's own locators under this package content's folder, so that a second process compiles
+    nothing."""
+    cache = base / "fallback"
+    normal = _start(base / "normal-throttle", ["Throttle"])
+    first = _result(_start_without_private_api(cache, ["Throttle"]))
+    reference = _result(normal)
+    assert not reference["warnings"] and reference["compiled"]
+    assert first["compiled"]
+    assert len(first["warnings"]) == 1 and "_SourceFileBackedLocatorMixin" in first["warnings"][0], first["warnings"]
+    assert first["outputs"]["Throttle"] == reference["outputs"]["Throttle"]
+    assert any(Path(first["cache_root"]).rglob("*.nbi")), "numba's own locators cached nothing under cache_root()"
+    second = _result(_start_without_private_api(cache, ["Throttle"]))
+    assert second["compiled"] == [] and second["outputs"] == first["outputs"]
