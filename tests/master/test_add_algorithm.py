@@ -3,6 +3,7 @@ registered, is validated, run on the mock slaves (ehsm.mock) and checked against
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import pytest
 
@@ -122,9 +123,15 @@ def test_register_refuses_an_incomplete_algorithm(sequential):
 
 
 @pytest.mark.parametrize("name", sorted(algorithms.REGISTRY))
-def test_every_builtin_algorithm_declares_typed_options(name):
-    """Every option a scenario may give has a type the reader checks and a default."""
+def test_every_builtin_algorithm_declares_typed_options_and_documents_them(name):
+    """Every option a scenario may give has a type the reader checks and a default, and is named in the scenario
+    format's documentation (scenarios/README.md) with its algorithm."""
     cls = algorithms.REGISTRY[name]
     types = cls.Options.types()
     assert set(types.values()) <= {int, float, str, list, bool}
     assert cls.Options.from_dict({}) == cls.Options()
+    readme = (Path(__file__).resolve().parents[2] / "scenarios" / "README.md").read_text()
+    entry = readme.split(f"- `{name}`", 1)
+    assert len(entry) == 2, f"scenarios/README.md has no entry '- `{name}`'"
+    text = entry[1].split("\n- `", 1)[0]
+    assert [k for k in types if f"`{k}`" not in text] == [], f"options of '{name}' missing from its README entry"
