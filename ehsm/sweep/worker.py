@@ -18,6 +18,8 @@ import time
 import traceback
 from pathlib import Path
 
+from numpy.lib import recfunctions
+
 STATUS_FILE = "status.json"
 FINAL = ("completed", "stopped", "failed", "invalid")  # finished: skipped by a rerun
 RETRIED = ("error", "lost")  # the run did not finish for a reason outside the scenario: a rerun retries it
@@ -72,9 +74,9 @@ def run_prefix(task: dict) -> dict:
 
 
 def _run(task: dict, checkpoint: bytes | None = None, checkpoints: dict | None = None) -> dict:
+    from ..api import simulate
     from ..checkpoint import CheckpointError
     from ..errors import ScenarioError
-    from ..runner import run_scenario
     from .summary import summary
 
     folder = Path(task["folder"])
@@ -86,8 +88,8 @@ def _run(task: dict, checkpoint: bytes | None = None, checkpoints: dict | None =
               "metrics": {}, "final_time": None, "host": socket.gethostname(), "pid": os.getpid()}
     t0, c0 = time.perf_counter(), time.process_time()
     try:
-        res = run_scenario(task["scenario"], folder, overrides=task["overrides"], progress=False,
-                           handle_sigint=False, start_from=checkpoint, checkpoints=checkpoints)
+        res = simulate(task["scenario"], overrides=task["overrides"], out=folder, progress=False,
+                       start_from=checkpoint, checkpoints=checkpoints)
         status.update(status=res.status, reason=res.reason, message=res.message, error=res.error)
         if checkpoint is not None:
             status["forked_at"] = res.manifest["checkpoints"]["resumed_from"]["time"]
@@ -95,11 +97,12 @@ def _run(task: dict, checkpoint: bytes | None = None, checkpoints: dict | None =
         written = [str(f) for k, f in res.files.items() if k.startswith("checkpoint")]
         if written:
             status["checkpoint"] = written[-1]
-        rec = res.recorder
-        if rec is not None and rec.n:
-            status["final_time"] = float(rec.data[-1, 0])
-            if res.status in ("completed", "stopped"):
-                status["metrics"] = summary(rec.data, rec.variables, task["metrics"])
+        ts = res.timeseries
+        if len(ts):
+            status["final_time"] = float(ts["time"][-1])
+            if res.ok:
+                status["metrics"] = summary(recfunctions.structured_to_unstructured(ts, copy=False),
+                                            list(ts.dtype.names[1:]), task["metrics"])
     except ScenarioError as exc:
         status.update(status="invalid", reason="invalid scenario for these values", message=str(exc))
     except CheckpointError as exc:
