@@ -393,7 +393,7 @@ def _read_experiment(r: _Reader, data: dict) -> dict:
         for k, v in options.items():
             if k not in allowed:
                 r.error(f"experiment.options.{k}", f"not an option of '{alg}'; expected one of: "
-                        f"{', '.join(sorted(allowed)) or '(none)'}")
+                        f"{', '.join(sorted(allowed)) or '(none)'}" + did_you_mean(k, allowed))
                 ok = False
             elif r.get(options, k, allowed[k], "experiment.options") is None:
                 ok = False
