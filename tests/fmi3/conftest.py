@@ -1,4 +1,4 @@
-"""Session fixtures of the FMI 3.0 tests: the six FMUs built twice from the same tree, FMI 2.0 (pythonfmu) and
+"""Session fixtures of the FMI 3.0 tests: every FMU built twice from the same tree, FMI 2.0 (pythonfmu) and
 FMI 3.0 (pythonfmu3), each into its own folder with the file names of dist/ (so a scenario can be pointed at either
 with ``--fmu-dir``). Both builds run fmpy's validation (a failure is an error of the fixture); the smoke runs are
 left to tests/fmi3/test_fmi3_build.py::test_build_command_fmi3, which runs the command end to end."""

@@ -1,7 +1,6 @@
 """Session fixtures of the FMU tests: every FMU built once into a temporary folder, plus the toy FMU."""
 from __future__ import annotations
 
-import importlib
 import shutil
 import subprocess
 import sys
@@ -16,15 +15,6 @@ sys.path.insert(0, str(HERE / "toy"))
 from fmu_testing import FMU_SUBSYSTEMS  # noqa: E402
 
 
-def _physics_available(name: str) -> str | None:
-    module, cls = FMU_SUBSYSTEMS[name]
-    try:
-        getattr(importlib.import_module(module), cls)
-    except (ImportError, AttributeError) as exc:
-        return f"{module}.{cls} not available yet: {exc}"
-    return None
-
-
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory):
     return tmp_path_factory.mktemp("fmus")
@@ -32,23 +22,16 @@ def fmu_dir(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def built(fmu_dir):
-    """FMU name -> path of the built FMU, or the reason it is missing (the physics class does not exist yet)."""
+    """FMU name -> path of the built FMU (a missing physics class fails the build, loudly)."""
     from ehsm.build import FMU_SRC, build_fmu
 
-    out = {}
-    for name in FMU_SUBSYSTEMS:
-        reason = _physics_available(name)
-        out[name] = reason if reason else build_fmu(FMU_SRC / f"{name}.py", fmu_dir)
-    return out
+    return {name: build_fmu(FMU_SRC / f"{name}.py", fmu_dir) for name in FMU_SUBSYSTEMS}
 
 
 @pytest.fixture(params=list(FMU_SUBSYSTEMS))
 def fmu(request, built):
-    """(name, path) for each of the six FMUs; skipped while its physics class is missing."""
-    value = built[request.param]
-    if isinstance(value, str):
-        pytest.skip(value)
-    return request.param, value
+    """(name, path) for each FMU."""
+    return request.param, built[request.param]
 
 
 @pytest.fixture(scope="session")

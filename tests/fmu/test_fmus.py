@@ -1,4 +1,4 @@
-"""The six EHSM FMUs: model descriptions, behaviour against the physics package, state, bad input."""
+"""The eight EHSM FMUs: model descriptions, behaviour against the physics package, state, bad input."""
 from __future__ import annotations
 
 import math
@@ -175,9 +175,6 @@ def test_bad_parameter_makes_initialisation_return_error_with_message(fmu):
 
 
 def test_two_fmus_and_two_instances_in_one_process(built):
-    names = [n for n in ("EHSV", "PID") if not isinstance(built[n], str)]
-    if len(names) < 2:
-        pytest.skip("needs EHSV and PID")
     a1, a2, b = Instance(built["EHSV"]), Instance(built["EHSV"]), Instance(built["PID"])
     try:
         a1.init(inputs={"i": 5e-3})

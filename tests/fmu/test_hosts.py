@@ -29,9 +29,6 @@ def _run(mode: str, fmu_dir: Path, out: Path) -> list[float]:
 
 @pytest.fixture(scope="module")
 def loop_fmus(built):
-    missing = [n for n in LOOP if isinstance(built[n], str)]
-    if missing:
-        pytest.skip(f"missing FMUs {missing}")
     return Path(built["HPS"]).parent
 
 

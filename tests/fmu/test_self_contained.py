@@ -41,8 +41,6 @@ def self_contained(tmp_path_factory):
 @pytest.fixture(scope="module")
 def reference(built):
     path = built[FMU]
-    if isinstance(path, str):
-        pytest.skip(path)
     from fmpy import read_model_description
 
     h = float(read_model_description(str(path)).defaultExperiment.stepSize)

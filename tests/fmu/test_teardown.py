@@ -39,8 +39,7 @@ def _failure(what: str, out) -> str | None:
 
 
 def test_every_fmu_exits_cleanly_from_a_c_host(built, chost, tmp_path):
-    fmus = {n: p for n, p in built.items() if not isinstance(p, str)}
-    assert fmus, "no FMU was built"
+    fmus = dict(built)
     failures = []
     for name, path in fmus.items():
         unpacked = unpack(Path(path), tmp_path / name)
@@ -53,8 +52,6 @@ def test_every_fmu_exits_cleanly_from_a_c_host(built, chost, tmp_path):
 
 
 def test_pdpi_exits_cleanly_from_a_container_and_from_libcosim(built, chost, tmp_path):
-    if isinstance(built["PDPI"], str):
-        pytest.skip(built["PDPI"])
     fmu = Path(built["PDPI"])
     contained = build_container(fmu, tmp_path / "container")
     step = unpack(fmu, tmp_path / "plain").step

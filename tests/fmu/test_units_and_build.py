@@ -49,10 +49,7 @@ def test_parse_unit_rejects(text):
 
 @pytest.mark.parametrize("name", list(FMU_SUBSYSTEMS))
 def test_every_unit_of_the_physics_parses(name):
-    try:
-        cls = subsystem_class(name)
-    except (ImportError, AttributeError) as exc:
-        pytest.skip(str(exc))
+    cls = subsystem_class(name)
     for unit in {p.unit for p in cls.parameters} | {v.unit for v in (*cls.inputs, *cls.outputs, *cls.states)}:
         parse_unit(unit)
 

@@ -29,8 +29,6 @@ STEPS = 200
 @pytest.fixture(scope="module")
 def motor(built, tmp_path_factory):
     path = built[FMU]
-    if isinstance(path, str):
-        pytest.skip(path)
     unpacked = unpack(Path(path), tmp_path_factory.mktemp("motor"))
     assert has_ehsm_binary(unpacked[0]), "the session's FMUs were built with pythonfmu's stock binary"
     return Path(path), unpacked

@@ -1,5 +1,5 @@
-"""Session fixtures of the robustness tests: the six FMUs built once into a temporary folder, the faulty FMU, and
-a private FMU cache folder (so the tests can check that nothing is left behind in it)."""
+"""Session fixtures of the robustness tests: seven of the FMUs (HPS2 aside) built once into a temporary folder, the
+faulty FMU, and a private FMU cache folder (so the tests can check that nothing is left behind in it)."""
 from __future__ import annotations
 
 import sys

@@ -1,4 +1,4 @@
-"""Property-based fuzzing of the six FMUs through fmpy: random legal and illegal FMI call sequences, each run in
+"""Property-based fuzzing of the FMUs through fmpy: random legal and illegal FMI call sequences, each run in
 a supervised worker process (see ``fuzzlib``). Property: every call returns a status in OK..Error, never
 fmi2Fatal, never a crash or a hang, and no value read with status OK is NaN or infinite (outputs and states are
 also read after every accepted doStep).

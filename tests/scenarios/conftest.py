@@ -1,5 +1,5 @@
-"""Fixtures of the scenario tests: the six FMUs built once from fmu_src/ (dist/ is a build product, absent on a
-fresh clone), and a runner that points every scenario component at them."""
+"""Fixtures of the scenario tests: seven of the FMUs (HPS4 aside) built once from fmu_src/ (dist/ is a build
+product, absent on a fresh clone), and a runner that points every scenario component at them."""
 from __future__ import annotations
 
 import sys
