@@ -146,39 +146,10 @@ def tlm_orifice_flow(K, c1, Z1, c2, Z2, dp_t):
 
     With q the flow 1 -> 2: p1 = c1 - Z1 q, p2 = c2 + Z2 q, so q solves q = f(c1 - c2 - (Z1 + Z2) q) with f
     the regularised orifice law. The left side rises and the right side falls in q, so the root is unique;
-    it is bracketed by 0 and the flow at zero impedance and found by safeguarded Newton iteration.
-    For the unregularised law this is Hopsan's closed form q = K (sqrt(dc + Z^2 K^2 / 4) - Z K / 2).
+    it is the orifice in series with the resistance Z1 + Z2 (:func:`series_orifice_flow`). For the unregularised
+    law this is Hopsan's closed form q = K (sqrt(dc + Z^2 K^2 / 4) - Z K / 2).
     """
-    dc = c1 - c2
-    Z = Z1 + Z2
-    if K <= 0.0 or dc == 0.0:
-        return 0.0
-    q_hi = orifice_flow(K, dc, dp_t)
-    if Z <= 0.0:
-        return q_hi
-    lo = 0.0 if q_hi > 0.0 else q_hi
-    hi = q_hi if q_hi > 0.0 else 0.0
-    q = q_hi
-    adc = abs(dc)
-    if adc > dp_t:
-        # Hopsan's closed form for the pure square-root law: an excellent first guess.
-        s = 1.0 if dc > 0.0 else -1.0
-        q = s * K * (math.sqrt(adc + Z * Z * K * K / 4.0) - Z * K / 2.0)
-    for _ in range(60):
-        dp = dc - Z * q
-        g = q - orifice_flow(K, dp, dp_t)
-        if g > 0.0:
-            hi = q
-        else:
-            lo = q
-        dg = 1.0 + Z * orifice_flow_dp(K, dp, dp_t)
-        q_new = q - g / dg
-        if not (lo < q_new < hi):
-            q_new = 0.5 * (lo + hi)
-        if abs(q_new - q) <= 1e-14 * (abs(q) + 1e-18) + 1e-22:
-            return q_new
-        q = q_new
-    return q
+    return series_orifice_flow(K, c1 - c2, dp_t, Z1 + Z2)
 
 
 @njit(cache=True)
@@ -197,8 +168,8 @@ def clearance_channel_resistance(mu, width, gap, length):
 @njit(cache=True)
 def series_orifice_flow(K, dp, dp_t, R):
     """Flow (m3/s) through the regularised orifice (K, dp_t) in series with a linear resistance R (Pa.s/m3):
-    q = f(dp - R q), the same equation as :func:`tlm_orifice_flow` (c1 - c2 = dp, Z1 + Z2 = R), solved by
-    safeguarded Newton from the laminar series flow, exact where the orifice is laminar."""
+    q = f(dp - R q), solved by safeguarded Newton from the tightest of three upper bounds (2-4 iterations). The one
+    solver of the orifice between TLM nodes too (:func:`tlm_orifice_flow`)."""
     if R <= 0.0:
         return orifice_flow(K, dp, dp_t)
     if not R < math.inf or K <= 0.0 or dp == 0.0:
@@ -207,10 +178,13 @@ def series_orifice_flow(K, dp, dp_t, R):
     lo = 0.0 if q_hi > 0.0 else q_hi
     hi = q_hi if q_hi > 0.0 else 0.0
     # Start on the far side of the root, where Newton on the convex q - f(dp - R q) (f concave, odd) converges
-    # monotonically: the laminar series flow dp / (R + sqrt(dp_t)/K) bounds |q| from above (f(d) <= f'(0) d),
-    # and so does the flow without the resistance.
+    # monotonically. Each of these bounds |q| from above: the laminar series flow dp / (R + sqrt(dp_t)/K)
+    # (f(d) <= f'(0) d), Hopsan's closed form of the square-root law (f(d) <= K sqrt(d)), the flow without R.
     q_lam = dp / (R + math.sqrt(dp_t) / K)
+    q_sqrt = math.copysign(K * (math.sqrt(abs(dp) + R * R * K * K / 4.0) - R * K / 2.0), dp)
     q = q_lam if abs(q_lam) < abs(q_hi) else q_hi
+    if abs(q_sqrt) < abs(q):
+        q = q_sqrt
     t2 = dp_t * dp_t
     for _ in range(60):
         d = dp - R * q
