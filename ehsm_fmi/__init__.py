@@ -15,9 +15,9 @@ __all__ = ["SubsystemSlave", "SubsystemSlave3", "script_prologue", "adopt_resour
 
 def __getattr__(name: str):
     if name == "SubsystemSlave":
-        from .slave import SubsystemSlave
+        from .fmi2 import SubsystemSlave
         return SubsystemSlave
     if name == "SubsystemSlave3":
-        from .slave3 import SubsystemSlave3
+        from .fmi3 import SubsystemSlave3
         return SubsystemSlave3
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,7 +1,7 @@
 """``SubsystemCore``: everything an EHSM FMU does, independent of the FMI version and of pythonfmu's flavour.
 
-The FMI bindings :class:`ehsm_fmi.slave.SubsystemSlave` (FMI 2.0, pythonfmu ``Fmi2Slave``) and
-:class:`ehsm_fmi.slave3.SubsystemSlave3` (FMI 3.0, pythonfmu3 ``Fmi3Slave``) put this class before their pythonfmu
+The FMI bindings :class:`ehsm_fmi.fmi2.SubsystemSlave` (FMI 2.0, pythonfmu ``Fmi2Slave``) and
+:class:`ehsm_fmi.fmi3.SubsystemSlave3` (FMI 3.0, pythonfmu3 ``Fmi3Slave``) put this class before their pythonfmu
 base class and add only what differs between the versions: the variable type (Real / Float64), the status enum, the
 names of the typed accessors and of the FMI functions quoted in messages, and the model-description completion.
 The core

@@ -1,6 +1,6 @@
 """Dynamic checks: run an FMU's binary in a child process and turn what happens into findings.
 
-The child (:mod:`ehsm.validate.runner`, a Python process of the same interpreter, so that Python FMUs built with
+The child (:mod:`ehsm.validate.child`, a Python process of the same interpreter, so that Python FMUs built with
 pythonfmu find their host interpreter and its packages) runs one scenario after the other. Each scenario has a
 timeout. If the child dies (a signal, an abort) or stops answering, the scenario is reported with the signal or the
 timeout and the FMI function it was in, and a new child carries on with the remaining scenarios: a crashing FMU never
@@ -33,7 +33,7 @@ from pathlib import Path
 from .report import Finding, error, info
 from .static import FmuModel
 
-RUNNER = Path(__file__).with_name("runner.py")
+CHILD = Path(__file__).with_name("child.py")
 MAX_BAD_INPUTS = 6
 PHASE_RULES = {"load": "FMI2 2.3", "fmi2Instantiate": "FMI2 2.1.5", "fmi2FreeInstance": "FMI2 2.1.5",
                "fmi2SetDebugLogging": "FMI2 2.1.5", "fmi2SetupExperiment": "FMI2 2.1.6",
@@ -86,7 +86,7 @@ class _Child:
         self.log_file = open(log_path, "ab")
         env = dict(os.environ)
         env.setdefault("PYTHONUNBUFFERED", "1")
-        self.proc = subprocess.Popen([sys.executable, str(RUNNER), str(config_path)], stdin=subprocess.DEVNULL,
+        self.proc = subprocess.Popen([sys.executable, str(CHILD), str(config_path)], stdin=subprocess.DEVNULL,
                                      stdout=subprocess.PIPE, stderr=self.log_file, cwd=str(config_path.parent),
                                      env=env)
         self.lines: queue.Queue = queue.Queue()

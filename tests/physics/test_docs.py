@@ -1,10 +1,16 @@
 """docs/model.md carries the parameter and port tables generated from the declarations, and they are current."""
-from ehsm_physics import doc
+import importlib.util
+from pathlib import Path
+
 from ehsm_physics.catalog import SUBSYSTEMS, subsystem_class
+
+_spec = importlib.util.spec_from_file_location("model_doc", Path(__file__).resolve().parents[2] / "tools" / "model_doc.py")
+doc = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(doc)
 
 
 def test_model_doc_tables_are_current():
-    assert doc.DOC.read_text() == doc.updated(doc.DOC.read_text()), "run: python -m ehsm_physics.doc"
+    assert doc.DOC.read_text() == doc.updated(doc.DOC.read_text()), "run: python tools/model_doc.py"
 
 
 def test_every_parameter_is_documented_with_unit_and_provenance():

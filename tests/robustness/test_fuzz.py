@@ -71,7 +71,7 @@ def _vr(meta, causality, k=0):
     return meta.vrs[causality][k]
 
 
-# --- defects found by the fuzzer, fixed in ehsm_fmi/slave.py ------------------------------------------------------
+# --- defects found by the fuzzer, fixed in ehsm_fmi/fmi2.py ------------------------------------------------------
 @pytest.mark.parametrize("op", [["geti", [0]], ["getb", [99999]], ["gets", [2 ** 31]], ["seti", [0], [7]],
                                 ["setb", [99999], [1]], ["sets", [0], ["x"]]])
 def test_integer_boolean_string_access_is_not_fatal(metas, worker, op):

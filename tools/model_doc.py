@@ -1,6 +1,6 @@
 """Render the parameter and port tables of every subsystem into docs/model.md (between generated markers).
 
-``python -m ehsm_physics.doc`` rewrites the tables; ``python -m ehsm_physics.doc --check`` exits 1 when the
+``python tools/model_doc.py`` rewrites the tables; ``python tools/model_doc.py --check`` exits 1 when the
 document is out of date with the declarations (the test suite runs the check).
 """
 from __future__ import annotations
@@ -9,11 +9,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from .catalog import SUBSYSTEMS, subsystem_class
+from ehsm_physics.catalog import SUBSYSTEMS, subsystem_class
 
-BEGIN = "<!-- BEGIN GENERATED TABLES (python -m ehsm_physics.doc) -->"
+BEGIN = "<!-- BEGIN GENERATED TABLES (python tools/model_doc.py) -->"
 END = "<!-- END GENERATED TABLES -->"
-DOC = Path(__file__).resolve().parent.parent / "docs" / "model.md"
+DOC = Path(__file__).resolve().parents[1] / "docs" / "model.md"
 
 
 def _table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> list[str]:
@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     new = updated(text)
     if args.check:
         if new != text:
-            print(f"{DOC} is out of date: run python -m ehsm_physics.doc", file=sys.stderr)
+            print(f"{DOC} is out of date: run python tools/model_doc.py", file=sys.stderr)
             return 1
         return 0
     DOC.write_text(new)

@@ -1,6 +1,6 @@
 """Child process of the dynamic checks: loads one FMU binary with ctypes and runs the requested scenarios.
 
-Run as a script (``python runner.py CONFIG.json``) by :mod:`ehsm.validate.dynamic`, never imported by the validator.
+Run as a script (``python child.py CONFIG.json``) by :mod:`ehsm.validate.dynamic`, never imported by the validator.
 It talks to its parent through JSON lines on the original standard output (the FMU's own prints are redirected to
 standard error): ``ready``, then per scenario ``start``, ``phase`` (the FMI function about to be called, so that a
 crash or a hang can be placed), ``finding``, ``data`` and ``end``. A crash kills only this process; the parent

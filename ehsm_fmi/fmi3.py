@@ -1,7 +1,7 @@
 """``SubsystemSlave3``: the FMI 3.0 binding (pythonfmu3 0.3.4 ``Fmi3Slave``) of :class:`ehsm_fmi.core.SubsystemCore`.
 
 The same subsystems, registration, checks, status policy and FMU state as the FMI 2.0 binding
-(:class:`ehsm_fmi.slave.SubsystemSlave`); this module adds the FMI 3.0 names: Float64 variables with their unit,
+(:class:`ehsm_fmi.fmi2.SubsystemSlave`); this module adds the FMI 3.0 names: Float64 variables with their unit,
 ``fmi3GetFloat64`` / ``fmi3SetFloat64``, the Int32 / Int64 / UInt64 / Boolean / String accessors answered with an
 Error message, the independent variable ``time`` FMI 3.0 requires, and the model-description completion of
 :mod:`ehsm_fmi.description3`.
