@@ -12,7 +12,7 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from fmu_testing import BOUNDARY, Instance, fmi_status, messages, physics_run, subsystem_class
+from fmu_testing import BOUNDARY, FMU_SUBSYSTEMS, Instance, fmi_status, messages, physics_run, subsystem_class
 
 N_STEPS = 20
 
@@ -128,14 +128,23 @@ def _first_bounded_input(cls):
     return next((v for v in cls.inputs if math.isfinite(v.lo) or math.isfinite(v.hi)), None)
 
 
-@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf, "out of range"])
-def test_bad_input_discards_with_message_and_recovers(fmu, bad):
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_input_discards_with_message_and_recovers(fmu, bad):
     name, path = fmu
-    cls = subsystem_class(name)
-    var = cls.inputs[0] if bad != "out of range" else _first_bounded_input(cls)
-    if var is None:
-        pytest.skip(f"{name} has no bounded input")
-    value = bad if bad != "out of range" else (var.hi * 2 + 1.0 if math.isfinite(var.hi) else var.lo * 2 - 1.0)
+    _refuse_input_then_recover(name, path, subsystem_class(name).inputs[0], bad)
+
+
+BOUNDED = [n for n in FMU_SUBSYSTEMS if _first_bounded_input(subsystem_class(n)) is not None]
+
+
+@pytest.mark.parametrize("name", BOUNDED)
+def test_out_of_range_input_discards_with_message_and_recovers(built, name):
+    var = _first_bounded_input(subsystem_class(name))
+    value = var.hi * 2 + 1.0 if math.isfinite(var.hi) else var.lo * 2 - 1.0
+    _refuse_input_then_recover(name, built[name], var, value)
+
+
+def _refuse_input_then_recover(name, path, var, value):
     inst = Instance(path)
     try:
         inst.init(inputs=BOUNDARY[name]["inputs"])
