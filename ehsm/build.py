@@ -1,4 +1,9 @@
-"""``ehsm build``: build the FMUs of ``fmu_src/`` into ``dist/`` and validate each one.
+"""``ehsm build``: build the FMUs of the catalogue (``fmu_src/``, :mod:`ehsm_fmi.catalog`) into ``./dist`` and
+validate each one.
+
+The output folder is ``dist/`` in the working directory (``--out DIR`` elsewhere): in a checkout, run from its root,
+that is the folder the shipped scenarios name (``fmu = "../dist/HPS.fmu"``); an installed ``ehsm`` reads the
+scripts and the bundled packages from its own installation (package data) and writes only to the output folder.
 
 ``--fmi 3`` builds their FMI 3.0 variants with pythonfmu3 into ``dist/fmi3/`` instead (:mod:`ehsm.build3`: same
 scripts, same physics; the checks below in their FMI 3.0 form). The default stays FMI 2.0.
@@ -32,10 +37,13 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-FMU_SRC = ROOT / "fmu_src"
+from ehsm_fmi.catalog import fmu_names, source_dir
+
+FMU_SRC = source_dir()
 BUNDLED_PACKAGES = ("ehsm_physics", "ehsm_fmi")
-FMU_NAMES = ("HPS", "HPS2", "HPS4", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
+BUNDLE_IGNORE = ("__pycache__", "*.pyc", "*.nbi", "*.nbc", "fmu_src")
+"""Left out of the bundled packages: caches, and the FMU scripts (package data of ehsm_fmi, not run in an FMU)."""
+FMU_NAMES = fmu_names()
 BUILD_OPTIONS = dict(
     canGetAndSetFMUstate=True,
     canSerializeFMUstate=True,
@@ -145,7 +153,7 @@ def warm_master() -> None:
 
 
 def build_all(out: Path, names, extra_files: dict[str, list[Path]] | None = None, smoke: bool = True,
-              src: Path = FMU_SRC, fmi: int = 2, kernels: dict | None = None,
+              src: Path | None = None, fmi: int = 2, kernels: dict | None = None,
               self_contained: bool = False) -> list[Path]:
     """Build and validate the named FMUs (FMI 2.0, or 3.0 with ``fmi=3``); raise BuildError listing every failure
     (FMU name and problem). ``kernels``: filled with the smoke run's kernel-cache report (:func:`smoke_run`)."""
@@ -157,6 +165,7 @@ def build_all(out: Path, names, extra_files: dict[str, list[Path]] | None = None
         build, check = functools.partial(build_fmu, self_contained=self_contained), check_model_description
     else:
         raise BuildError(f"FMI version {fmi!r}: expected 2 or 3")
+    src = Path(src) if src is not None else FMU_SRC
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     failures: list[str] = []
@@ -244,9 +253,19 @@ def stage_bundle(tmp: Path) -> list[Path]:
     staged = []
     for pkg in BUNDLED_PACKAGES:
         dest = tmp / "bundle" / pkg
-        shutil.copytree(ROOT / pkg, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
+        shutil.copytree(package_dir(pkg), dest, ignore=shutil.ignore_patterns(*BUNDLE_IGNORE))
         staged.append(dest)
     return staged
+
+
+def package_dir(name: str) -> Path:
+    """The folder of an importable package (a checkout's or the installation's, whichever this ehsm imports)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec(name)
+    if spec is None or not spec.submodule_search_locations:
+        raise BuildError(f"package {name} is not importable from {sys.executable}")
+    return Path(list(spec.submodule_search_locations)[0])
 
 
 def common_problems(path: Path):
@@ -286,7 +305,8 @@ def smoke_run(paths, timeout: float = 600.0, kernels: dict | None = None) -> dic
     env.pop("PYTHONPATH", None)
     with tempfile.TemporaryDirectory(prefix="ehsm_smoke_") as tmp:
         # this ehsm after the FMUs' resources (pythonfmu puts those first), so the FMUs import their own packages
-        code = f"import sys; sys.path.append({str(ROOT)!r}); import ehsm.build as b; b._smoke_main(sys.argv[1:])"
+        here = str(package_dir("ehsm").parent)
+        code = f"import sys; sys.path.append({here!r}); import ehsm.build as b; b._smoke_main(sys.argv[1:])"
         cmd = [sys.executable, "-c", code, *[str(Path(p).resolve()) for p in paths]]
         proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=timeout)
     names = [Path(p).stem for p in paths]

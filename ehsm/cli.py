@@ -14,7 +14,7 @@ DESCRIPTION = ("Co-simulation of the electro-hydraulic servo motor: build and va
 EPILOG = "Run 'ehsm COMMAND --help' for the options of one command. Scenario format: scenarios/README.md."
 
 COMMANDS = {
-    "build": ("ehsm.build", "build the FMUs from fmu_src/ into dist/ and validate them"),
+    "build": ("ehsm.build", "build the FMUs of the catalogue (fmu_src/) into ./dist and validate them"),
     "host-env": ("ehsm.host_env", "print LD_PRELOAD / PYTHONPATH a C or C++ host needs to load the FMUs"),
     "validate": ("ehsm.validate.command", "validate FMUs (FMI 2.0: static and dynamic checks; FMI 3.0: fmpy's checks) and scenario files"),
     "run": ("ehsm.runner", "run a co-simulation scenario (TOML) or SSP package and write results, manifest and quality report"),

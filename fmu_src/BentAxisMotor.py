@@ -1,8 +1,9 @@
-"""BentAxisMotor FMU: Nine-piston bent-axis motor with its line volumes; C-type at ports A and B; input load torque.
+"""The BentAxisMotor FMU: the physics class ``ehsm_physics.motor.BentAxisMotor`` as an FMI co-simulation FMU.
 
-Thin wrapper: the ports, parameters and equations are those of ``ehsm_physics.motor.BentAxisMotor``; the FMI plumbing is
-``ehsm_fmi.SubsystemSlave``. Only the slave class may derive from Fmi2Slave in this module (pythonfmu looks it up);
-the prologue must stay first (see ``ehsm_fmi.bundle``).
+This file is the FMU's whole declaration and its entry in the catalogue (``ehsm_fmi.catalog``): the description,
+ports, parameters, inputs and outputs are the physics class's; the FMI plumbing is ``ehsm_fmi.SubsystemSlave``.
+Only the slave class may derive from Fmi2Slave here (pythonfmu looks it up); the prologue must stay first
+(``ehsm_fmi.bundle``). How to add an FMU: docs/architecture.md.
 """
 import ehsm_fmi
 

@@ -1,6 +1,7 @@
-"""Render the parameter and port tables of every subsystem into docs/model.md (between generated markers).
+"""Render the parameter and port tables of every FMU's subsystem into docs/model.md, and the list of the FMUs
+into docs/fmus.md (each between generated markers), from the FMU catalogue (fmu_src/, ehsm_fmi.catalog).
 
-``python tools/model_doc.py`` rewrites the tables; ``python tools/model_doc.py --check`` exits 1 when the
+``python tools/model_doc.py`` rewrites the tables; ``python tools/model_doc.py --check`` exits 1 when a
 document is out of date with the declarations (the test suite runs the check).
 """
 from __future__ import annotations
@@ -9,11 +10,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from ehsm_physics.catalog import SUBSYSTEMS, subsystem_class
+from ehsm_fmi.catalog import catalogue
 
 BEGIN = "<!-- BEGIN GENERATED TABLES (python tools/model_doc.py) -->"
 END = "<!-- END GENERATED TABLES -->"
 DOC = Path(__file__).resolve().parents[1] / "docs" / "model.md"
+FMU_BEGIN = "<!-- BEGIN GENERATED FMU LIST (python tools/model_doc.py) -->"
+FMU_DOC = DOC.with_name("fmus.md")
 
 
 def _table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> list[str]:
@@ -24,8 +27,8 @@ def _table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> list[str]:
 
 def render() -> str:
     out = [BEGIN, ""]
-    for name in SUBSYSTEMS:
-        cls = subsystem_class(name)
+    for name, entry in catalogue().items():
+        cls = entry.subsystem()
         out += [f"### {name} (`{cls.__module__}.{cls.__name__}`)", "", "Parameters:", ""]
         out += _table(("name", "value", "unit", "allowed", "provenance", "description"), cls.parameters.table())
         for title, variables in (("Inputs", cls.inputs), ("Outputs", cls.outputs), ("States", cls.states)):
@@ -37,27 +40,55 @@ def render() -> str:
     return "\n".join(out)
 
 
-def updated(text: str) -> str:
-    block = render()
-    if BEGIN in text and END in text:
-        head, rest = text.split(BEGIN, 1)
+def render_fmus() -> str:
+    """The FMUs of the catalogue: name, physics class, first paragraph of its docstring (the FMU's description)
+    and ports."""
+    rows = []
+    for name, entry in catalogue().items():
+        cls = entry.subsystem()
+        description = " ".join((cls.__doc__ or "").strip().split("\n\n")[0].split())
+        ports = ", ".join(f"{p.name} ({p.role})" for p in cls.ports) or "none (signals only)"
+        rows.append((f"`{name}`", f"`{cls.__module__}.{cls.__name__}`", description, ports))
+    return "\n".join([FMU_BEGIN, "", f"{len(rows)} FMUs, one per script in `fmu_src/`:", "",
+                      *_table(("FMU", "physics class", "description", "TLM ports (role)"), rows), "", END])
+
+
+def _replace(text: str, begin: str, block: str) -> str | None:
+    if begin in text and END in text.split(begin, 1)[1]:
+        head, rest = text.split(begin, 1)
         _, tail = rest.split(END, 1)
         return head + block + tail
-    return text.rstrip("\n") + "\n\n## Parameters\n\n" + block + "\n"
+    return None
+
+
+def updated(text: str) -> str:
+    block = render()
+    new = _replace(text, BEGIN, block)
+    return new if new is not None else text.rstrip("\n") + "\n\n## Parameters\n\n" + block + "\n"
+
+
+def updated_fmus(text: str) -> str:
+    new = _replace(text, FMU_BEGIN, render_fmus())
+    if new is None:
+        raise SystemExit(f"{FMU_DOC} has no {FMU_BEGIN} ... {END} block")
+    return new
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="exit 1 if docs/model.md is out of date")
     args = parser.parse_args(argv)
-    text = DOC.read_text()
-    new = updated(text)
-    if args.check:
+    stale = []
+    for doc, update in ((DOC, updated), (FMU_DOC, updated_fmus)):
+        text = doc.read_text()
+        new = update(text)
         if new != text:
-            print(f"{DOC} is out of date: run python tools/model_doc.py", file=sys.stderr)
-            return 1
-        return 0
-    DOC.write_text(new)
+            stale.append(doc)
+            if not args.check:
+                doc.write_text(new)
+    if args.check and stale:
+        print(f"{', '.join(map(str, stale))} out of date: run python tools/model_doc.py", file=sys.stderr)
+        return 1
     return 0
 
 

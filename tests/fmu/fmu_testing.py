@@ -5,7 +5,6 @@ fmpy's native logger proxy is process-wide: every instance in the process uses t
 """
 from __future__ import annotations
 
-import importlib
 import math
 import shutil
 import subprocess
@@ -17,7 +16,10 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
-from ehsm_physics.catalog import SUBSYSTEMS as FMU_SUBSYSTEMS
+from ehsm_fmi.catalog import catalogue, subsystem_class
+
+FMU_SUBSYSTEMS = catalogue()
+"""Every FMU of the catalogue (fmu_src/), by name."""
 
 # Simple boundary conditions per FMU: constant inputs and one parameter override (applied at initialisation).
 BOUNDARY = {
@@ -46,11 +48,6 @@ def messages(instance: str) -> list[str]:
     from ehsm.slave import LOGBOOK
 
     return LOGBOOK.take(instance)
-
-
-def subsystem_class(name: str):
-    module, cls = FMU_SUBSYSTEMS[name]
-    return getattr(importlib.import_module(module), cls)
 
 
 def fmi_status(exc: FMICallException) -> int:

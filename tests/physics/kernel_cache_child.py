@@ -30,7 +30,7 @@ def main(argv):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         from ehsm_physics import _numba_cache
-        from ehsm_physics.catalog import subsystem_class
+        from ehsm_fmi.catalog import subsystem_class
 
         outputs = {}
         for name in argv:

@@ -2,7 +2,7 @@
 import importlib.util
 from pathlib import Path
 
-from ehsm_physics.catalog import SUBSYSTEMS, subsystem_class
+from ehsm_fmi.catalog import fmu_names, subsystem_class
 
 _spec = importlib.util.spec_from_file_location("model_doc", Path(__file__).resolve().parents[2] / "tools" / "model_doc.py")
 doc = importlib.util.module_from_spec(_spec)
@@ -13,8 +13,12 @@ def test_model_doc_tables_are_current():
     assert doc.DOC.read_text() == doc.updated(doc.DOC.read_text()), "run: python tools/model_doc.py"
 
 
+def test_fmu_list_in_docs_is_the_catalogue():
+    assert doc.FMU_DOC.read_text() == doc.updated_fmus(doc.FMU_DOC.read_text()), "run: python tools/model_doc.py"
+
+
 def test_every_parameter_is_documented_with_unit_and_provenance():
-    for name in SUBSYSTEMS:
+    for name in fmu_names():
         for p in subsystem_class(name).parameters:
             assert p.description and p.unit and p.provenance, f"{name}.{p.name}"
         text = doc.DOC.read_text()

@@ -129,7 +129,7 @@ def _port_impedances(sub):
 
 @pytest.mark.parametrize("name", ["BentAxisMotor", "HPS", "HPS2"])
 def test_line_delay_steps_sets_the_impedance_from_each_step(name):
-    from ehsm_physics.catalog import subsystem_class
+    from ehsm_fmi.catalog import subsystem_class
 
     cls = subsystem_class(name)
     fixed = cls(T_line=3e-5, line_delay_steps=0.0)

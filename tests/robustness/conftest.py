@@ -1,5 +1,6 @@
-"""Session fixtures of the robustness tests: seven of the FMUs (HPS2 aside) built once into a temporary folder, the
-faulty FMU, and a private FMU cache folder (so the tests can check that nothing is left behind in it)."""
+"""Session fixtures of the robustness tests: every FMU of the catalogue but HPS2 (HPS4 covers the shared supply)
+built once into a temporary folder, the faulty FMU, and a private FMU cache folder (so the tests can check that
+nothing is left behind in it)."""
 from __future__ import annotations
 
 import sys
@@ -7,10 +8,12 @@ from pathlib import Path
 
 import pytest
 
+from ehsm_fmi.catalog import fmu_names
+
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-FMU_NAMES = ("HPS", "HPS4", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
+FMU_NAMES = tuple(n for n in fmu_names() if n != "HPS2")
 
 
 @pytest.fixture(scope="session")

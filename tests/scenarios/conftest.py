@@ -1,5 +1,5 @@
-"""Fixtures of the scenario tests: seven of the FMUs (HPS4 aside) built once from fmu_src/ (dist/ is a build
-product, absent on a fresh clone), and a runner that points every scenario component at them."""
+"""Fixtures of the scenario tests: the FMUs the shipped scenarios use, built once from the catalogue (fmu_src/;
+dist/ is a build product, absent on a fresh clone), and a runner that points every scenario component at them."""
 from __future__ import annotations
 
 import sys
@@ -11,7 +11,9 @@ import pytest
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 SCENARIOS = ROOT / "scenarios"
-FMU_NAMES = ("HPS", "HPS2", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
+FMU_NAMES = sorted({Path(c["fmu"]).stem for p in SCENARIOS.glob("*.toml")
+                    for c in tomllib.loads(p.read_text())["components"].values() if "fmu" in c})
+"""The catalogue's FMUs the shipped scenarios name."""
 sys.path.insert(0, str(HERE))
 
 

@@ -1,5 +1,5 @@
-"""Fixtures of the system tests (bonds, line delays, parameter checks, results on disk): the FMUs with ports built
-once from fmu_src/, and scenario runs on them."""
+"""Fixtures of the system tests (bonds, line delays, parameter checks, results on disk): the FMUs the shipped
+scenarios use, built once from the catalogue (fmu_src/), and scenario runs on them."""
 from __future__ import annotations
 
 import tomllib
@@ -9,7 +9,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / "scenarios"
-FMU_NAMES = ("HPS", "HPS2", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
+FMU_NAMES = sorted({Path(c["fmu"]).stem for p in SCENARIOS.glob("*.toml")
+                    for c in tomllib.loads(p.read_text())["components"].values() if "fmu" in c})
+"""The catalogue's FMUs the shipped scenarios name."""
 
 
 @pytest.fixture(scope="session")
