@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from ehsm_report.report import Eta, jobs
+from ehsm_report.jobs import jobs
+from ehsm_report.pool import Eta
 
 
 def _children(pid: int) -> list[int]:

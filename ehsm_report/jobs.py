@@ -1,0 +1,107 @@
+"""The runs of ``ehsm report``: the list of jobs (co-simulations of the shipped scenarios with their overrides, and
+reference solutions) and the entry point a worker process runs for one job."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from .paper import (DT_OUT, FIG17_I, FIG17_PS, HALVING_STEPS, KFB_GRID, P_C0, P_C0_RATIO, PID_GAINS, SCEN,
+                    T_STEP_CL, T_STEP_OL, pdpi_gains, reference_model)
+
+
+def step_overrides(path: Path, H: float) -> dict:
+    """Overrides for communication step H: the step and the decimation that keeps the recorded interval at DT_OUT
+    (the master sets the TLM line delays from the step, ehsm.bonds)."""
+    return {"experiment.step": H, "recording.decimation": max(1, int(round(DT_OUT / H)))}
+
+
+def _cosim(job: dict) -> dict:
+    from ehsm.runner import run_scenario
+
+    t0 = time.perf_counter()
+    res = run_scenario(job["scenario"], job["out"], plot=False, overrides=job.get("overrides"), progress=False)
+    rec = res.recorder
+    cols = {"time": rec.column("time").copy()}
+    for v in rec.variables:
+        cols[v] = rec.column(v).copy()
+    fmus = {c.get("model", k): c.get("sha256") for k, c in res.manifest.get("components", {}).items()}
+    return {"status": res.status, "reason": res.reason, "wall": time.perf_counter() - t0, "columns": cols,
+            "fmus": fmus}
+
+
+def _inputs(spec):
+    kind, t_s, amp = spec
+    if kind == "current":
+        return lambda t: (amp if t >= t_s else 0.0, 0.0, 0.0)
+    return lambda t: (0.0, amp if t >= t_s else 0.0, 0.0)
+
+
+def _reference(job: dict) -> dict:
+    t0 = time.perf_counter()
+    m = reference_model(job["controller"], job.get("p_supply", 200e5), job.get("gains"), job.get("p_c0", P_C0))
+    spec = job["inputs"]
+    tr = m.simulate_scipy(job["t_end"], job["dt"], _inputs(spec), breakpoints=(spec[1],) if spec[1] > 0 else (),
+                          rtol=job.get("rtol", 1e-8))
+    cols = {"time": tr.t, **{k: tr[k] for k in ("theta", "omega", "i", "p_A", "p_B", "x_spool")}}
+    return {"status": "completed", "wall": time.perf_counter() - t0, "columns": cols,
+            "D_m": m.motor.displacement}
+
+
+def run_job(job: dict) -> dict:
+    """Entry point of a worker: one co-simulation or one reference solution."""
+    try:
+        out = _cosim(job) if job["kind"] == "cosim" else _reference(job)
+    except Exception as exc:  # noqa: BLE001 - a failed job is reported in the document, not fatal to the others
+        out = {"status": "failed", "reason": f"{type(exc).__name__}: {exc}", "wall": 0.0, "columns": {}}
+    out["key"] = job["key"]
+    return out
+
+
+def jobs(work: Path) -> list[dict]:
+    J = []
+
+    def cosim(key, scen, overrides=None):
+        J.append({"kind": "cosim", "key": key, "scenario": str(SCEN / scen), "out": str(work / key),
+                  "overrides": overrides or {}})
+
+    def ref(key, controller, t_end, inputs, gains=None, dt=DT_OUT, **kw):
+        J.append({"kind": "ref", "key": key, "controller": controller, "t_end": t_end, "dt": dt,
+                  "inputs": inputs, "gains": gains, **kw})
+
+    # the long co-simulations first so the pool stays busy
+    for H in HALVING_STEPS:
+        cosim(f"fig15_H{H:g}", "fig15_pdpi.toml", step_overrides(SCEN / "fig15_pdpi.toml", H))
+    cosim("fig14", "fig14_pid.toml")
+    cosim("default", "default.toml")
+    for H in HALVING_STEPS:
+        cosim(f"fig13_H{H:g}", "fig13_open_loop.toml", step_overrides(SCEN / "fig13_open_loop.toml", H))
+    cosim("fig14_literal", "fig14_pid_literal.toml")
+    for H in (1e-5, 5e-6):   # the single-axis PID loop under Gauss-Seidel (the master halves the line delays)
+        ov = step_overrides(SCEN / "fig14_pid_literal.toml", H)
+        ov.update({"experiment.algorithm": "gauss-seidel", "experiment.stop": 0.1,
+                   "components.pid.parameters.K_fb": PID_GAINS["K_fb"]})
+        cosim(f"gs_H{H:g}", "fig14_pid_literal.toml", ov)
+    cosim("fig09", "fig09_motor.toml")
+    for ps in FIG17_PS:
+        for i in FIG17_I:
+            cosim(f"fig17_p{ps / 1e5:g}_i{i * 1e3:g}", "fig17_supply.toml",
+                  {"components.valve.ports.P.pressure": ps, "components.valve.parameters.i": i,
+                   "components.motor.parameters.p_c0": P_C0_RATIO * ps})
+    cosim("fig02", "fig02_hps.toml")
+    cosim("fig06", "fig06_ehsv.toml")
+    # references
+    pdpi = pdpi_gains()
+    ref("ref_fig13", "open", 0.1, ("current", T_STEP_OL, 0.01))
+    ref("ref_open_cl", "open", 0.32, ("current", T_STEP_CL, 0.01))
+    ref("ref_pid", "PID", 0.32, ("ref", T_STEP_CL, 1.0), PID_GAINS)
+    ref("ref_pdpi", "PDPI", 0.32, ("ref", T_STEP_CL, 1.0), pdpi)
+    ref("ref_literal", "PID", 0.15, ("ref", T_STEP_CL, 1.0), dict(PID_GAINS, K_fb=1.0))
+    ref("ref_pid_long", "PID", 12.0, ("ref", T_STEP_CL, 1.0), PID_GAINS, dt=1e-2, rtol=1e-6)
+    ref("ref_pdpi_long", "PDPI", 12.0, ("ref", T_STEP_CL, 1.0), pdpi, dt=1e-2, rtol=1e-6)
+    for k in KFB_GRID:
+        ref(f"kfb_{k:g}", "PID", 0.32, ("ref", T_STEP_CL, 1.0), dict(PID_GAINS, K_fb=k), rtol=1e-6)
+    for ps in FIG17_PS:
+        for i in FIG17_I:
+            ref(f"ref17_p{ps / 1e5:g}_i{i * 1e3:g}", "open", 0.12, ("current", 0.0, i), p_supply=ps,
+                p_c0=P_C0_RATIO * ps, rtol=1e-6)
+    return J
