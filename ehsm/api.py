@@ -102,8 +102,9 @@ def simulate(scenario: str | Path | None, *, overrides: dict | None = None, step
     ============= ============================================================================================
     Argument      Description
     ============= ============================================================================================
-    scenario      scenario file (TOML, scenarios/README.md) or SSP package (``.ssp``, docs/ssp.md); None with
-                  ``resume`` (the checkpoint's scenario)
+    scenario      scenario file (TOML, scenarios/README.md) or SSP package (``.ssp``, docs/ssp.md), or the name
+                  of a shipped scenario (``"default"``: :mod:`ehsm.shipped`); None with ``resume`` (the
+                  checkpoint's scenario)
     overrides     scenario keys to change before validation, dotted: ``{"experiment.stop": 0.5,
                   "components.pid.parameters.Kp": 20.0}`` (``ehsm run --set``)
     step          communication step in s (``experiment.step``; ``ehsm run --step``)
@@ -113,7 +114,8 @@ def simulate(scenario: str | Path | None, *, overrides: dict | None = None, step
     out           folder for results.csv/.mat, manifest.json, quality.json, warnings (written as the run goes,
                   put in place whole at the end, ``ehsm run --out``); :data:`DEFAULT_OUT` for
                   ``results/<scenario name>``; None (default): keep everything in memory, write nothing
-    fmu_dir       take every FMU from this folder (same file names), e.g. ``dist/fmi3``
+    fmu_dir       take every FMU from this folder (same file names), e.g. ``dist/fmi3``; default
+                  ``$EHSM_FMU_DIR``, and for a shipped scenario named by its name ``./dist``
     plot          write the scenario's ``[[plots]]`` as PNG into ``out`` (needs ``out``)
     progress      progress lines on stderr (None: when stderr is a terminal)
     step_halving  add the step-halving error estimate to ``quality`` (None: the scenario's
@@ -142,6 +144,10 @@ def simulate(scenario: str | Path | None, *, overrides: dict | None = None, step
         ov["experiment.stop"] = stop
     if record is not None:
         ov["recording.variables"] = list(record)
+    if scenario is not None:
+        from .shipped import resolve
+
+        scenario, fmu_dir = resolve(scenario, fmu_dir)
     if fmu_dir is not None and scenario is not None:
         from .system import fmu_dir_overrides
 

@@ -555,8 +555,11 @@ def _times(text: str) -> list[float]:
 
 
 def add_arguments(parser) -> None:
+    from .shipped import shipped_names
+
     parser.add_argument("scenario", nargs="?", help="scenario file (TOML, scenarios/README.md) or SSP package "
-                                                    "(.ssp, docs/ssp.md); with --resume, the checkpoint's")
+                        "(.ssp, docs/ssp.md), or the name of a shipped scenario (its FMUs from --fmu-dir, "
+                        f"$EHSM_FMU_DIR or ./dist): {', '.join(shipped_names())}; with --resume, the checkpoint's")
     parser.add_argument("--out", metavar="DIR", help="output folder (default results/<scenario name>)")
     parser.add_argument("--plot", action="store_true", help="write PNG plots of the [[plots]] of the scenario")
     parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
@@ -569,7 +572,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--yes", action="store_true", help="run even when the estimated wall time is above 1 h or the "
                         "results above 1 GB")
     parser.add_argument("--fmu-dir", metavar="DIR",
-                        help="take every FMU from DIR (same file names), e.g. dist/fmi3 for the FMI 3.0 build")
+                        help="take every FMU from DIR (same file names), e.g. dist/fmi3 for the FMI 3.0 build "
+                             "(default: $EHSM_FMU_DIR; for a shipped scenario named by its name, ./dist)")
     ck = parser.add_argument_group("checkpoints (docs/checkpoints.md)")
     ck.add_argument("--checkpoint-at", metavar="T[,T...]", type=_times, action="extend", default=[],
                     help="write a checkpoint at the first communication point at or after each simulated time T "

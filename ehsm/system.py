@@ -24,6 +24,7 @@ from .bonds import (Bond, PortBond, check_bonded_parameters, did_you_mean, own_l
 from .errors import Problem, ScenarioError
 from .parameters import constraint_problems, range_problem
 from .scenario import Constant, Event, Ramp, Signal, Sine, Step, StopCondition, Table
+from .shipped import BUILD_HINT
 from .slave import ModelInfo, Slave, fmu_slave, read_model_info
 
 TOP_KEYS = ("title", "description", "experiment", "components", "connections", "inputs", "events", "recording",
@@ -464,7 +465,7 @@ def _read_components(r: _Reader, data: dict, base: Path, models: dict) -> dict[s
                     continue
                 fpath = (base / fmu).resolve()
                 if not fpath.is_file():
-                    r.error(f"{where}.fmu", f"FMU not found: {fpath}")
+                    r.error(f"{where}.fmu", f"FMU not found: {fpath}; {BUILD_HINT}")
                     continue
                 info = read_model_info(fpath)
                 comp = Component(name, info, fmu=fpath, parameters=params or {}, step_multiple=mult or 1)

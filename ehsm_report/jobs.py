@@ -19,7 +19,12 @@ def _cosim(job: dict) -> dict:
     from ehsm.runner import run_scenario
 
     t0 = time.perf_counter()
-    res = run_scenario(job["scenario"], job["out"], plot=False, overrides=job.get("overrides"), progress=False)
+    overrides = dict(job.get("overrides") or {})
+    if job.get("fmu_dir"):
+        from ehsm.system import fmu_dir_overrides
+
+        overrides = {**fmu_dir_overrides(job["scenario"], job["fmu_dir"]), **overrides}
+    res = run_scenario(job["scenario"], job["out"], plot=False, overrides=overrides, progress=False)
     rec = res.recorder
     cols = {"time": rec.column("time").copy()}
     for v in rec.variables:
@@ -57,12 +62,14 @@ def run_job(job: dict) -> dict:
     return out
 
 
-def jobs(work: Path) -> list[dict]:
+def jobs(work: Path, fmu_dir: Path | None = None) -> list[dict]:
+    """Every run of the report, the long co-simulations first; their outputs go to ``work/<key>``, their FMUs come
+    from ``fmu_dir`` (None: the scenarios' own paths)."""
     J = []
 
     def cosim(key, scen, overrides=None):
         J.append({"kind": "cosim", "key": key, "scenario": str(SCEN / scen), "out": str(work / key),
-                  "overrides": overrides or {}})
+                  "overrides": overrides or {}, "fmu_dir": str(fmu_dir) if fmu_dir is not None else None})
 
     def ref(key, controller, t_end, inputs, gains=None, dt=DT_OUT, **kw):
         J.append({"kind": "ref", "key": key, "controller": controller, "t_end": t_end, "dt": dt,

@@ -9,8 +9,10 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-SCEN = ROOT / "scenarios"
+from ehsm.shipped import scenario_dir
+
+SCEN = scenario_dir()
+"""The shipped scenarios (package data of ehsm: the repository's scenarios/)."""
 
 SCENARIO_FILES = ("fig02_hps.toml", "fig06_ehsv.toml", "fig09_motor.toml", "fig13_open_loop.toml",
                   "fig14_pid.toml", "fig14_pid_literal.toml", "fig15_pdpi.toml", "fig17_supply.toml",

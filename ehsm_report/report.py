@@ -13,6 +13,11 @@ themselves, so a terminal's Ctrl-C reaching the whole process group prints no tr
 so an interrupted report leaves the previous ``docs/validation.md`` as it was. ``--only PATTERN`` runs the jobs
 whose keys match (shell patterns, ``--list`` shows the keys) and writes no document unless ``--out`` is given.
 
+Files: the scenarios are the shipped ones (package data, :mod:`ehsm.shipped`); their FMUs come from ``--fmu-dir``,
+``$EHSM_FMU_DIR`` or ``./dist`` (a missing one is refused before anything runs, saying how to build it); the runs go to
+``--work`` (``results/report``), the document to ``--out DIR`` (``DIR/validation.md``, figures in ``DIR/validation/``)
+or, in a checkout's root, ``docs/validation.md``. Nothing is written into the installation.
+
 Part of the application :mod:`ehsm_report`, not of the master ``ehsm``; the paper's constants are in
 :mod:`ehsm_report.paper`. Step metrics: :mod:`ehsm.metrics`. PD-PI tuning: ``tools/tune_pdpi.py`` (its log, if
 present, is ``docs/validation/tune_pdpi.json``; the report reads it, it does not rerun the search).
@@ -29,15 +34,25 @@ from pathlib import Path
 from .analysis import write_atomic
 from .document import build_document
 from .jobs import jobs
-from .paper import ROOT, scenario_hashes, sha256
+from .paper import scenario_hashes, sha256
 from .pool import _SIGNALLED, Interrupted, _raise_interrupted, execute
 
 
+DEFAULT_DOC = Path("docs") / "validation.md"
+"""The document a report without --out writes: the repository's, relative to the working directory (the root of
+a checkout). An installed ehsm writes nothing into its own installation: elsewhere, --out is required."""
+
+
 def add_arguments(parser) -> None:
-    parser.add_argument("--out", default=None,
-                        help="document to write (default docs/validation.md; with --only, none unless given)")
-    parser.add_argument("--work", default=str(ROOT / "results" / "report"),
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help="folder for the document (DIR/validation.md) and its figures (DIR/validation/), or a "
+                             ".md file (figures beside it); default docs/validation.md in a checkout's root; with "
+                             "--only, no document unless given")
+    parser.add_argument("--work", default=str(Path("results") / "report"),
                         help="folder for the runs' outputs (default results/report)")
+    parser.add_argument("--fmu-dir", metavar="DIR", default=None,
+                        help="folder holding the FMUs (default $EHSM_FMU_DIR, else ./dist, where `ehsm build` "
+                             "writes)")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("--only", action="append", default=[], metavar="PATTERN",
                         help="run only the jobs whose key matches this shell pattern (repeatable), e.g. 'fig02' or "
@@ -52,11 +67,39 @@ def _load() -> str:
         return ""
 
 
+def document_path(out: str | None, only: list[str]) -> Path | None:
+    """The document to write: ``--out`` (a folder gets ``validation.md``), else :data:`DEFAULT_DOC` (None with
+    ``--only``); ValueError saying what to do when there is no default here."""
+    if out:
+        return Path(out) if Path(out).suffix == ".md" else Path(out) / "validation.md"
+    if only:
+        return None
+    if not DEFAULT_DOC.parent.is_dir():
+        raise ValueError(f"no {DEFAULT_DOC.parent}/ in {Path.cwd()} (the default document is the "
+                         f"checkout's {DEFAULT_DOC}): give --out DIR for the document and its figures")
+    return DEFAULT_DOC
+
+
+def missing_fmus(J: list[dict], fmu_dir: Path) -> list[str]:
+    """The FMU files the co-simulation jobs need that ``fmu_dir`` does not hold."""
+    import tomllib
+
+    needed = set()
+    for job in J:
+        if job["kind"] == "cosim":
+            components = tomllib.loads(Path(job["scenario"]).read_text())["components"].values()
+            needed |= {Path(c["fmu"]).name for c in components if "fmu" in c}
+    return sorted(n for n in needed if not (fmu_dir / n).is_file())
+
+
 def run(args) -> int:
     import json
 
+    from ehsm.shipped import BUILD_HINT, fmu_dir_for
+
     work = Path(args.work)
-    J = jobs(work)
+    fmu_dir = fmu_dir_for(args.fmu_dir, shipped=True)
+    J = jobs(work, fmu_dir)
     if args.list:
         try:
             print("\n".join(j["key"] for j in J), flush=True)
@@ -69,7 +112,15 @@ def run(args) -> int:
             print(f"ehsm report: no job matches {', '.join(args.only)} (ehsm report --list shows the keys)",
                   file=sys.stderr)
             return 2
-    out = Path(args.out) if args.out else (None if args.only else ROOT / "docs" / "validation.md")
+    try:
+        out = document_path(args.out, args.only)
+    except ValueError as exc:
+        print(f"ehsm report: {exc}", file=sys.stderr)
+        return 2
+    missing = missing_fmus(J, fmu_dir)
+    if missing:
+        print(f"ehsm report: {fmu_dir.resolve()} has no {', '.join(missing)}; {BUILD_HINT}", file=sys.stderr)
+        return 2
 
     def log(msg):
         print(msg, file=sys.stderr, flush=True)
