@@ -32,9 +32,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from ehsm_fmi.catalog import fmu_names
+
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "default.toml"
-FMUS = ("HPS", "HPS2", "HPS4", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
+FMUS = fmu_names()
 
 MASTER = """
 import json, sys, time

@@ -1,6 +1,6 @@
 """Child process of test_kernel_cache.py: step the named subsystems, print one JSON line of what numba did.
 
-``python kernel_cache_child.py NAME...``: creates each subsystem, takes three steps of 1e-5 s, and
+``python kernel_cache_child.py NAME=MODULE:CLASS...``: creates each subsystem (the physics class of the FMU NAME), takes three steps of 1e-5 s, and
 prints ``{"compiled": [...], "stats": {...}, "warnings": [...], "outputs": {...}, "cache_root": ...}`` where
 ``compiled`` lists every numba compilation (numba's ``numba:compile`` events: nothing is compiled when everything
 is loaded from the cache), ``stats`` the per-function cache hits and misses of numba's dispatchers and
@@ -29,12 +29,15 @@ def main(argv):
     event.register("numba:compile", Compilations())
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
+        import importlib
+
         from ehsm_physics import _numba_cache
-        from ehsm_fmi.catalog import subsystem_class
 
         outputs = {}
-        for name in argv:
-            model = subsystem_class(name)()
+        for arg in argv:
+            name, _, spec = arg.partition("=")
+            module, _, cls = spec.partition(":")
+            model = getattr(importlib.import_module(module), cls)()
             for k in range(3):
                 model.step(k * 1e-5, 1e-5)
             outputs[name] = [float(v).hex() for v in model.y]

@@ -16,10 +16,14 @@ from pathlib import Path
 
 import pytest
 
+from ehsm_fmi.catalog import catalogue
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 CHILD = HERE / "kernel_cache_child.py"
-ALL = ["HPS", "HPS2", "HPS4", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI"]
+SPECS = {e.name: f"{e.module}:{e.cls}" for e in catalogue().values()}
+"""FMU name -> its physics class, as the child imports it (the child imports nothing but the physics)."""
+ALL = list(SPECS)
 STEPPERS = [f"ehsm_physics.integrator._sdirk2_work[ehsm_physics.{rhs}]" for rhs in
             ("supply.hps_rhs", "supply.shared_hps_rhs", "servo_valve.ehsv_rhs", "motor.motor_tlm_rhs")]
 
@@ -34,9 +38,13 @@ def _without_root_override() -> list[str]:
     return [setpriv, "--bounding-set=-dac_override,-dac_read_search", "--"]
 
 
+def _child_args(names) -> list[str]:
+    return [f"{n}={SPECS[n]}" for n in names]
+
+
 def _start(cache, names, package_parent=ROOT, read_only=False):
     env = dict(os.environ, EHSM_CACHE_DIR=str(cache), PYTHONPATH=str(package_parent))
-    cmd = (_without_root_override() if read_only else []) + [sys.executable, str(CHILD)] + list(names)
+    cmd = (_without_root_override() if read_only else []) + [sys.executable, str(CHILD)] + _child_args(names)
     return subprocess.Popen(cmd, env=env, cwd=tempfile.gettempdir(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
 
@@ -158,7 +166,7 @@ def _start_without_private_api(cache, names):
     """The child with numba's private caching class removed before ehsm_physics is imported (a numba that no
     longer has it)."""
     code = ("import runpy, sys\nimport numba.core.caching as c\ndel c._SourceFileBackedLocatorMixin\n"
-            f"sys.argv = ['child', *{list(names)!r}]\nrunpy.run_path({str(CHILD)!r}, run_name='__main__')\n")
+            f"sys.argv = ['child', *{_child_args(names)!r}]\nrunpy.run_path({str(CHILD)!r}, run_name='__main__')\n")
     env = dict(os.environ, EHSM_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT))
     env.pop("NUMBA_CACHE_DIR", None)
     return subprocess.Popen([sys.executable, "-c", code], env=env, cwd=tempfile.gettempdir(),

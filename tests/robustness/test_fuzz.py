@@ -13,6 +13,7 @@ import math
 import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 
+from conftest import FMU_NAMES
 from fuzzlib import Outcome, Worker, model_meta, sequences
 
 EXAMPLES = 50
@@ -35,7 +36,7 @@ def check(outcome: Outcome) -> None:
     assert outcome.kind == "ok", outcome.report()
 
 
-@pytest.mark.parametrize("name", ["HPS", "HPS4", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI"])
+@pytest.mark.parametrize("name", FMU_NAMES)
 def test_random_call_sequences_only_return_statuses(name, metas, worker):
     meta = metas[name]
 
