@@ -148,6 +148,7 @@ class Execution:
                 "tolerance": exp.tolerance,
                 "step_multiples": {n: c.step_multiple for n, c in self.system.components.items()},
                 "order": [list(self.system.components)[i] for i in self.plan.order] if self.exchange else None,
+                "coupling": self.algorithm.describe() if self.exchange else {},
                 "notes": list(self.algorithm.notes)}
 
     def _instantiate(self):

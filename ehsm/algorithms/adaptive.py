@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .extrapolation import install, validate_scheme
 from .base import Algorithm, Options, coupling_groups, step_groups
 
 GROW_BELOW = 0.25
@@ -71,10 +72,13 @@ class AdaptiveOptions(Options):
     """'jacobi' or 'gauss-seidel' inside a step."""
     order: list[str] | None = None
     """Component names in stepping order for the Gauss-Seidel coupling (default: dependency order)."""
+    inputs: str = "hold"
+    """What a connected Real input holds over a step: 'hold' (the latest output) or 'linear' (the line through the
+    source's last two points, at the end or the middle of the step; :mod:`ehsm.algorithms.extrapolation`)."""
 
     def validate(self, experiment, components):
         """The options, and what the scheme needs of every FMU."""
-        problems = []
+        problems = validate_scheme(self.inputs)
         if (self.max_step if self.max_step is not None else experiment.step) < experiment.step:
             problems.append(("experiment.options.max_step",
                              f"must be at least the smallest step, experiment.step = {experiment.step}"))
@@ -140,6 +144,11 @@ class Adaptive(Algorithm):
         self.last, self.nominal = np.zeros(len(self.idx)), np.zeros(len(self.idx))
         self.h = 1
         self.groups = coupling_groups(self.coupling, plan, len(slaves))
+        self.input_scheme = install(exchange, self.options.inputs)
+
+    def describe(self):
+        scheme = self.input_scheme
+        return {"inputs": self.options.inputs, **({"connections": scheme.describe()} if scheme else {})}
 
     def initialize(self, tick):
         super().initialize(tick)
@@ -147,13 +156,18 @@ class Adaptive(Algorithm):
         np.abs(self.last, out=self.nominal)
 
     def checkpoint_state(self):
-        return {**super().checkpoint_state(), "h": self.h, "last": self.last.copy(), "nominal": self.nominal.copy()}
+        state = {**super().checkpoint_state(), "h": self.h, "last": self.last.copy(), "nominal": self.nominal.copy()}
+        if self.input_scheme is not None:
+            state["inputs"] = self.input_scheme.checkpoint_state()
+        return state
 
     def restore_state(self, state):
         super().restore_state(state)
         self.h = int(state["h"])
         np.copyto(self.last, state["last"])
         np.copyto(self.nominal, state["nominal"])
+        if self.input_scheme is not None:
+            self.input_scheme.restore_state(state["inputs"])
 
     def do_step(self, tick, limit):
         h = min(self.h, limit)
@@ -166,6 +180,8 @@ class Adaptive(Algorithm):
         st["largest_step"] = hs if st["largest_step"] is None else max(st["largest_step"], hs)
         if h == limit:                                # at a breakpoint (limit is the distance to it): restart
             new = 1
+            if self.input_scheme is not None:
+                self.input_scheme.restart()
         elif d > SHRINK_ABOVE:
             new = max(1, h // 2)
         elif d <= GROW_BELOW:

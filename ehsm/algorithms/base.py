@@ -57,6 +57,7 @@ class Exchange:
     def __init__(self, system, slaves: list[Slave], observed=()):
         names = list(system.components)
         self.names = names
+        self.system = system
         self.slaves = slaves
         pos = {n: k for k, n in enumerate(names)}
         reads: list[dict[str, list[str]]] = [{t: [] for t in VALUE_TYPES} for _ in names]
@@ -83,6 +84,13 @@ class Exchange:
                 sizes[t] += len(reads[k][t])
             offsets.append(off)
         self.Y = {t: np.zeros(sizes[t], dtype=DTYPES[t]) for t in VALUE_TYPES}
+        self.real_span = [(offsets[k]["Real"], len(reads[k]["Real"])) for k in range(len(names))]
+        """Slave k's Real outputs in ``Y["Real"]``: (offset, count)."""
+        self.real_inputs: list[tuple[list, np.ndarray | None]] = [([], None) for _ in names]
+        """Slave k's connected Real inputs: (connections in slot order, the array its push fills before the
+        unit conversion), for an input scheme (:mod:`ehsm.algorithms.extrapolation`)."""
+        self.scheme = None
+        """An input scheme applied by ``push`` when it is given the step and by ``pull`` when given the time."""
         self._pull = []
         for k, n in enumerate(names):
             gets = []
@@ -118,12 +126,19 @@ class Exchange:
                 groups.append((self.Y[t], idx if nc else None, u[:nc], fac, off, conv, drv, u, setter))
                 for c in cs:
                     self.source_of[str(c.dst)] = str(c.src)
+                if t == "Real" and nc:
+                    self.real_inputs[k] = (cs, u[:nc])
             self._push.append(tuple(groups))
 
-    def push(self, i: int, t: float) -> None:
+    def push(self, i: int, t: float, h: float | None = None) -> None:
+        """Set slave i's inputs for the step from t; with the step h and an input scheme, the connected Real
+        inputs are the scheme's values over the step instead of the latest outputs."""
+        scheme = self.scheme if h is not None else None
         for Y, idx, uc, fac, off, conv, drv, u, setter in self._push[i]:
             if idx is not None:
                 Y.take(idx, out=uc, mode="clip")
+                if scheme is not None and Y is self.Y["Real"]:
+                    scheme.adjust(i, uc, t, h)
                 if conv:
                     uc *= fac
                     uc += off
@@ -131,7 +146,11 @@ class Exchange:
                 u[slot] = sig(t)
             setter()
 
-    def pull(self, i: int) -> None:
+    def pull(self, i: int, t: float | None = None) -> None:
+        """Read slave i's outputs; with the time t of the communication point and an input scheme, the scheme
+        first keeps the values they replace."""
+        if t is not None and self.scheme is not None:
+            self.scheme.publishing(i, t)
         for get in self._pull[i]:
             get()
 
@@ -190,11 +209,11 @@ def step_groups(exchange: Exchange, slaves, groups, t: float, h: float) -> None:
     the group (Jacobi inside it) and publish theirs after it (Gauss-Seidel between groups)."""
     for group in groups:
         for i in group:
-            exchange.push(i, t)
+            exchange.push(i, t, h)
         for i in group:
             slaves[i].do_step(t, h)
         for i in group:
-            exchange.pull(i)
+            exchange.pull(i, t + h)
 
 
 def make_plan(system, exchange: Exchange) -> Plan:
@@ -313,6 +332,11 @@ class Algorithm:
         for i in self.plan.order:
             ex.push(i, t)
             ex.pull(i)
+
+    def describe(self) -> dict:
+        """How the scheme couples this system, for the run's manifest (``settings.coupling``): here nothing beyond
+        the name; a scheme with per-connection choices lists them."""
+        return {}
 
     def reads(self) -> list[str]:
         """Outputs ("component.variable") the scheme reads from the exchange besides the connected ones; the

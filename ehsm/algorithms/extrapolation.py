@@ -1,0 +1,145 @@
+"""Input schemes: what value a connected Real input holds over a communication step.
+
+An FMU for co-simulation holds every input constant over a step. ``hold`` gives it the latest published output
+of its source (zero-order hold, first order in the step). ``linear`` gives it the value, on the straight line
+through the source's last two communication points, at the instant of the step where a constant input has the
+effect of the varying one, chosen per connection from what the consumer declares (its ModelStructure):
+
+- the consumer has direct feedthrough from the input (an output depends on it algebraically, as a controller's
+  command on the measured angle): the value at the end of the step, t + h, so that the output published there is
+  that of the input there;
+- no direct feedthrough (the input only drives states, as a valve's current its spool): the value at the middle of
+  the step, t + h/2, which makes the integral of the input over the step second order (the midpoint rule);
+- a member of a TLM port (``c``, ``Zc``, ``q``, ``p``; :mod:`ehsm.ports`): held. The wave crossing a line is
+  the line's delayed state, not a sampled signal: the line's delay (half the exchange round trip, :mod:`ehsm.bonds`)
+  is what makes the held wave carry the line's volume, and a wave moved along the step changes that volume (on the
+  benchmark axis, extrapolating c, q and p raised the error from 0.43 % to 3-4 % at H = 1e-4 s;
+  docs/performance.md);
+- a source declared with variability other than continuous (it changes only at communication points): held;
+- a source that published fewer than two points since the start or since the last input breakpoint: held, so a jump
+  of an input is never smeared over the steps before it.
+
+Under Gauss-Seidel the source of an input may already have stepped (its last point is t + h: the value is
+interpolated) or not (its last point is t: extrapolated); the line through the last two points handles both, with
+the points' own times (adaptive steps of any length). Nothing in an FMU changes: a host that holds the outputs
+gets today's behaviour from the same FMUs. The history kept (the outputs before the last publication and the
+times of both) is part of the algorithm's checkpoint.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+SCHEMES = ("hold", "linear")
+AT_END, AT_MIDDLE, HELD = 1.0, 0.5, None
+
+
+def connection_rules(system, exchange) -> list[list[tuple[object, float | None, str]]]:
+    """Per slave, per connected Real input (slot order): (connection, where in the step the value is taken as a
+    fraction of the step or None for held, why)."""
+    names = list(system.components)
+    members = set()
+    for comp_name, comp in system.components.items():
+        for port in comp.info.ports.values():
+            members.update((comp_name, v) for v in port.members.values())
+    out = []
+    for k, name in enumerate(names):
+        info = system.components[name].info
+        direct = {d for o in info.outputs() for d in info.feedthrough(o)}
+        rules = []
+        for c in exchange.real_inputs[k][0]:
+            src = system.components[c.src.component].info.variables[c.src.variable]
+            if src.variability != "continuous":
+                rules.append((c, HELD, f"held: the source is declared {src.variability}"))
+            elif (c.dst.component, c.dst.variable) in members:
+                rules.append((c, HELD, "held: a TLM port member, delayed by the line"))
+            elif c.dst.variable in direct:
+                rules.append((c, AT_END, "linear, end of step: the consumer has direct feedthrough"))
+            else:
+                rules.append((c, AT_MIDDLE, "linear, middle of step: no direct feedthrough"))
+        out.append(rules)
+    return out
+
+
+class LinearInputs:
+    """The ``linear`` scheme on an :class:`~ehsm.algorithms.base.Exchange` (installed as its ``scheme``)."""
+
+    def __init__(self, system, exchange):
+        self.ex = exchange
+        n = len(exchange.slaves)
+        self.rules = connection_rules(system, exchange)
+        pos = {name: k for k, name in enumerate(system.components)}
+        Y = exchange.Y["Real"]
+        self.prev = np.zeros_like(Y)
+        self.tau = np.zeros(n)
+        self.tau_prev = np.zeros(n)
+        self.points = np.zeros(n, dtype=np.int64)
+        self.plan = []
+        for k in range(n):
+            slots, idx, src, frac = [], [], [], []
+            for slot, (c, where, _) in enumerate(self.rules[k]):
+                if where is None:
+                    continue
+                slots.append(slot)
+                idx.append(exchange.index[str(c.src)][1])
+                src.append(pos[c.src.component])
+                frac.append(where)
+            self.plan.append((np.array(slots, dtype=np.intp), np.array(idx, dtype=np.intp),
+                              np.array(src, dtype=np.intp), np.array(frac)) if slots else None)
+        exchange.scheme = self
+
+    def describe(self) -> dict[str, str]:
+        """'source -> target': the choice made for that connection, for the run's manifest."""
+        return {f"{c.src} -> {c.dst}": why for rules in self.rules for c, _, why in rules}
+
+    def publishing(self, i: int, t: float) -> None:
+        """Slave i is about to publish its outputs at t: keep the ones they replace."""
+        off, n = self.ex.real_span[i]
+        self.prev[off:off + n] = self.ex.Y["Real"][off:off + n]
+        self.tau_prev[i] = self.tau[i]
+        self.tau[i] = t
+        self.points[i] += 1
+
+    def restart(self) -> None:
+        """An input jumps here (a breakpoint): hold every input until its source has two points after it."""
+        self.points[:] = 0
+
+    def adjust(self, i: int, u: np.ndarray, t: float, h: float) -> None:
+        """Replace the latest outputs in u (slave i's Real inputs, before unit conversion) by the line's values."""
+        p = self.plan[i]
+        if p is None:
+            return
+        slots, idx, src, frac = p
+        Y = self.ex.Y["Real"]
+        for j in range(slots.shape[0]):
+            s = src[j]
+            if self.points[s] < 2:
+                continue
+            span = self.tau[s] - self.tau_prev[s]
+            if span <= 0.0:
+                continue
+            k = idx[j]
+            w = (t + frac[j] * h - self.tau[s]) / span
+            u[slots[j]] = Y[k] + w * (Y[k] - self.prev[k])
+
+    def checkpoint_state(self) -> dict:
+        return {"prev": self.prev.copy(), "tau": self.tau.copy(), "tau_prev": self.tau_prev.copy(),
+                "points": self.points.copy()}
+
+    def restore_state(self, state: dict) -> None:
+        for key in ("prev", "tau", "tau_prev", "points"):
+            np.copyto(getattr(self, key), state[key])
+
+
+def validate_scheme(value: str) -> list[tuple[str, str]]:
+    """The problem of an ``inputs`` option, as (scenario key, message)."""
+    if value not in SCHEMES:
+        return [("experiment.options.inputs", f"expected one of {', '.join(repr(x) for x in SCHEMES)}, got {value!r}")]
+    return []
+
+
+def install(exchange, scheme: str) -> LinearInputs | None:
+    """The input scheme an algorithm's ``inputs`` option names, installed on the exchange (None for ``hold``)."""
+    if scheme == "hold":
+        exchange.scheme = None
+        return None
+    return LinearInputs(exchange.system, exchange)
