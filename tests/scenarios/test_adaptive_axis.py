@@ -1,5 +1,8 @@
 """The benchmark axis (scenarios/bench_axis.toml: adaptive step, Gauss-Seidel, lines following the step) against
 the monolithic reference, and two axes sharing one supply."""
+import tomllib
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -9,19 +12,23 @@ STEP_TIME, STOP = 0.05, 0.4
 
 
 def test_adaptive_axis_meets_the_accuracy_target_with_fewer_steps(run):
-    # Issue 7's target: the angle within 0.5 % of its final value of the monolithic model (Radau, rtol 1e-8), on
-    # the 1 ms grid, over the set-point step and the settling that follows.
+    # Issue 18's target: the angle within 0.4 % of its final value of the monolithic model (Radau, rtol 1e-8), on
+    # the 1 ms grid, over the set-point step and the settling that follows (measured 0.32 %, linear inputs).
+    exp = tomllib.loads((Path(__file__).resolve().parents[2] / "scenarios" / "bench_axis.toml").read_text())[
+        "experiment"]
+    step, max_step = exp["step"], exp["options"]["max_step"]
     ref = reference_angle(1.0)
     res = run("bench_axis", {"experiment.stop": STOP})
     t = res.column("time")
     theta = np.interp(ref.t, t, res.column("motor1.theta"))
-    assert np.max(np.abs(theta - ref["theta"])) / abs(ref["theta"][-1]) < 0.005
+    assert np.max(np.abs(theta - ref["theta"])) / abs(ref["theta"][-1]) < 0.004
+    assert res.manifest["master"]["coupling"]["inputs"] == "linear"
     h = np.diff(t)
-    # The step is the smallest (1e-4 s) while the axis moves and grows once it has settled: fewer than half the
-    # fixed-step count, with steps up to max_step.
-    assert len(h) < 0.5 * STOP / 1e-4
-    assert h.max() == pytest.approx(6.4e-3) or h[t[1:] > 0.3].min() > 1e-4
-    assert h[(t[1:] > STEP_TIME) & (t[1:] < STEP_TIME + 0.02)].max() == pytest.approx(1e-4)
+    # The step is the smallest while the axis moves and grows once it has settled: fewer than a tenth of the
+    # 1e-4 s fixed-step count, with steps up to max_step.
+    assert len(h) < 0.1 * STOP / 1e-4
+    assert h.max() == pytest.approx(max_step) or h[t[1:] > 0.3].min() > step
+    assert h[(t[1:] > STEP_TIME) & (t[1:] < STEP_TIME + 0.02)].max() == pytest.approx(step)
 
 
 def reference_angle(set_point):
@@ -56,11 +63,12 @@ def test_identical_axes_on_a_shared_supply_are_independent_axes(run):
     stop = 0.15
     pair_order = ["motor1", "motor2", "pid1", "pid2", "valve1", "valve2", "hps"]
     res = run("launcher_two_planes", {
-        "experiment.stop": stop, "experiment.algorithm": "gauss-seidel", "experiment.options": {"order": pair_order},
+        "experiment.stop": stop, "experiment.step": 1e-4, "experiment.algorithm": "gauss-seidel",
+        "experiment.options": {"order": pair_order},
         "inputs": [{"to": "pid1.theta_ref", "signal": "step", "time": STEP_TIME, "after": 1.0},
                    {"to": "pid2.theta_ref", "signal": "step", "time": STEP_TIME, "after": 1.0}]}, out="pair")
     assert np.array_equal(res.column("motor1.theta"), res.column("motor2.theta"))
-    single = run("bench_axis", {"experiment.stop": stop, "experiment.algorithm": "gauss-seidel",
+    single = run("bench_axis", {"experiment.stop": stop, "experiment.step": 1e-4, "experiment.algorithm": "gauss-seidel",
                                 "experiment.options": {"order": ["motor1", "pid", "valve1", "hps1"]}}, out="single")
     assert np.array_equal(single.column("time"), res.column("time"))
     assert np.max(np.abs(res.column("motor1.theta") - single.column("motor1.theta"))) < 1e-9
