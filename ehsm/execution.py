@@ -397,6 +397,7 @@ class Execution:
                 started.append(ob)
             if self.fork:
                 self._set(self.fork)
+                self.algorithm.values_changed()
             step_obs = tuple(ob.step_complete for ob in self.observers)
             Yr = self.exchange.Y["Real"]
             self._check_finite(Yr)

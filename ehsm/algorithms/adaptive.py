@@ -146,6 +146,10 @@ class Adaptive(Algorithm):
         self.groups = coupling_groups(self.coupling, plan, len(slaves))
         self.input_scheme = install(exchange, self.options.inputs)
 
+    def values_changed(self):
+        if self.input_scheme is not None:
+            self.input_scheme.restart()
+
     def describe(self):
         scheme = self.input_scheme
         return {"inputs": self.options.inputs, **({"connections": scheme.describe()} if scheme else {})}

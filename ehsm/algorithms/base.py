@@ -333,6 +333,10 @@ class Algorithm:
             ex.push(i, t)
             ex.pull(i)
 
+    def values_changed(self) -> None:
+        """The execution set values between two steps outside a breakpoint (a fork from a checkpoint): a scheme
+        that keeps a history of the outputs starts it again there, as after an event. Nothing here."""
+
     def describe(self) -> dict:
         """How the scheme couples this system, for the run's manifest (``settings.coupling``): here nothing beyond
         the name; a scheme with per-connection choices lists them."""

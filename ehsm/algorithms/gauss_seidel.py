@@ -38,6 +38,10 @@ class GaussSeidel(FixedStep):
                                if i in self.starts[ph] or i in self.ends[ph]) for ph in range(self.period)]
         self.input_scheme = install(exchange, self.options.inputs)
 
+    def values_changed(self):
+        if self.input_scheme is not None:
+            self.input_scheme.restart()
+
     def describe(self):
         scheme = self.input_scheme
         return {"inputs": self.options.inputs, **({"connections": scheme.describe()} if scheme else {})}

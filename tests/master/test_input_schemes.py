@@ -95,3 +95,21 @@ def test_resume_keeps_the_history_bit_for_bit(scenario, tmp_path, algorithm):
     assert resumed.status == "completed"
     for f in ("results.csv", "quality.json"):
         assert (whole.out_dir / f).read_bytes() == (resumed.out_dir / f).read_bytes(), f
+
+
+def test_a_branch_restarts_the_history_as_an_event_does(scenario, tmp_path):
+    """``--from CHECKPOINT --set`` of a tunable parameter equals the run with an event at the checkpoint's time,
+    bit for bit: the event is a breakpoint, after which every input is held until its source has two new points,
+    and the branch restarts the history in the same way."""
+    text = oscillator("gauss-seidel", 0.001, 0.6, 'options = { inputs = "linear" }') + \
+        '\n[recording]\nvariables = ["a.y", "b.y"]\nformats = ["csv"]\n'
+    path = scenario(text)
+    first = run_scenario(path, tmp_path / "first", checkpoints={"at": [0.3137]})
+    ck = first.files["checkpoint0"]
+    branch = run_scenario(path, tmp_path / "branch", overrides={"components.a.parameters.bias_x0": 0.5},
+                          start_from=ck)
+    event = run_scenario(path, tmp_path / "event", overrides={
+        "events": [{"time": read(ck).time, "set": {"a.bias_x0": 0.5}}]})
+    assert branch.status == event.status == "completed"
+    assert (branch.out_dir / "results.csv").read_bytes() == (event.out_dir / "results.csv").read_bytes()
+    assert (branch.out_dir / "results.csv").read_bytes() != (first.out_dir / "results.csv").read_bytes()
