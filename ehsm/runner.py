@@ -646,6 +646,10 @@ def run(args) -> int:
     line = quality_summary(res.quality.get("bonds", []))
     if line:
         print(line, file=stream)
+    from .algorithms.extrapolation import summary
+    line = summary((res.manifest.get("master") or {}).get("coupling") or {})
+    if line:
+        print(line, file=stream)
     if res.message and res.status in ("failed", "interrupted"):
         print(res.message, file=sys.stderr)
     written = [f for k, f in res.files.items() if k.startswith("checkpoint")]

@@ -130,6 +130,17 @@ class LinearInputs:
             np.copyto(getattr(self, key), state[key])
 
 
+def summary(coupling: dict) -> str:
+    """One line for ``ehsm run``: which connections the scheme moves along the step, from the manifest's
+    ``master.coupling``; empty when it holds every input."""
+    conns = coupling.get("connections") or {}
+    moved = {k: v.split(": ")[0].removeprefix("linear, ") for k, v in conns.items() if v.startswith("linear")}
+    if not moved:
+        return ""
+    return (f"inputs: {coupling['inputs']} on {len(moved)} of {len(conns)} connections ("
+            + "; ".join(f"{k}: {v}" for k, v in moved.items()) + "), the rest held (manifest.json: master.coupling)")
+
+
 def validate_scheme(value: str) -> list[tuple[str, str]]:
     """The problem of an ``inputs`` option, as (scenario key, message)."""
     if value not in SCHEMES:

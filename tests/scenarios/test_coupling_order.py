@@ -42,7 +42,13 @@ def test_linear_inputs_raise_the_order_on_the_axis(run, theta_ref):
 
 
 def test_the_manifest_reports_the_choice_per_connection(run, theta_ref):
+    """What ``ehsm run`` prints and the manifest stores: two signal connections moved, every TLM member held."""
+    from ehsm.algorithms.extrapolation import summary
+
     _, res = error_pct(run, theta_ref, 4e-4, "linear")
+    assert summary(res.manifest["master"]["coupling"]) == (
+        "inputs: linear on 2 of 14 connections (pid.i -> valve1.i: middle of step; motor1.theta -> pid.theta: end "
+        "of step), the rest held (manifest.json: master.coupling)")
     conns = res.manifest["master"]["coupling"]["connections"]
     assert conns["motor1.theta -> pid.theta"] == "linear, end of step: the consumer has direct feedthrough"
     assert conns["pid.i -> valve1.i"] == "linear, middle of step: no direct feedthrough"
