@@ -38,6 +38,8 @@ DOC = ROOT / "docs" / "performance.md"
 BEGIN, END = "<!-- bench/coupling_order.py: begin -->", "<!-- bench/coupling_order.py: end -->"
 STEP_TIME, DT_OUT = 0.05, 1e-3
 STEPS = (5e-5, 1e-4, 2e-4, 4e-4, 8e-4)
+JACOBI_STEPS = (5e-5, 1e-4, 2e-4)
+"""Steps of the Jacobi rows (the default scenario's coupling, T_line = H)."""
 FIT = (5e-5, 4e-4)
 """The steps the least-squares order is fitted over (8e-4 s is past the valve's resolution for either scheme)."""
 ORDER = ["motor1", "pid", "valve1", "hps1"]
@@ -83,10 +85,11 @@ def reference(stop: float) -> np.ndarray:
     return np.asarray(tr["theta"])
 
 
-def fixed(step: float, inputs: str) -> dict:
-    """Overrides that put the scenario on a fixed Gauss-Seidel step (the master sets T_line = H / 2)."""
-    return {"experiment.algorithm": "gauss-seidel", "experiment.step": step,
-            "experiment.options": {"order": ORDER, "inputs": inputs},
+def fixed(step: float, inputs: str, algorithm: str = "gauss-seidel") -> dict:
+    """Overrides that put the scenario on a fixed Gauss-Seidel step (the master sets T_line = H / 2) or a Jacobi
+    step (T_line = H)."""
+    options = {"order": ORDER, "inputs": inputs} if algorithm == "gauss-seidel" else {"inputs": inputs}
+    return {"experiment.algorithm": algorithm, "experiment.step": step, "experiment.options": options,
             "recording.decimation": max(1, round(DT_OUT / step))}
 
 
@@ -119,6 +122,9 @@ def sweep(stop: float, theta_ref) -> dict:
         fit = [(r["step"], r["error_pct"]) for r in rows if FIT[0] <= r["step"] <= FIT[1]]
         out[inputs] = {"rows": rows, "pairwise_orders": [float(np.log2(e[k + 1] / e[k])) for k in range(len(e) - 1)],
                        "fitted_order": fitted_order(*zip(*fit))}
+        rows = [{"step": h, **run(fixed(h, inputs, "jacobi"), stop, theta_ref)} for h in JACOBI_STEPS]
+        out[f"jacobi_{inputs}"] = {"rows": rows, "fitted_order": fitted_order([r["step"] for r in rows],
+                                                                             [r["error_pct"] for r in rows])}
     return out
 
 
@@ -176,6 +182,10 @@ def doc_block(r: dict) -> str:
             f"{row['error_pct']:.4f}" for row in s[inputs]["rows"]) + f" | {s[inputs]['fitted_order']:.2f} |")
         lines.append(f"| order log2(e(2H)/e(H)), {inputs} | " + " | ".join(
             f"{o:.2f}" for o in s[inputs]["pairwise_orders"]) + " | | |")
+    lines += ["", "Jacobi (every slave on the outputs of t, T_line = H), H = " + ", ".join(f"{h:g}" for h in JACOBI_STEPS)
+              + " s: " + "; ".join(f"`{k}`: " + ", ".join(f"{row['error_pct']:.4f}" for row in s[f"jacobi_{k}"]["rows"])
+                                  + f" % (fitted order {s[f'jacobi_{k}']['fitted_order']:.2f})" for k in ("hold", "linear"))
+              + "."]
     lines += ["", "Where the error comes from (linear scheme on one connection, the others held; % at H = 1e-4 / "
               "2e-4 s; all held: " + f"{s['hold']['rows'][1]['error_pct']:.3f} / {s['hold']['rows'][2]['error_pct']:.3f}):", ""]
     for row in r["analysis"]:

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .extrapolation import install, validate_scheme
+from .extrapolation import InputSchemeOption, validate_scheme
 from .base import Algorithm, Options, coupling_groups, step_groups
 
 GROW_BELOW = 0.25
@@ -106,7 +106,7 @@ class AdaptiveOptions(Options):
         return problems
 
 
-class Adaptive(Algorithm):
+class Adaptive(InputSchemeOption, Algorithm):
     name = "adaptive"
     Options = AdaptiveOptions
     variable_step = True
@@ -144,15 +144,6 @@ class Adaptive(Algorithm):
         self.last, self.nominal = np.zeros(len(self.idx)), np.zeros(len(self.idx))
         self.h = 1
         self.groups = coupling_groups(self.coupling, plan, len(slaves))
-        self.input_scheme = install(exchange, self.options.inputs)
-
-    def values_changed(self):
-        if self.input_scheme is not None:
-            self.input_scheme.restart()
-
-    def describe(self):
-        scheme = self.input_scheme
-        return {"inputs": self.options.inputs, **({"connections": scheme.describe()} if scheme else {})}
 
     def initialize(self, tick):
         super().initialize(tick)
@@ -160,18 +151,13 @@ class Adaptive(Algorithm):
         np.abs(self.last, out=self.nominal)
 
     def checkpoint_state(self):
-        state = {**super().checkpoint_state(), "h": self.h, "last": self.last.copy(), "nominal": self.nominal.copy()}
-        if self.input_scheme is not None:
-            state["inputs"] = self.input_scheme.checkpoint_state()
-        return state
+        return {**super().checkpoint_state(), "h": self.h, "last": self.last.copy(), "nominal": self.nominal.copy()}
 
     def restore_state(self, state):
         super().restore_state(state)
         self.h = int(state["h"])
         np.copyto(self.last, state["last"])
         np.copyto(self.nominal, state["nominal"])
-        if self.input_scheme is not None:
-            self.input_scheme.restore_state(state["inputs"])
 
     def do_step(self, tick, limit):
         h = min(self.h, limit)
@@ -184,8 +170,7 @@ class Adaptive(Algorithm):
         st["largest_step"] = hs if st["largest_step"] is None else max(st["largest_step"], hs)
         if h == limit:                                # at a breakpoint (limit is the distance to it): restart
             new = 1
-            if self.input_scheme is not None:
-                self.input_scheme.restart()
+            self.restart_inputs()
         elif d > SHRINK_ABOVE:
             new = max(1, h // 2)
         elif d <= GROW_BELOW:

@@ -154,3 +154,38 @@ def install(exchange, scheme: str) -> LinearInputs | None:
         exchange.scheme = None
         return None
     return LinearInputs(exchange.system, exchange)
+
+
+class InputSchemeOption:
+    """Mixin of an algorithm whose Options has ``inputs`` (put it before the algorithm's base class): installs the
+    scheme in ``setup``, reports it, keeps its history in checkpoints and restarts it after a fork. The algorithm
+    pushes with the step and pulls with the time of the new outputs, and calls ``restart_inputs()`` after a step
+    that ends at a breakpoint."""
+
+    input_scheme: LinearInputs | None = None
+
+    def setup(self, exchange, slaves, timebase, plan):
+        super().setup(exchange, slaves, timebase, plan)
+        self.input_scheme = install(exchange, self.options.inputs)
+
+    def restart_inputs(self) -> None:
+        if self.input_scheme is not None:
+            self.input_scheme.restart()
+
+    def values_changed(self):
+        self.restart_inputs()
+
+    def describe(self):
+        scheme = self.input_scheme
+        return {"inputs": self.options.inputs, **({"connections": scheme.describe()} if scheme else {})}
+
+    def checkpoint_state(self):
+        state = super().checkpoint_state()
+        if self.input_scheme is not None:
+            state["inputs"] = self.input_scheme.checkpoint_state()
+        return state
+
+    def restore_state(self, state):
+        super().restore_state(state)
+        if self.input_scheme is not None:
+            self.input_scheme.restore_state(state["inputs"])

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .extrapolation import install, validate_scheme
+from .extrapolation import InputSchemeOption, validate_scheme
 from .base import Options
 from .fixed import FixedStep
 
@@ -22,8 +22,9 @@ class GaussSeidelOptions(Options):
         return validate_scheme(self.inputs)
 
 
-class GaussSeidel(FixedStep):
-    """First order in the communication step like Jacobi, usually with a smaller error constant."""
+class GaussSeidel(InputSchemeOption, FixedStep):
+    """First order in the communication step like Jacobi with inputs held (the default), usually with a smaller
+    error constant; second order with linear inputs."""
 
     name = "gauss-seidel"
     Options = GaussSeidelOptions
@@ -36,26 +37,6 @@ class GaussSeidel(FixedStep):
         super().setup(exchange, slaves, timebase, plan)
         self.schedule = [tuple((i, i in self.starts[ph], i in self.ends[ph]) for i in plan.order
                                if i in self.starts[ph] or i in self.ends[ph]) for ph in range(self.period)]
-        self.input_scheme = install(exchange, self.options.inputs)
-
-    def values_changed(self):
-        if self.input_scheme is not None:
-            self.input_scheme.restart()
-
-    def describe(self):
-        scheme = self.input_scheme
-        return {"inputs": self.options.inputs, **({"connections": scheme.describe()} if scheme else {})}
-
-    def checkpoint_state(self):
-        state = super().checkpoint_state()
-        if self.input_scheme is not None:
-            state["inputs"] = self.input_scheme.checkpoint_state()
-        return state
-
-    def restore_state(self, state):
-        super().restore_state(state)
-        if self.input_scheme is not None:
-            self.input_scheme.restore_state(state["inputs"])
 
     def do_step(self, tick, limit):
         ph = (tick // self.macro) % self.period
@@ -69,6 +50,6 @@ class GaussSeidel(FixedStep):
             if end:
                 ex.pull(i, t_end)
         self.stats["steps"] += 1
-        if self.input_scheme is not None and limit == self.macro:
-            self.input_scheme.restart()
+        if limit == self.macro:
+            self.restart_inputs()
         return self.macro

@@ -38,19 +38,19 @@ def _error(scenario, algorithm: str, inputs: str, H: float, stop: float = 1.0):
     return err, ex
 
 
-@pytest.mark.parametrize("algorithm", ["gauss-seidel", "adaptive"])
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel", "adaptive"])
 def test_linear_inputs_are_second_order_and_hold_first(scenario, algorithm):
-    """x1' = x2, x2' = -x1 split over two slaves, Gauss-Seidel. Held inputs: observed order log2(e(H)/e(H/2)) 1.00
-    (measured 0.999); linear inputs at the middle of the step (no feedthrough): 2.00 (measured 2.000 on the fixed
-    step). The adaptive step (a loose rtol) takes one tick, then two ticks to the end: steps of unequal length
+    """x1' = x2, x2' = -x1 split over two slaves (Gauss-Seidel; Jacobi gives the same orders and errors within 7 %).
+    Held inputs: observed order log2(e(H)/e(H/2)) 1.00 (measured 0.999); linear inputs at the middle of the step
+    (no feedthrough): 2.00 (measured 2.000 on the fixed step). The adaptive step (a loose rtol) takes one tick, then two ticks to the end: steps of unequal length
     through the same scheme. Errors at H = 0.005: held 2.1e-3, linear 2.5e-5 (fixed step; the adaptive step's are
-    those of 2 H); bounds at twice those."""
+    those of 2 H; Jacobi's linear 2.7e-5); bounds at twice those."""
     errors = {inputs: [_error(scenario, algorithm, inputs, H)[0] for H in STEPS] for inputs in ("hold", "linear")}
     orders = {k: np.log2(np.array(e[:-1]) / np.array(e[1:])) for k, e in errors.items()}
     assert np.all(np.abs(orders["hold"] - 1.0) < 0.1), (errors, orders)
     assert np.all(orders["linear"] > 1.8), (errors, orders)
     k = 2 if algorithm == "adaptive" else 1
-    assert errors["linear"][-1] < 2 * 2.5e-5 * k ** 2
+    assert errors["linear"][-1] < 2 * 2.7e-5 * k ** 2
     assert errors["hold"][-1] < 2 * 2.1e-3 * k
 
 
@@ -77,7 +77,7 @@ def test_an_unknown_scheme_is_refused(scenario):
         load_system(scenario(oscillator("gauss-seidel", 0.1, 0.2, 'options = { inputs = "cubic" }')))
 
 
-@pytest.mark.parametrize("algorithm", ["gauss-seidel", "adaptive"])
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel", "adaptive"])
 def test_resume_keeps_the_history_bit_for_bit(scenario, tmp_path, algorithm):
     """The checkpoint holds the outputs before the last publication and the times of both; a run resumed from it
     gives the results of the run never stopped, to the bit. Without the history the resumed run would hold its
