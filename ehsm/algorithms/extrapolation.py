@@ -13,11 +13,11 @@ effect of the varying one, chosen per connection from what the consumer declares
 - a member of a TLM port (``c``, ``Zc``, ``q``, ``p``; :mod:`ehsm.ports`): held. The wave crossing a line is
   the line's delayed state, not a sampled signal: the line's delay (half the exchange round trip, :mod:`ehsm.bonds`)
   is what makes the held wave carry the line's volume, and a wave moved along the step changes that volume (on the
-  benchmark axis, extrapolating c, q and p raised the error from 0.43 % to 3-4 % at H = 1e-4 s;
-  docs/performance.md);
+  benchmark axis, moving c, q and p as well undoes the scheme's gain and leaves the error above that of holding
+  everything: docs/performance.md, "Higher-order coupling");
 - a source declared with variability other than continuous (it changes only at communication points): held;
-- a source that published fewer than two points since the start or since the last input breakpoint: held, so a jump
-  of an input is never smeared over the steps before it.
+- a source that published fewer than two points since the start or since the last input breakpoint: held, so no line
+  is drawn across a jump of an input.
 
 Under Gauss-Seidel the source of an input may already have stepped (its last point is t + h: the value is
 interpolated) or not (its last point is t: extrapolated); the line through the last two points handles both, with
