@@ -1,7 +1,8 @@
-"""Checkpoints (issue 20) on the project's FMUs, built once for the session (conftest.py): the default scenario and
-an adaptive-step scenario resume bit for bit, a branch that changes a tunable parameter is the run that changes
-it by an event at the checkpoint's time, and what the FMUs refuse is refused: a fixed parameter in a branch or a
-forked sweep, a state the FMU does not accept, a checkpoint taken with another build of an FMU."""
+"""Checkpoints (issue 20) on the project's FMUs, built once for the session (conftest.py): the default scenario, an
+adaptive-step scenario and the benchmark axis with linear inputs resume bit for bit, a branch that changes a tunable
+parameter is the run that changes it by an event at the checkpoint's time, and what the FMUs refuse is refused: a
+fixed parameter in a branch or a forked sweep, a state the FMU does not accept, a checkpoint taken with another build
+of an FMU."""
 from __future__ import annotations
 
 import contextlib
@@ -67,6 +68,17 @@ def test_adaptive_scenario_resume_mid_step_sequence(fmus, tmp_path):
                          checkpoints={"at": [0.04]})
     ck = read(whole.files["checkpoint0"])
     assert unpack(ck.meta["master"]["algorithm"]["state"], ck.arrays)["h"] > 1 and ck.time > 0.04
+    resumed = run_scenario(None, tmp_path / "resumed", resume=whole.files["checkpoint0"])
+    _same_results(whole.out_dir, resumed.out_dir)
+
+
+def test_linear_inputs_resume_bit_identical_in_motion(fmus, tmp_path):
+    """scenarios/bench_axis.toml (adaptive step, linear inputs): the checkpoint falls while the axis moves, where the
+    controller's and the valve's inputs are drawn through the history the checkpoint keeps."""
+    ov = {**_fmu_overrides(fmus, "bench_axis"), "experiment.stop": 0.1}
+    whole = run_scenario(SCENARIOS / "bench_axis.toml", tmp_path / "whole", overrides=ov, checkpoints={"at": [0.07]})
+    ck = read(whole.files["checkpoint0"])
+    assert unpack(ck.meta["master"]["algorithm"]["state"], ck.arrays)["inputs"]["points"].min() >= 2
     resumed = run_scenario(None, tmp_path / "resumed", resume=whole.files["checkpoint0"])
     _same_results(whole.out_dir, resumed.out_dir)
 
