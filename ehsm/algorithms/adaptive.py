@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .extrapolation import InputSchemeOption, validate_scheme
 from .base import Algorithm, Options, coupling_groups, step_groups
 
 GROW_BELOW = 0.25
@@ -71,10 +72,13 @@ class AdaptiveOptions(Options):
     """'jacobi' or 'gauss-seidel' inside a step."""
     order: list[str] | None = None
     """Component names in stepping order for the Gauss-Seidel coupling (default: dependency order)."""
+    inputs: str = "hold"
+    """What a connected Real input holds over a step: 'hold' (the latest output) or 'linear' (the line through the
+    source's last two points, at the end or the middle of the step; :mod:`ehsm.algorithms.extrapolation`)."""
 
     def validate(self, experiment, components):
         """The options, and what the scheme needs of every FMU."""
-        problems = []
+        problems = validate_scheme(self.inputs)
         if (self.max_step if self.max_step is not None else experiment.step) < experiment.step:
             problems.append(("experiment.options.max_step",
                              f"must be at least the smallest step, experiment.step = {experiment.step}"))
@@ -102,7 +106,7 @@ class AdaptiveOptions(Options):
         return problems
 
 
-class Adaptive(Algorithm):
+class Adaptive(InputSchemeOption, Algorithm):
     name = "adaptive"
     Options = AdaptiveOptions
     variable_step = True
@@ -166,6 +170,7 @@ class Adaptive(Algorithm):
         st["largest_step"] = hs if st["largest_step"] is None else max(st["largest_step"], hs)
         if h == limit:                                # at a breakpoint (limit is the distance to it): restart
             new = 1
+            self.restart_inputs()
         elif d > SHRINK_ABOVE:
             new = max(1, h // 2)
         elif d <= GROW_BELOW:

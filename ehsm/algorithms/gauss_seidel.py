@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .extrapolation import InputSchemeOption, validate_scheme
 from .base import Options
 from .fixed import FixedStep
 
@@ -13,10 +14,17 @@ from .fixed import FixedStep
 class GaussSeidelOptions(Options):
     order: list[str] | None = None
     """Component names in stepping order (default: dependency order, :func:`~ehsm.algorithms.base.dependency_order`)."""
+    inputs: str = "hold"
+    """What a connected Real input holds over a step: 'hold' (the latest output) or 'linear' (the line through the
+    source's last two points, at the end or the middle of the step; :mod:`ehsm.algorithms.extrapolation`)."""
+
+    def validate(self, experiment, components):
+        return validate_scheme(self.inputs)
 
 
-class GaussSeidel(FixedStep):
-    """First order in the communication step like Jacobi, usually with a smaller error constant."""
+class GaussSeidel(InputSchemeOption, FixedStep):
+    """First order in the communication step like Jacobi with inputs held (the default), usually with a smaller
+    error constant; second order with linear inputs."""
 
     name = "gauss-seidel"
     Options = GaussSeidelOptions
@@ -34,11 +42,14 @@ class GaussSeidel(FixedStep):
         ph = (tick // self.macro) % self.period
         t = self.tb.time(tick)
         ex, sl, h = self.ex, self.slaves, self.h
+        t_end = self.tb.time(tick + self.macro)
         for i, start, end in self.schedule[ph]:
             if start:
-                ex.push(i, t)
+                ex.push(i, t, h[i])
                 sl[i].do_step(t, h[i])
             if end:
-                ex.pull(i)
+                ex.pull(i, t_end)
         self.stats["steps"] += 1
+        if limit == self.macro:
+            self.restart_inputs()
         return self.macro
