@@ -10,17 +10,22 @@ STEP_TIME, STOP = 0.05, 0.4
 
 def test_adaptive_axis_meets_the_accuracy_target_with_fewer_steps(run):
     # Issue 7's target: the angle within 0.5 % of its final value of the monolithic model (Radau, rtol 1e-8), on
-    # the 1 ms grid, over the set-point step and the settling that follows.
+    # the 1 ms grid, over the set-point step and the settling that follows (measured 0.434 %; pytest -s prints it).
     ref = reference_angle(1.0)
     res = run("bench_axis", {"experiment.stop": STOP})
     t = res.column("time")
     theta = np.interp(ref.t, t, res.column("motor1.theta"))
-    assert np.max(np.abs(theta - ref["theta"])) / abs(ref["theta"][-1]) < 0.005
+    err = np.max(np.abs(theta - ref["theta"])) / abs(ref["theta"][-1])
     h = np.diff(t)
+    print(f"bench axis: error {err:.4%} of the final angle, {len(h)} steps, largest {h.max():.3g} s, smallest after "
+          f"0.3 s {h[t[1:] > 0.3].min():.3g} s")
+    assert err < 0.005
     # The step is the smallest (1e-4 s) while the axis moves and grows once it has settled: fewer than half the
-    # fixed-step count, with steps up to max_step.
+    # fixed-step count (measured 970 of 4000), reaching max_step (6.4e-3 s), and after 0.3 s never below half of it
+    # (measured 6.0e-3 s).
     assert len(h) < 0.5 * STOP / 1e-4
-    assert h.max() == pytest.approx(6.4e-3) or h[t[1:] > 0.3].min() > 1e-4
+    assert h.max() == pytest.approx(6.4e-3)
+    assert h[t[1:] > 0.3].min() > 3.2e-3
     assert h[(t[1:] > STEP_TIME) & (t[1:] < STEP_TIME + 0.02)].max() == pytest.approx(1e-4)
 
 
@@ -33,19 +38,23 @@ def reference_angle(set_point):
 
 def test_two_planes_on_one_supply_against_the_reference(run):
     # scenarios/launcher_two_planes.toml: azimuth to 1 rad, elevation to 0.5 rad on one HPS2 sized for two axes.
-    # Each axis against the monolithic single-axis model at its own set point: within 1 % of its final angle
-    # (0.5 % is the co-simulation's own error on one axis; the axes now also share the supply pressure, which
-    # sags less than 1 bar while both move).
+    # Each axis against the monolithic single-axis model at its own set point: within 0.9 % of its final angle
+    # (measured 0.433 % and 0.415 %, about the co-simulation's own error on one axis; the axes now also share the
+    # supply pressure, which sags less than 1 bar while both move).
     res = run("launcher_two_planes", {"experiment.stop": STOP})
     t = res.column("time")
     for axis, set_point in (("motor1", 1.0), ("motor2", 0.5)):
         ref = reference_angle(set_point)
         theta = np.interp(ref.t, t, res.column(f"{axis}.theta"))
-        assert np.max(np.abs(theta - ref["theta"])) / abs(ref["theta"][-1]) < 0.01, axis
-    # Continuity of the supply at the end: pump = relief + what the valves draw from it.
+        err = np.max(np.abs(theta - ref["theta"])) / abs(ref["theta"][-1])
+        print(f"two planes: {axis} error {err:.4%} of its final angle")
+        assert err < 0.009, axis
+    # Continuity of the supply at the end: pump = relief + what the valves draw from it (measured to 3.8e-10, the
+    # settled supply's residual).
     q_pump, q_relief = res.column("hps.Q_pump")[-1], res.column("hps.Q_relief")[-1]
     q_valves = -(res.column("valve1.P_q")[-1] + res.column("valve2.P_q")[-1])
-    assert q_pump == pytest.approx(q_relief + q_valves, rel=1e-3)
+    print(f"two planes: continuity {q_pump / (q_relief + q_valves) - 1:.3g}")
+    assert q_pump == pytest.approx(q_relief + q_valves, rel=8e-10)
 
 
 def test_identical_axes_on_a_shared_supply_are_independent_axes(run):

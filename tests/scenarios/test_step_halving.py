@@ -1,5 +1,14 @@
 """Co-simulation against the monolithic reference: the closed-loop angle converges as the step is halved and is
-within 1 % of the step at the default communication step 1e-5 s (the acceptance of the validation issue)."""
+within 1 % of the step at the default communication step 1e-5 s (the acceptance of the validation issue), with the
+first order of the exchange's one-step delay.
+
+Measured (this test's loop over H = 4e-5 ... 5e-6 s; ``pytest -s`` prints the two errors of the test): max error
+3.74e-3, 1.857e-3, 9.25e-4, 4.62e-4 rad; the ratio of consecutive errors is 2.016, 2.008, 2.004 (order 1.012, 1.006,
+1.003). The bounds below are about twice the measured error of 9.25e-4 rad and twice the measured departure of the
+order from 1 (0.006).
+"""
+import math
+
 import numpy as np
 
 from ehsm_report.paper import PID_GAINS, P_C0, reference_model
@@ -20,5 +29,6 @@ def test_closed_loop_angle_converges_to_the_reference(run):
                                         "components.pid.parameters.K_fb": 0.1}, out=f"H{H:g}")
         th = np.interp(ref.t, res.column("time"), res.column("motor.theta"))
         errors[H] = np.abs(th - ref["theta"]).max()
-    assert errors[1e-5] < 0.01          # within 1 % of the 1 rad step
-    assert errors[1e-5] < errors[2e-5]  # and converging
+    print(f"step halving: max |theta - reference| {errors}")
+    assert errors[1e-5] < 2e-3                                    # measured 9.25e-4 rad (1 % would be 1e-2)
+    assert abs(math.log2(errors[2e-5] / errors[1e-5]) - 1.0) < 0.012  # first order: measured 1.006
