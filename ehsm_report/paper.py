@@ -17,6 +17,15 @@ SCENARIO_FILES = ("fig02_hps.toml", "fig06_ehsv.toml", "fig09_motor.toml", "fig1
                   "default.toml")
 """Every scenario file the report is produced from (their hashes are written into the document)."""
 
+RESULT_SOURCES = ("ehsm_physics", "ehsm_fmi", "fmu_src", "ehsm_report", "ehsm/algorithms", "ehsm/execution.py",
+                  "ehsm/bonds.py", "ehsm/units.py", "ehsm/metrics.py")
+"""The code the report's figures depend on besides the scenario files (folders and files relative to the
+repository root), digested into one hash by :func:`source_digest`: the physics, its FMI wrappers and the FMU
+scripts (what the FMUs compute), the report itself (its runs, metrics and text), and the master's code that changes
+numbers: the algorithms and the execution loop (the schedule), the bonds (the line delays the master sets), the
+unit conversion on connections and the step metrics. The rest of the master (CLI, validation, recording, SSP)
+moves values without changing them and is left out, so that editing it does not mark the document stale."""
+
 P_C0 = 67.54e5          # settled null line pressure at 200 bar (scenarios' p_c0)
 P_C0_RATIO = P_C0 / 200e5
 H_DEFAULT = 1e-5
@@ -37,6 +46,28 @@ def sha256(path: Path) -> str:
 def scenario_hashes() -> dict[str, str]:
     """SHA-256 of every scenario file the report is produced from (written into the document)."""
     return {name: sha256(SCEN / name) for name in SCENARIO_FILES}
+
+
+def source_digest() -> str:
+    """One SHA-256 over the contents and relative paths of every file under :data:`RESULT_SOURCES` (caches left
+    out), in sorted order: any change to the code the figures depend on changes it. A source that is missing is an
+    error, not a silently smaller digest."""
+    files = []
+    for rel in RESULT_SOURCES:
+        path = ROOT / rel
+        if path.is_file():
+            files.append(path)
+        elif path.is_dir():
+            files += [f for f in path.rglob("*") if f.is_file() and "__pycache__" not in f.parts
+                      and f.suffix != ".pyc"]
+        else:
+            raise FileNotFoundError(f"{path}: a source of the report's figures (RESULT_SOURCES) is missing")
+    digest = hashlib.sha256()
+    for f in sorted(files, key=lambda f: f.relative_to(ROOT).as_posix()):
+        data = f.read_bytes()
+        digest.update(f"{f.relative_to(ROOT).as_posix()}\0{len(data)}\0".encode())
+        digest.update(data)
+    return digest.hexdigest()
 
 
 def reference_model(controller: str, p_supply: float = 200e5, gains: dict | None = None, p_c0: float = P_C0):
