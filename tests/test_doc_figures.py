@@ -1,0 +1,145 @@
+"""Figures typed into docs/*.md and into the scenario descriptions are checked against what the code computes, so
+that a change to the physics or to a scenario cannot leave a stale figure behind. docs/validation.md is generated
+(``ehsm report``, checked by tests/scenarios/test_validation_doc.py), docs/performance.md by bench/cosim.py,
+docs/model.md's tables by tools/model_doc.py (tests/physics/test_docs.py) and its prose figures by
+tests/physics/test_servo_valve.py. Each check recomputes the figure cheaply (declarations, closed forms) or reads it
+from the file that is its source; the text is compared as printed, line breaks ignored."""
+from __future__ import annotations
+
+import re
+import tomllib
+from pathlib import Path
+
+
+from ehsm_physics.catalog import subsystem_class
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS, SCENARIOS = ROOT / "docs", ROOT / "scenarios"
+
+
+def flat(text: str) -> str:
+    return " ".join(text.split())
+
+
+def scenario(name: str) -> dict:
+    return tomllib.loads((SCENARIOS / f"{name}.toml").read_text())
+
+
+def description(name: str) -> str:
+    return flat(scenario(name)["description"])
+
+
+def test_fmus_doc_parameter_lines_match_the_declarations():
+    # "Parameters: N (all FMU parameters); tunable: ...; Local read-only states: ..." under each "### NAME (...)"
+    text = (DOCS / "fmus.md").read_text()
+    sections = re.findall(r"^### (\w+) \(`[^`]+`\)\n(.*?)(?=^### |\Z)", text, flags=re.M | re.S)
+    checked = []
+    for name, body in sections:
+        line = re.search(r"^Parameters: (\d+) \(all FMU parameters\); tunable: (.*?)\. Local read-only states: "
+                         r"(.*?)\.$", body, flags=re.M)
+        if line is None:
+            continue
+        cls = subsystem_class(name)
+        tunable = [p.name for p in cls.parameters if p.tunable]
+        states = [f"state.{s.name}" for s in cls.states]
+        assert int(line[1]) == len(cls.parameters), f"docs/fmus.md {name}: {line[1]} parameters, declared " \
+                                                    f"{len(cls.parameters)}"
+        assert line[2] == (", ".join(tunable) or "none"), name
+        assert line[3] == (", ".join(states) or "none"), name
+        rows = re.findall(r"^\| `([^`]+)` \| (input|output) \|", body, flags=re.M)
+        assert [r[0] for r in rows] == [v.name for v in (*cls.inputs, *cls.outputs)], name
+        checked.append(name)
+    assert len(checked) >= 6, checked
+
+
+def _input(data: dict, to: str) -> dict:
+    (spec,) = [i for i in data["inputs"] if i["to"] == to]
+    return spec
+
+
+def _param(cls, name: str) -> float:
+    return next(p.value for p in cls.parameters if p.name == name)
+
+
+def _num(x: float) -> str:
+    """A number as the docs write it: 1e-6 and 1e-4, not Python's 1e-06 and 0.0001."""
+    text = f"{x:g}"
+    if 0 < abs(x) < 1e-3 and "e" not in text:
+        mantissa, exponent = f"{x:e}".split("e")
+        text = f"{mantissa.rstrip('0').rstrip('.')}e{exponent}"
+    return re.sub(r"e([+-])0*(\d)", lambda m: "e" + m[1].replace("+", "") + m[2], text)
+
+
+def _ms(t: float) -> str:
+    return f"{t * 1e3:g} ms"
+
+
+def test_scenario_descriptions_quote_their_own_settings_and_the_model():
+    from ehsm_physics.motor import BentAxisMotor
+    from ehsm_report.paper import FIG17_LAG, FIG17_SETTLED, FIG17_WINDOW, P_C0, P_C0_RATIO, PID_GAINS
+    from ehsm_report.paper import fig17_stop
+
+    ehsv = subsystem_class("EHSV")
+    quotes = {}
+    d = scenario("fig06_ehsv")
+    i = _input(d, "valve.i")
+    x_ss = _param(ehsv, "K_i") * i["after"] / (_param(ehsv, "K_S") * _param(ehsv, "L_S"))
+    quotes["fig06_ehsv"] = [f"rated {i['after'] * 1e3:g} mA at {_ms(i['time'])}", f"about {x_ss * 1e3:.3f} mm",
+                            f"held at {d['components']['valve']['ports']['P']['pressure'] / 1e5:g} bar"]
+    d = scenario("fig09_motor")
+    th = d["inputs"][0]
+    quotes["fig09_motor"] = [f"at {_ms(th['time'])} the throttle", f"steps to A_th = {_num(th['after'])} m2",
+                             f"D_m = {BentAxisMotor().displacement * 1e6:.2f} cm3/rev"]
+    for name in ("fig13_open_loop", "fig14_pid", "fig15_pdpi"):
+        d = scenario(name)
+        motors = [c for c in d["components"].values() if "BentAxisMotor" in c["fmu"]]
+        assert all(m["parameters"]["p_c0"] == P_C0 for m in motors), name
+        quotes[name] = [f"null pressure {P_C0 / 1e5:g} bar" if name != "fig15_pdpi" else f"{P_C0 / 1e5:g} bar"]
+    d = scenario("fig13_open_loop")
+    i = _input(d, "valve.i")
+    quotes["fig13_open_loop"] += [f"At {_ms(i['time'])} the current steps to the rated {i['after'] * 1e3:g} mA"]
+    for name, comp in (("fig14_pid", "pid"), ("fig15_pdpi", "pid")):
+        g = scenario(name)["components"][comp]["parameters"]
+        assert {k: g[k] for k in PID_GAINS} == PID_GAINS, name
+        ref = _input(scenario(name), f"{comp}.theta_ref")
+        quotes[name] += [f"K_fb = {g['K_fb']:g}", f"{ref['after']:g} rad set-point step at {_ms(ref['time'])}"]
+    d = scenario("fig17_supply")
+    assert d["components"]["motor"]["parameters"]["p_c0"] == P_C0
+    quotes["fig17_supply"] = [f"last {FIG17_WINDOW * 1e3:g} ms of the {fig17_stop():g} s run",
+                              f"less than {FIG17_SETTLED * 100:g} % from the same mean {FIG17_LAG:g} s earlier",
+                              f"{P_C0_RATIO:.3f} P_c",
+                              f"({d['components']['valve']['ports']['P']['pressure'] / 1e5:g} bar here)"]
+    d = scenario("fig17_sweep")
+    factors = {f["name"]: f for f in d["sweep"]["factors"]}
+    window = {m["name"]: m for m in d["sweep"]["metrics"]}["omega_ss"]["window"]
+    words = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six"}
+    quotes["fig17_sweep"] = [f"charge from rest for {_ms(_input(d, 'valve.i')['time'])}",
+                             f"{words[len(factors['i']['values'])]} currents with "
+                             f"{words[len(factors['p_cr']['values'])]} relief settings",
+                             f"averaged over the last {_ms(window)}",
+                             f"HPS ({d['components']['hps']['parameters']['D_p'] * 1e6:g} cm3/rev pump"]
+    for name in ("default", "bench_axis"):
+        d = scenario(name)
+        hps = [c["parameters"] for c in d["components"].values() if c["fmu"].endswith("HPS.fmu")]
+        ref = _input(d, "pid.theta_ref")
+        quotes[name] = [f"{hps[0]['D_p'] * 1e6:g} cm3/rev pump", f"step of the set point at t = {ref['time']:g} s"
+                        if name == "bench_axis" else f"angle set point at t = {ref['time']:g} s",
+                        f"K_fb = {d['components']['pid']['parameters']['K_fb']:g}"]
+        assert all(abs(h["p_cr"] / 200e5 - 1) < 0.05 for h in hps), "relief 'set for about 200 bar'"
+    opts = scenario("bench_axis")["experiment"]
+    quotes["bench_axis"] += [f"{_num(opts['step'])} s while anything moves",
+                             f"up to {opts['options']['max_step'] * 1e3:g} ms",
+                             f"less than {opts['options']['rtol'] * 100:g} % of their largest values"]
+    for name, texts in quotes.items():
+        text = description(name)
+        missing = [q for q in texts if q not in text]
+        assert not missing, f"scenarios/{name}.toml's description does not quote {missing}"
+
+
+def test_literal_pid_loop_gain_quoted_as_in_the_generated_table():
+    # fig14_pid_literal.toml quotes the velocity-loop gain Kp K_v at K_fb = 1, rounded to two digits, from the
+    # loop-gain table ehsm report writes into docs/validation.md.
+    row = re.search(r"^\| 1 \| (\d+) \|", (DOCS / "validation.md").read_text(), flags=re.M)
+    assert row, "docs/validation.md has no K_fb = 1 row in its loop-gain table"
+    quoted = re.search(r"velocity-loop gain is then about (\d+) 1/s", description("fig14_pid_literal"))
+    assert quoted and int(quoted[1]) == int(float(f"{int(row[1]):.2g}")), (quoted and quoted[1], row[1])
