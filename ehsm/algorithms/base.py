@@ -271,6 +271,9 @@ class Algorithm:
     """True when it runs per-component ``step_multiple`` (multirate)."""
     step_halving_unsupported: str | None = None
     """Why ``--step-halving`` cannot estimate this scheme's error, or None when it can."""
+    libcosim_fixed_step = False
+    """True when the schedule is libcosim's ``fixed_step_algorithm`` (every slave steps at a fixed step from the
+    outputs of the same communication point), so that an SSP export can name it for libcosim (OSP annotation)."""
 
     @classmethod
     def create(cls, experiment) -> "Algorithm":

@@ -9,6 +9,7 @@ class Jacobi(FixedStep):
     First order in the communication step (inputs held constant over the step)."""
 
     name = "jacobi"
+    libcosim_fixed_step = True
 
     def do_step(self, tick, limit):
         ph = (tick // self.macro) % self.period

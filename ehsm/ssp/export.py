@@ -37,6 +37,7 @@ from pathlib import Path
 
 from . import EHSM_ANNOTATION, EHSM_NS, FMU_TYPE, NS, OSP_ANNOTATION, OSP_NS, PARAMETER_SET_TYPE, SSD_NAME
 from .. import units as U
+from ..algorithms import algorithm_class
 from ..errors import Problem, ScenarioError
 
 ANNOTATED_SECTIONS = ("title", "description", "inputs", "events", "recording", "plots", "bonds", "quality")
@@ -328,7 +329,7 @@ class _Plan:
         de = etree.SubElement(root, _tag("ssd", "DefaultExperiment"), startTime=xs_double(exp.start),
                               stopTime=xs_double(exp.stop))
         anns = etree.SubElement(de, _tag("ssd", "Annotations"))
-        if exp.algorithm == "jacobi":
+        if algorithm_class(exp).libcosim_fixed_step:
             osp = etree.SubElement(anns, _tag("ssc", "Annotation"), type=OSP_ANNOTATION)
             # no attribute on osp:Algorithm (not even xmlns): libcosim reads each of its children as an algorithm
             alg = etree.SubElement(osp, f"{{{OSP_NS}}}Algorithm")
