@@ -33,6 +33,9 @@ HALVING_STEPS = (2e-5, 1e-5, 5e-6)
 DT_OUT = 1e-4           # recorded output interval of every closed-loop / open-loop run
 FIG17_PS = (100e5, 150e5, 200e5)
 FIG17_I = (2e-3, 4e-3, 6e-3, 8e-3, 10e-3)
+FIG17_WINDOW = 0.01    # Fig. 17's steady speed: the mean over the last 10 ms of a run
+FIG17_LAG = 0.1        # ... settled when it differs by less than FIG17_SETTLED from the mean 0.1 s earlier
+FIG17_SETTLED = 1e-3
 KFB_GRID = (0.05, 0.06, 0.08, 0.1, 0.12, 0.15, 0.2, 0.5, 1.0)
 PID_GAINS = {"K_fb": 0.1, "Kp": 21.0, "Ki": 5.0, "Kd": 0.0}
 T_STEP_CL = 0.02        # set-point step time of the closed-loop scenarios
@@ -68,6 +71,28 @@ def source_digest() -> str:
         digest.update(f"{f.relative_to(ROOT).as_posix()}\0{len(data)}\0".encode())
         digest.update(data)
     return digest.hexdigest()
+
+
+def fig17_stop() -> float:
+    """The horizon of the Fig. 17 runs, as written in fig17_supply.toml (the reference runs take the same)."""
+    import tomllib
+
+    return float(tomllib.loads((SCEN / "fig17_supply.toml").read_text())["experiment"]["stop"])
+
+
+def steady_speed(t, omega) -> tuple[float, float]:
+    """(steady speed, drift) of a constant-current run: the mean speed over the last FIG17_WINDOW and its relative
+    change from the same window FIG17_LAG earlier; the speed counts as settled when |drift| < FIG17_SETTLED."""
+    import numpy as np
+
+    t, omega = np.asarray(t), np.asarray(omega)
+    end = t[-1]
+    if end - t[0] < FIG17_LAG + FIG17_WINDOW:
+        raise ValueError(f"a run of {end - t[0]:g} s is too short for the settled-speed test "
+                         f"({FIG17_LAG + FIG17_WINDOW:g} s)")
+    last = float(np.mean(omega[t >= end - FIG17_WINDOW]))
+    before = float(np.mean(omega[(t >= end - FIG17_LAG - FIG17_WINDOW) & (t <= end - FIG17_LAG)]))
+    return last, (last - before) / last
 
 
 def reference_model(controller: str, p_supply: float = 200e5, gains: dict | None = None, p_c0: float = P_C0):

@@ -28,9 +28,9 @@ import sys
 import time
 from pathlib import Path
 
-from .paper import (DT_OUT, FIG17_I, FIG17_PS, H_DEFAULT, HALVING_STEPS, KFB_GRID, P_C0, P_C0_RATIO, PID_GAINS,
-                    RESULT_SOURCES, ROOT, SCEN, T_STEP_CL, T_STEP_OL, pdpi_gains, reference_model, scenario_hashes,
-                    sha256, source_digest)
+from .paper import (DT_OUT, FIG17_I, FIG17_LAG, FIG17_PS, FIG17_SETTLED, FIG17_WINDOW, H_DEFAULT, HALVING_STEPS,
+                    KFB_GRID, P_C0, P_C0_RATIO, PID_GAINS, RESULT_SOURCES, ROOT, SCEN, T_STEP_CL, T_STEP_OL,
+                    fig17_stop, pdpi_gains, reference_model, scenario_hashes, sha256, source_digest, steady_speed)
 
 
 # --- jobs (run in worker processes) --------------------------------------------------------------------------------
@@ -127,7 +127,7 @@ def jobs(work: Path) -> list[dict]:
         ref(f"kfb_{k:g}", "PID", 0.32, ("ref", T_STEP_CL, 1.0), dict(PID_GAINS, K_fb=k), rtol=1e-6)
     for ps in FIG17_PS:
         for i in FIG17_I:
-            ref(f"ref17_p{ps / 1e5:g}_i{i * 1e3:g}", "open", 0.12, ("current", 0.0, i), p_supply=ps,
+            ref(f"ref17_p{ps / 1e5:g}_i{i * 1e3:g}", "open", fig17_stop(), ("current", 0.0, i), p_supply=ps,
                 p_c0=P_C0_RATIO * ps, rtol=1e-6)
     return J
 
@@ -487,6 +487,7 @@ D_m = {D_m * 1e6:.3f} cm3/rev. The paper gives the curve only; with its "10 L/mi
 
     # Fig. 13 -----------------------------------------------------------------------------------------------
     def fig13(self):
+        import numpy as np
         self.add("## Fig. 13: open-loop EHSM, 10 mA step (`scenarios/fig13_open_loop.toml`)")
         key = f"fig13_H{H_DEFAULT:g}"
         if not self.need(key, "ref_fig13"):
@@ -506,15 +507,23 @@ D_m = {D_m * 1e6:.3f} cm3/rev. The paper gives the curve only; with its "10 L/mi
         ax[1].legend()
         self.image(_save(fig, self.figdir, "fig13_open_loop.png"), "Fig. 13")
         emax, efin = angle_errors(r, "motor.theta", ref)
-        th = col(r, "motor.theta")
+        th, w = col(r, "motor.theta"), col(r, "motor.omega")
+        held = (t[-1] - T_STEP_OL) * 1e3
+        no_load = ""
+        if self.ok("fig17_p200_i10"):   # the same axis at 200 bar and 10 mA, run until settled
+            w_nl = steady_speed(col(self.R["fig17_p200_i10"], "time"), col(self.R["fig17_p200_i10"], "motor.omega"))[0]
+            t95 = (t[np.argmax(w >= 0.95 * w_nl)] - T_STEP_OL) * 1e3 if w.max() >= 0.95 * w_nl else math.nan
+            no_load = (f", {w[-1] / w_nl - 1:+.1%} from its no-load speed of {w_nl:.1f} rad/s (the settled Fig. 17 "
+                       f"run at 200 bar and 10 mA, below), 95 % of which it reaches {fmt(t95, '{:.0f}')} ms after "
+                       "the step")
         self.add(f"""
-The current is held at the rated 10 mA: the motor runs up in about 40 ms to {col(r, 'motor.omega')[-1]:.0f} rad/s
-({col(r, 'motor.omega')[-1] * 30 / math.pi:.0f} rpm) and the angle grows linearly without bound
-({th[-1]:.1f} rad after 90 ms), as in the paper's figure (an integrating actuator: without feedback a constant
+The current is held at the rated 10 mA: the motor runs up to {w[-1]:.1f} rad/s ({w[-1] * 30 / math.pi:.0f} rpm) at
+the end of the run{no_load}; the angle grows linearly without bound
+({th[-1]:.1f} rad after {held:.0f} ms), as in the paper's figure (an integrating actuator: without feedback a constant
 current is a constant speed). Against the monolithic reference: largest angle error {emax:.3g} rad
 ({emax / abs(col(ref, 'theta')[-1]):.2%} of the final angle), final error {efin:.3g} rad.""")
         self.summary.append(["Fig. 13 open loop", "angle grows while the current is held",
-                             f"grows to {th[-1]:.1f} rad in 90 ms; {emax / abs(col(ref, 'theta')[-1]):.2%} from "
+                             f"grows to {th[-1]:.1f} rad in {held:.0f} ms; {emax / abs(col(ref, 'theta')[-1]):.2%} from "
                              "the reference", "agrees"])
 
     # scaling -----------------------------------------------------------------------------------------------
@@ -531,8 +540,7 @@ current is a constant speed). Against the monolithic reference: largest angle er
         # valve-motor velocity gain: the reference's no-load speed at 200 bar and 10 mA (the Fig. 17 run) per mA
         kv_key = "ref17_p200_i10"
         if self.ok(kv_key):
-            tv = col(self.R[kv_key], "time")
-            w_rated = float(np.mean(col(self.R[kv_key], "omega")[tv >= tv[-1] - 0.01]))
+            w_rated = steady_speed(col(self.R[kv_key], "time"), col(self.R[kv_key], "omega"))[0]
         else:
             w_rated = math.nan
         k_v = w_rated / 10.0
@@ -588,7 +596,7 @@ Fig. 17 runs below):
         ln_mp = math.log(max(m10.overshoot, 1e-12))
         zeta = -ln_mp / math.sqrt(math.pi ** 2 + ln_mp ** 2)
         self.add(f"""
-**Chosen: K_fb = 0.1.** Read literally (K_fb = 1: error in rad, current in mA) the loop gain is about 1200 1/s,
+**Chosen: K_fb = 0.1.** Read literally (K_fb = 1: error in rad, current in mA) the loop gain is {21 * k_v:.0f} 1/s,
 more than twice the hydraulic natural frequency of the motor (about 500 rad/s, lightly damped): the loop falls into
 a +-10 mA limit cycle with the lines at vapour pressure (`fig14_pid_literal.toml`, below). The rule of thumb for a
 valve-controlled motor, loop gain below 2 zeta_h omega_h, puts a well-damped loop near 100 1/s, i.e.
@@ -819,12 +827,15 @@ the 1 rad step (closed loop); the order is log2 of the ratio of successive maxim
             ax.set_title("Co-simulation error against the monolithic reference")
             ax.legend()
             self.image(_save(fig, self.figdir, "step_halving.png"), "step halving")
-        pid = series.get("Fig. 15 PID", ([], 1.0))[0]
-        at = [e for e in pid if e[0] == H_DEFAULT]
-        if at:
+        at = {axis: [e[1] for e in series.get(f"Fig. 15 {axis}", ([], 1.0))[0] if e[0] == H_DEFAULT]
+              for axis in ("PID", "PD-PI")}
+        if all(at.values()):
             self.summary.append(["co-simulation vs reference", "-",
-                                 f"closed-loop angle within {at[0][1]:.2%} of the 1 rad step at H = 1e-5 s",
-                                 "meets the 1 % acceptance"])
+                                 "closed-loop angle within " + " and ".join(f"{v[0]:.2%} ({axis} axis)"
+                                                                           for axis, v in at.items())
+                                 + f" of the 1 rad step at H = {H_DEFAULT:g} s",
+                                 "meets the 1 % acceptance" if max(v[0] for v in at.values()) < 0.01
+                                 else "misses the 1 % acceptance"])
         gs = [(H, angle_errors(self.R[f"gs_H{H:g}"], "motor.theta", self.R["ref_pid"]))
               for H in (1e-5, 5e-6) if self.ok(f"gs_H{H:g}") and self.ok("ref_pid")]
         jac = {H: emax for H, emax, _ in series.get("Fig. 15 PID", ([], 1.0))[0]}
@@ -851,7 +862,7 @@ offset in angle it leaves is carried along as the motor turns.""")
         import numpy as np
         self.add("## Fig. 17: steady motor speed against current and supply pressure (`scenarios/fig17_supply.toml`)")
         fig, ax = self.plt.subplots(figsize=(7, 4))
-        rows = []
+        rows, unsettled = [], []
         have = False
         for ps in FIG17_PS:
             w_cs, w_ref, cur = [], [], []
@@ -861,17 +872,18 @@ offset in angle it leaves is carried along as the motor turns.""")
                 if not self.ok(k):
                     continue
                 r = self.R[k]
-                t = col(r, "time")
-                w = float(np.mean(col(r, "motor.omega")[t >= t[-1] - 0.01]))
-                wr = math.nan
+                w, drift = steady_speed(col(r, "time"), col(r, "motor.omega"))
+                wr, drift_r = math.nan, math.nan
                 if self.ok(kr):
-                    tr = col(self.R[kr], "time")
-                    wr = float(np.mean(col(self.R[kr], "omega")[tr >= tr[-1] - 0.01]))
+                    wr, drift_r = steady_speed(col(self.R[kr], "time"), col(self.R[kr], "omega"))
+                unsettled += [f"{ps / 1e5:g} bar, {i * 1e3:g} mA" for d in (drift, drift_r)
+                              if not abs(d) < FIG17_SETTLED]
                 w_cs.append(w)
                 w_ref.append(wr)
                 cur.append(i)
                 rows.append([f"{ps / 1e5:g}", f"{i * 1e3:g}", f"{w:.1f}", fmt(wr, "{:.1f}"),
-                             fmt(abs(w / wr - 1) if math.isfinite(wr) else math.nan, "{:.2%}")])
+                             fmt(abs(w / wr - 1) if math.isfinite(wr) else math.nan, "{:.2%}"),
+                             f"{drift:+.3%}", fmt(drift_r, "{:+.3%}")])
             if cur:
                 have = True
                 line, = ax.plot(np.array(cur) * 1e3, w_cs, "o", label=f"p_s = {ps / 1e5:g} bar, co-simulation")
@@ -886,14 +898,18 @@ offset in angle it leaves is carried along as the motor turns.""")
         ax.legend(fontsize=7)
         self.image(_save(fig, self.figdir, "fig17_speed.png"), "Fig. 17")
         self.add(table(["p_s [bar]", "i [mA]", "speed, co-simulation [rad/s]", "speed, reference [rad/s]",
-                        "difference"], rows))
-        self.add("""
+                        "difference", f"drift over {FIG17_LAG:g} s, co-simulation", "drift, reference"], rows))
+        if unsettled:
+            self.failures.append(f"Fig. 17: not settled at {fig17_stop():g} s: {', '.join(sorted(set(unsettled)))}")
+        self.add(f"""
 The speed rises with the current (the spool stroke is proportional to it) and with the supply pressure: the
 no-load flow is Cd w x sqrt(p_s / rho), so the slope of each line scales with sqrt(p_s), which is the paper's
 "the more pressure you apply, the higher slope you will get". The paper's own explanation ("the nonlinearity of
 the model") is this square root. The paper's experimental points are not given as numbers, so only the trend can
-be compared. The speed is the mean over the last 10 ms of a 120 ms run (the speed approaches its steady value
-with a time constant of about 15 ms); the Dask sweep over the HPS relief setting is `ehsm sweep scenarios/fig17_sweep.toml`.""")
+be compared. The speed is the mean over the last {FIG17_WINDOW * 1e3:g} ms of a {fig17_stop():g} s run; it counts as
+settled when it differs by less than {FIG17_SETTLED:.1%} from the same mean {FIG17_LAG:g} s earlier (the drift columns),
+which {"every point meets" if not unsettled else "these points miss: " + ", ".join(sorted(set(unsettled)))}. The
+Dask sweep over the HPS relief setting is `ehsm sweep scenarios/fig17_sweep.toml`.""")
         self.summary.append(["Fig. 17 speed vs current", "slope rises with supply pressure (figure only)",
                              "speed rises with i and with p_s (slope ~ sqrt(p_s))", "agrees qualitatively"])
 
