@@ -10,6 +10,8 @@ import re
 import tomllib
 from pathlib import Path
 
+import pytest
+
 
 from ehsm_physics.catalog import subsystem_class
 
@@ -143,3 +145,13 @@ def test_literal_pid_loop_gain_quoted_as_in_the_generated_table():
     assert row, "docs/validation.md has no K_fb = 1 row in its loop-gain table"
     quoted = re.search(r"velocity-loop gain is then about (\d+) 1/s", description("fig14_pid_literal"))
     assert quoted and int(quoted[1]) == int(float(f"{int(row[1]):.2g}")), (quoted and quoted[1], row[1])
+
+
+def test_scenario_guide_quotes_the_quality_thresholds_of_the_code():
+    from ehsm.observers.quality import THRESHOLDS
+
+    text = (SCENARIOS / "README.md").read_text()
+    for t in THRESHOLDS:
+        row = re.search(rf"^\| `{t.figure}` \| ([\d.]+) % \| ([\d.]+) % \|", text, flags=re.M)
+        assert row, f"scenarios/README.md has no threshold row for {t.figure}"
+        assert (float(row[1]) / 100, float(row[2]) / 100) == pytest.approx((t.ok_below, t.warn_below), rel=1e-12), t.figure
