@@ -3,8 +3,8 @@
 ``--fmi 3`` builds their FMI 3.0 variants with pythonfmu3 into ``dist/fmi3/`` instead (:mod:`ehsm.build3`: same
 scripts, same physics; the checks below in their FMI 3.0 form). The default stays FMI 2.0.
 
-Every FMU is built with pythonfmu's ``FmuBuilder.build_FMU`` from its script, with the packages ``ehsm_physics``
-and ``ehsm_fmi`` bundled as top-level packages in ``resources/`` (caches left out) and a ``documentation/index.html``
+Every FMU is built with pythonfmu's ``FmuBuilder.build_FMU`` from its script, with the packages ``ehsm_physics``,
+``ehsm_fmi`` and ``ehsm_format`` bundled as top-level packages in ``resources/`` (caches left out) and a ``documentation/index.html``
 generated from the subsystem's declarations. Its Linux binary is then replaced by ehsm's build of pythonfmu's export
 wrapper (:mod:`ehsm.wrapper`: links libpython, finds its site-packages by the recorded search order, compiled once
 and cached), or, where that cannot be compiled, pythonfmu's stock binary is kept and the command says so;
@@ -34,7 +34,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 FMU_SRC = ROOT / "fmu_src"
-BUNDLED_PACKAGES = ("ehsm_physics", "ehsm_fmi")
+BUNDLED_PACKAGES = ("ehsm_physics", "ehsm_fmi", "ehsm_format")
 FMU_NAMES = ("HPS", "HPS2", "HPS4", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
 BUILD_OPTIONS = dict(
     canGetAndSetFMUstate=True,

@@ -10,7 +10,7 @@ FMI 3.0 binding :class:`ehsm_fmi.fmi3.SubsystemSlave3`. A declaration that defin
 attribute) is refused with a message naming it, so the two variants cannot drift apart. The entry's module name ends
 in ``_fmi3`` so that it never collides in ``sys.modules`` with the FMI 2.0 script of the same FMU.
 
-Each FMU bundles ``ehsm_physics`` and ``ehsm_fmi`` in ``resources/`` (pythonfmu3 adds its own Python package) and a
+Each FMU bundles ``ehsm_physics``, ``ehsm_fmi`` and ``ehsm_format`` in ``resources/`` (pythonfmu3 adds its own Python package) and a
 ``documentation/index.html``. Checks: ``fmpy.validation.validate_fmu`` (the FMI 3.0 schema, variable names,
 causality/variability/initial combinations, start values, units defined, ModelStructure, exactly one independent
 variable), plus a unit on every Float64, ``initial="calculated"`` outputs with declared dependencies, the state

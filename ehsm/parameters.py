@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+from ehsm_format import evaluate as evaluate_constraint
+
 
 def _fmt(x: float) -> str:
     return f"{x:g}"
@@ -32,8 +34,6 @@ def constraint_problems(info, given: dict, reported=()) -> tuple[list[str], list
     """(problems, notes): the declared constraints of a model that the parameter values (its start values updated
     by ``given``) violate, and constraints that could not be evaluated. Constraints on a name in ``reported`` (a
     value already refused for its range) are not repeated."""
-    from ehsm_fmi.ports import evaluate_constraint
-
     values = {}
     for name, v in info.variables.items():
         if v.causality == "parameter" and v.type == "Real":

@@ -8,7 +8,8 @@ line's delay (``LineDelay``): the delay must match the round trip of the master'
 it (:mod:`ehsm.bonds`).
 
 Declarations are read from ``VendorAnnotations/Tool[@name="org.ehsm.ports"]`` (FMI 2.0) or
-``terminalsAndIcons/terminalsAndIcons.xml`` (FMI 3.0 Terminals); the format is documented in
+``terminalsAndIcons/terminalsAndIcons.xml`` (FMI 3.0 Terminals); the names and the port vocabulary are
+:mod:`ehsm_format`'s, shared with the writer without importing the physics; the format is documented in
 :mod:`ehsm_fmi.ports` and docs/fmus.md. :func:`port_problems` lists what is inconsistent with the variables.
 """
 from __future__ import annotations
@@ -16,11 +17,11 @@ from __future__ import annotations
 import zipfile
 from dataclasses import dataclass, field
 
-from ehsm_fmi.ports import CONSTRAINTS_TOOL, TERMINAL_KIND, TOOL  # the writer's names: one format
+from ehsm_format import CONSTRAINTS_TOOL, MEMBERS, TERMINAL_KIND, TOOL  # the writer's vocabulary: one format
 
-KINDS = ("c", "Zc", "q", "p")
+KINDS = tuple(kind for kind, _, _ in MEMBERS)
 PUBLISHED = {"C": ("c", "Zc"), "Q": ("q", "p")}
-UNITS = {"c": "Pa", "Zc": "Pa.s/m3", "q": "m3/s", "p": "Pa"}
+UNITS = {kind: unit for kind, unit, _ in MEMBERS}
 
 
 @dataclass(frozen=True)

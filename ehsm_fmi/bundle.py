@@ -42,7 +42,7 @@ import os
 import sys
 from pathlib import Path
 
-BUNDLED = ("ehsm_physics", "ehsm_fmi")
+BUNDLED = ("ehsm_physics", "ehsm_fmi", "ehsm_format")
 BINARY_FOLDERS = ("linux64", "x86_64-linux")
 """Where an FMI 2.0 (pythonfmu) or FMI 3.0 (pythonfmu3) FMU keeps its Linux binary."""
 

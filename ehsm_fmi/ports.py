@@ -18,14 +18,13 @@ from __future__ import annotations
 
 from xml.etree.ElementTree import Element, SubElement, tostring
 
-from ehsm_physics.params import evaluate as evaluate_constraint
-from ehsm_physics.tlm import MEDIUM, MEMBERS, check_ports
+from ehsm_format import CONSTRAINTS_TOOL, MEDIUM, MEMBERS, TERMINAL_KIND, TOOL
+from ehsm_format import evaluate as evaluate_constraint
+from ehsm_physics.tlm import check_ports
 
 __all__ = ["vendor_annotation", "terminals_and_icons", "constraints_element", "parameter_constraints",
            "evaluate_constraint", "TOOL", "CONSTRAINTS_TOOL"]
 
-TOOL = "org.ehsm.ports"
-TERMINAL_KIND = "org.ehsm.hydraulic.tlm."
 FORMAT = "1"
 
 
@@ -83,7 +82,6 @@ def terminals_and_icons(cls) -> bytes | None:
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="unicode").encode("utf-8")
 
 
-CONSTRAINTS_TOOL = "org.ehsm.constraints"
 
 
 def parameter_constraints(cls) -> list[tuple[str, str]]:

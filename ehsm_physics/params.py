@@ -11,6 +11,8 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Iterable, Mapping
 
+from ehsm_format import evaluate  # the constraint language, shared with the master
+
 PROVENANCES = ("paper", "catalogue", "derived", "chosen")
 
 
@@ -64,45 +66,6 @@ class Param:
         if below or above:
             return f"{self.name} = {v:g}: outside the allowed range {self.range_text}"
         return None
-
-
-_OPERATORS = {"Add": lambda a, b: a + b, "Sub": lambda a, b: a - b, "Mult": lambda a, b: a * b,
-              "Div": lambda a, b: a / b, "Pow": lambda a, b: a ** b}
-_COMPARISONS = {"Lt": lambda a, b: a < b, "LtE": lambda a, b: a <= b, "Gt": lambda a, b: a > b,
-                "GtE": lambda a, b: a >= b}
-
-
-def evaluate(expression: str, values: Mapping[str, float]):
-    """Value of an arithmetic expression over parameter names: numbers, names, ``pi``, + - * / **, unary minus,
-    parentheses and one comparison (< <= > >=). Anything else is a ValueError (the text may come from a model
-    description, so it is never given to ``eval``)."""
-    import ast
-
-    def walk(node):
-        kind = type(node).__name__
-        if kind == "Expression":
-            return walk(node.body)
-        if kind == "Constant" and isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
-            return float(node.value)
-        if kind == "Name":
-            if node.id == "pi":
-                return math.pi
-            if node.id not in values:
-                raise ValueError(f"unknown name {node.id!r} in {expression!r}")
-            return float(values[node.id])
-        if kind == "BinOp" and type(node.op).__name__ in _OPERATORS:
-            return _OPERATORS[type(node.op).__name__](walk(node.left), walk(node.right))
-        if kind == "UnaryOp" and type(node.op).__name__ == "USub":
-            return -walk(node.operand)
-        if kind == "Compare" and len(node.ops) == 1 and type(node.ops[0]).__name__ in _COMPARISONS:
-            return _COMPARISONS[type(node.ops[0]).__name__](walk(node.left), walk(node.comparators[0]))
-        raise ValueError(f"not allowed in a constraint: {kind} in {expression!r}")
-
-    try:
-        tree = ast.parse(expression, mode="eval")
-    except SyntaxError as exc:
-        raise ValueError(f"not an expression: {expression!r} ({exc.msg})") from None
-    return walk(tree)
 
 
 @dataclass(frozen=True)

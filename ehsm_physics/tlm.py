@@ -43,6 +43,8 @@ from dataclasses import dataclass
 
 from numba import njit
 
+from ehsm_format import MEMBERS, ROLES  # the port vocabulary, shared with the master
+
 from .params import nonnegative
 
 LINE_DELAY_STEPS = nonnegative(
@@ -54,13 +56,6 @@ LINE_DELAY_STEPS = nonnegative(
 line equal to the volume it stands for (Zc = B k H / V, capacitance V / B whatever H); only the line's parasitic
 inductance Zc T changes with the step."""
 
-ROLES = ("C", "Q")
-MEMBERS = (("c", "Pa", "wave variable"), ("Zc", "Pa.s/m3", "characteristic impedance"),
-           ("q", "m3/s", "flow from the Q-type side into the C-type side's node"),
-           ("p", "Pa", "port pressure the Q-type side solved"))
-"""The four variables of a port, by kind: (kind, unit, meaning). ``X_c`` and ``X_Zc`` flow from the C-type to the
-Q-type side, ``X_q`` and ``X_p`` back."""
-MEDIUM = "hydraulic"
 
 
 @dataclass(frozen=True)

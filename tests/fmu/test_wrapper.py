@@ -94,9 +94,9 @@ def test_the_runtime_packages_are_what_the_bundled_sources_import():
     packages an FMU bundles, function-level imports included; scipy only in the reference solutions."""
     from ehsm.wrapper import RUNTIME_PACKAGES
 
-    bundled = {"ehsm_physics", "ehsm_fmi", "pythonfmu", "pythonfmu3"}
+    bundled = {"ehsm_physics", "ehsm_fmi", "ehsm_format", "pythonfmu", "pythonfmu3"}
     found: dict[str, set[str]] = {}
-    for pkg in ("ehsm_physics", "ehsm_fmi"):
+    for pkg in ("ehsm_physics", "ehsm_fmi", "ehsm_format"):
         for path in (ROOT / pkg).rglob("*.py"):
             for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
                 names = [a.name for a in node.names] if isinstance(node, ast.Import) else \

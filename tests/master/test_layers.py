@@ -28,11 +28,10 @@ DIRECT = {
 }
 """Modules of ehsm/ allowed to import ehsm_physics, and why (none may import ehsm_report)."""
 
-TRANSITIVE = {"ehsm_physics", "ehsm_physics._numba_cache", "ehsm_physics.params", "ehsm_physics.tlm"}
-"""What importing the master loads of the physics today: ehsm.ports -> ehsm_fmi.ports, which takes the TLM port
-vocabulary (MEDIUM, MEMBERS, check_ports) from ehsm_physics.tlm and the constraint evaluator from
-ehsm_physics.params. To be moved to a package both sides may import; until then this test fails if anything is added
-to it, and fails when it is gone so that the allowance is removed."""
+SHARED = "ehsm_format"
+"""What the master shares with the FMU side: the model-description vocabulary (annotation names, TLM port members,
+the constraint language), a package that imports nothing, so that reading a model description loads nothing of
+the physics."""
 
 
 def _imports(tree: ast.AST):
@@ -58,17 +57,23 @@ def test_no_module_of_the_master_imports_the_physics_or_the_report():
     assert not found, "the master imports the physics or the report:\n" + "\n".join(found)
 
 
-def test_importing_every_module_of_the_master_loads_no_more_of_the_physics():
+def test_importing_every_module_of_the_master_loads_nothing_of_the_physics():
     code = ("import importlib, json, pkgutil, sys, ehsm\n"
             "for m in pkgutil.walk_packages(ehsm.__path__, 'ehsm.'):\n"
             "    importlib.import_module(m.name)\n"
-            f"print(json.dumps(sorted(n for n in sys.modules if n.split('.')[0] in {FORBIDDEN!r})))\n")
+            f"print(json.dumps(sorted(n for n in sys.modules if n.split('.')[0] in {FORBIDDEN!r})))\n"
+            f"print(json.dumps({SHARED!r} in sys.modules))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert out.returncode == 0, out.stderr
-    loaded = set(json.loads(out.stdout.strip().splitlines()[-1]))
-    assert loaded <= TRANSITIVE, f"importing ehsm now also loads {sorted(loaded - TRANSITIVE)}"
-    assert loaded == TRANSITIVE, (f"ehsm no longer loads {sorted(TRANSITIVE - loaded)}: shrink TRANSITIVE in "
-                                  f"{Path(__file__).name}")
+    *_, loaded, shared = out.stdout.strip().splitlines()
+    assert json.loads(loaded) == [], f"importing ehsm loads {json.loads(loaded)}"
+    assert json.loads(shared), f"the master no longer reads the shared vocabulary of {SHARED}"
+
+
+def test_the_shared_vocabulary_imports_nothing():
+    tree = ast.parse((ROOT / SHARED / "__init__.py").read_text())
+    names = [name for _, name in _imports(tree)]
+    assert set(names) <= {"__future__", "math", "typing", "ast"}, names
 
 
 def _module_level_imports(path: Path, name: str, is_package: bool):
@@ -115,3 +120,69 @@ def test_no_import_cycle_when_the_master_is_loaded():
         if m not in state:
             visit(m, [m])
     assert not cycles, "import cycles at load time:\n" + "\n".join(cycles)
+
+
+LAZY_CYCLES = {
+    frozenset({"ehsm.algorithms", "ehsm.algorithms.adaptive", "ehsm.system"}):
+        "system validation asks the algorithm registry; the adaptive algorithm parses its monitored names with "
+        "ehsm.system.VarRef (inside setup)",
+    frozenset({"ehsm", "ehsm.api", "ehsm.checkpoint", "ehsm.execution", "ehsm.observers", "ehsm.observers.quality",
+               "ehsm.observers.recorder", "ehsm.runner"}):
+        "the package facade loads ehsm.api on first use; ehsm.runner holds both run_scenario (which ehsm.api wraps) "
+        "and the `ehsm run` command (which calls ehsm.simulate); checkpoint reads ehsm.__version__",
+    frozenset({"ehsm.build", "ehsm.build3"}):
+        "`ehsm build --fmi 3` dispatches to build3, which reuses build's staging and checks",
+}
+"""Cycles through imports inside functions (they cannot meet a half-initialised module, but they are couplings a
+maintainer should know about), each with the reason it stays. A new one fails the test, and so does one that is
+gone (shrink the list)."""
+
+
+def test_no_import_cycle_through_function_level_imports_but_the_known_ones():
+    modules = {}
+    for path in sorted(MASTER.rglob("*.py")):
+        parts = list(path.relative_to(ROOT).with_suffix("").parts)
+        is_package = parts[-1] == "__init__"
+        modules[".".join(parts[:-1] if is_package else parts)] = (path, is_package)
+
+    def deps(name, path, is_package):
+        package = name.split(".") if is_package else name.split(".")[:-1]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                base = ".".join(package[:len(package) - node.level + 1] + ([node.module] if node.module else [])) \
+                    if node.level else node.module
+                subs = [f"{base}.{a.name}" for a in node.names if f"{base}.{a.name}" in modules]
+                yield from subs if len(subs) == len(node.names) else [base, *subs]
+            elif isinstance(node, ast.Import):
+                yield from (a.name for a in node.names)
+
+    graph = {m: {d for d in deps(m, *v) if d in modules and d != m} for m, v in modules.items()}
+    index, low, stack, on_stack, found = {}, {}, [], set(), set()
+
+    def strongconnect(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                strongconnect(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = set()
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.add(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.add(frozenset(component))
+
+    for m in sorted(graph):
+        if m not in index:
+            strongconnect(m)
+    assert found <= set(LAZY_CYCLES), f"new import cycles: {[sorted(c) for c in found - set(LAZY_CYCLES)]}"
+    assert found == set(LAZY_CYCLES), f"cycles gone, remove them from LAZY_CYCLES: " \
+                                      f"{[sorted(c) for c in set(LAZY_CYCLES) - found]}"
