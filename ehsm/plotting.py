@@ -235,7 +235,7 @@ def plot_run(system, recorder, out_dir: Path) -> list[Path]:
     """Write one PNG per ``[[plots]]`` entry of ``system`` into ``out_dir`` (atomically); returns the files."""
     import matplotlib.pyplot as plt
 
-    from .runner import _atomic
+    from .files import write_atomic as _atomic
 
     files = []
     for plot in system.plots:

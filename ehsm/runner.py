@@ -30,6 +30,8 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .files import write_atomic as _atomic
+
 EXIT = {"completed": 0, "stopped": 0, "failed": 1, "interrupted": 130}
 
 
@@ -65,20 +67,6 @@ class RunResult:
 
     def column(self, name: str):
         return self.recorder.column(name)
-
-
-def _atomic(path: Path, write) -> Path:
-    """``write(tmp)`` into a temporary file next to ``path``, then rename it into place: a file is either
-    complete or absent (a full disk, an interrupt or a crash never leaves half a file, nor damages an older one)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
 
 
 PARTIAL, FAILED = ".partial", ".failed"

@@ -23,12 +23,3 @@ def check_ports(path: str | Path) -> tuple[list[Finding], list[dict]]:
     return findings, rows
 
 
-def port_lines(rows: list[dict]) -> list[str]:
-    """The TLM ports of one FMU, one line each, for the text summary."""
-    out = []
-    for p in rows:
-        members = ", ".join(f"{k} {v}" for k, v in p["members"].items())
-        extra = f"; line delay {p['line_delay']['steps']} x step (fixed: {p['line_delay']['fixed']})" \
-            if p.get("line_delay") else ""
-        out.append(f"    {p['name']}: {p['role']}-type {p['medium']} port ({members}){extra}")
-    return (["  TLM ports (bond them with bonds = [\"a.X -- b.Y\"]):"] + out) if out else []

@@ -145,8 +145,6 @@ def summary_lines(summary: dict) -> list[str]:
                                  "description"], wrap_last=70))
     if summary.get("locals"):
         out.append(f"  plus {summary['locals']} local variable(s)")
-    from .ports import port_lines
-
     out.extend(port_lines(summary.get("tlm_ports") or []))
     return out
 
@@ -182,3 +180,14 @@ def to_text(reports: list[Report], show_summary: bool = True, show_info: bool = 
     total_w = sum(r.count("warning") for r in reports)
     out.append(f"{len(reports)} file(s) checked: {total_e} error(s), {total_w} warning(s)")
     return "\n".join(out)
+
+
+def port_lines(rows: list[dict]) -> list[str]:
+    """The TLM ports of one FMU, one line each, for the text summary."""
+    out = []
+    for p in rows:
+        members = ", ".join(f"{k} {v}" for k, v in p["members"].items())
+        extra = f"; line delay {p['line_delay']['steps']} x step (fixed: {p['line_delay']['fixed']})" \
+            if p.get("line_delay") else ""
+        out.append(f"    {p['name']}: {p['role']}-type {p['medium']} port ({members}){extra}")
+    return (["  TLM ports (bond them with bonds = [\"a.X -- b.Y\"]):"] + out) if out else []
