@@ -17,14 +17,15 @@ SCENARIO_FILES = ("fig02_hps.toml", "fig06_ehsv.toml", "fig09_motor.toml", "fig1
                   "default.toml")
 """Every scenario file the report is produced from (their hashes are written into the document)."""
 
-RESULT_SOURCES = ("ehsm_physics", "ehsm_fmi", "fmu_src", "ehsm_report", "ehsm/algorithms", "ehsm/execution.py",
-                  "ehsm/bonds.py", "ehsm/units.py", "ehsm/metrics.py")
+RESULT_SOURCES = ("ehsm_physics", "ehsm_fmi", "ehsm_format", "fmu_src", "ehsm_report", "ehsm/algorithms",
+                  "ehsm/execution.py", "ehsm/bonds.py", "ehsm/units.py", "ehsm/metrics.py")
 """The code the report's figures depend on besides the scenario files (folders and files relative to the
-repository root), digested into one hash by :func:`source_digest`: the physics, its FMI wrappers and the FMU
-scripts (what the FMUs compute), the report itself (its runs, metrics and text), and the master's code that changes
-numbers: the algorithms and the execution loop (the schedule), the bonds (the line delays the master sets), the
-unit conversion on connections and the step metrics. The rest of the master (CLI, validation, recording, SSP)
-moves values without changing them and is left out, so that editing it does not mark the document stale."""
+repository root), digested into one hash by :func:`source_digest`: the physics, its FMI wrappers, the FMU scripts
+and the vocabulary they share with the master (what the FMUs compute), the report itself (its runs, metrics and
+text), and the master's code that changes numbers: the algorithms and the execution loop (the schedule), the bonds
+(the line delays the master sets), the unit conversion on connections and the step metrics. The rest of the master
+(CLI, validation, recording, SSP) moves values without changing them and is left out, so that editing it does not
+mark the document stale."""
 
 P_C0 = 67.54e5          # settled null line pressure at 200 bar (scenarios' p_c0)
 P_C0_RATIO = P_C0 / 200e5
