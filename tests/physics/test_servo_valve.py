@@ -212,10 +212,10 @@ def test_steady_stroke_is_linear_in_current():
 
 
 def test_spool_step_response_is_first_order():
-    # 10 mA step at H = 1e-5 s. The 63 % time equals the quasi-static first-order tau (about 5.2 ms) within 10 %:
-    # the formula neglects the armature lag (2 zeta/omega_n = 0.19 ms, 4 % of tau), the pilot pressure-flow
-    # coefficient (about 1 %) and the chamber compressibility. Shape: 1 - e^-3 = 0.950 at 3 t63 (+-0.02), and
-    # no overshoot beyond 1e-3 of the final stroke.
+    # 10 mA step at H = 1e-5 s. The 63 % time equals the quasi-static first-order tau within 2.5 % (measured
+    # -1.16 %, pytest -s prints it): the formula neglects the armature lag, the pilot pressure-flow coefficient and
+    # the chamber compressibility, which partly cancel. Shape: 1 - e^-3 = 0.950 at 3 t63 within 0.003 (measured
+    # +0.0014), and no overshoot beyond 1e-3 of the final stroke.
     H = 1e-5
     tau = tau_first_order(200e5)
     x_ss, _ = exact_steady(10e-3, 200e5)
@@ -224,9 +224,11 @@ def test_spool_step_response_is_first_order():
     ts = H * np.arange(1, xs.size + 1)
     k = int(np.argmax(xs >= (1.0 - math.exp(-1.0)) * x_ss))
     t63 = ts[k - 1] + (ts[k] - ts[k - 1]) * ((1.0 - math.exp(-1.0)) * x_ss - xs[k - 1]) / (xs[k] - xs[k - 1])
-    assert t63 == pytest.approx(tau, rel=0.10)
-    assert 4e-3 < t63 < 6e-3
-    assert np.interp(3.0 * t63, ts, xs) / x_ss == pytest.approx(1.0 - math.exp(-3.0), abs=0.02)
+    print(f"spool: t63 {t63:.6g} s, tau {tau:.6g} s, t63/tau - 1 = {t63 / tau - 1:+.4f}, at 3 t63 "
+          f"{np.interp(3.0 * t63, ts, xs) / x_ss - (1.0 - math.exp(-3.0)):+.4f} from 1 - e^-3, overshoot "
+          f"{xs.max() / x_ss - 1:+.2e}")
+    assert t63 == pytest.approx(tau, rel=0.025)
+    assert np.interp(3.0 * t63, ts, xs) / x_ss == pytest.approx(1.0 - math.exp(-3.0), abs=0.003)
     assert xs.max() <= x_ss * (1.0 + 1e-3)
 
 

@@ -118,13 +118,15 @@ def test_agrees_with_lumped_volume_model(runs, area, scheme):
 def test_pressure_rises_monotonically_with_small_overshoot(runs, area):
     # Up to its peak the pressure never falls by more than one TLM staircase step (Zc Q_pump: the Jacobi even/odd
     # mode). The relief/volume mode has damping ratio 1/(2 sqrt(B K_rv tau_rv / V)) = 0.75, so the overshoot is a
-    # few per cent of the relief override Q_pump / K_rv = 2.6 bar: bounded here by 10 % of it.
+    # few per cent of the relief override Q_pump / K_rv = 2.6 bar: measured 4.45 % (dead-headed) and 2.97 % (through
+    # the throttle), pytest -s prints them; bounded here by 9 % of it.
     p, _, hps, _ = runs[(area, "jacobi")]
     zc_q = hps.p[I_ZC] * Q_PUMP
     peak = int(np.argmax(p))
     assert np.min(np.diff(p[:peak + 1])) >= -zc_q
     override = Q_PUMP / K_RV_CAL
-    assert 0.0 <= p[peak] - 0.5 * (p[-1] + p[-2]) < 0.1 * override
+    print(f"supply (area {area:g}): overshoot {(p[peak] - 0.5 * (p[-1] + p[-2])) / override:.4f} of the override")
+    assert 0.0 <= p[peak] - 0.5 * (p[-1] + p[-2]) < 0.09 * override
     zeta = 1.0 / (2.0 * math.sqrt(B * K_RV_CAL * HPS_PARAMETERS["tau_rv"].value / V))
     assert 0.7 < zeta < 0.8
 
