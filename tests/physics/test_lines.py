@@ -115,10 +115,13 @@ def test_tlm_lines_match_lumped_lines_in_a_spin_up():
     # The volume decides the lightly damped hydraulic mode (~370 rad/s): compare its first overshoot (height and
     # time) and the level of the last 10 ms. The TLM line differs from the lumped volume by its delay and its
     # parasitic inertance B T^2 / V, a relative frequency shift of order (omega_n T)^2 ~ 1e-5, and by the
-    # exchange of its first step (a 2 Zc Q ~ 2.5 bar wave front); tolerance 1 % on each.
-    assert w_tlm.max() == pytest.approx(peak, rel=0.01)
-    assert int(np.argmax(w_tlm)) == pytest.approx(k_peak, rel=0.01)
-    assert w_tlm[-1000:].mean() == pytest.approx(w_lumped[-1000:].mean(), rel=0.01)
+    # exchange of its first step (a 2 Zc Q ~ 2.5 bar wave front). Bounds: about twice the measured
+    # departure (pytest -s prints it).
+    print(f"lines: peak {w_tlm.max() / peak - 1:+.2e}, peak index {int(np.argmax(w_tlm))} vs {k_peak}, level "
+          f"{w_tlm[-1000:].mean() / w_lumped[-1000:].mean() - 1:+.2e}")
+    assert w_tlm.max() == pytest.approx(peak, rel=3e-4)                                 # measured -1.5e-4
+    assert abs(int(np.argmax(w_tlm)) - k_peak) <= 2                                     # measured 1 step
+    assert w_tlm[-1000:].mean() == pytest.approx(w_lumped[-1000:].mean(), rel=6e-4)   # measured +2.8e-4
     assert peak > 300
 
 
