@@ -82,8 +82,6 @@ def terminals_and_icons(cls) -> bytes | None:
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="unicode").encode("utf-8")
 
 
-
-
 def parameter_constraints(cls) -> list[tuple[str, str]]:
     """(expression, reason) of every relation a valid parameter set satisfies beyond the declared min/max: the
     strict bounds (FMI's min/max are inclusive) and the subsystem's own constraints (ehsm_physics.params)."""
