@@ -17,15 +17,16 @@ SCENARIO_FILES = ("fig02_hps.toml", "fig06_ehsv.toml", "fig09_motor.toml", "fig1
                   "default.toml")
 """Every scenario file the report is produced from (their hashes are written into the document)."""
 
-RESULT_SOURCES = ("ehsm_physics", "ehsm_fmi", "ehsm_format", "fmu_src", "ehsm_report", "ehsm/algorithms",
-                  "ehsm/execution.py", "ehsm/bonds.py", "ehsm/units.py", "ehsm/metrics.py")
-"""The code the report's figures depend on besides the scenario files (folders and files relative to the
-repository root), digested into one hash by :func:`source_digest`: the physics, its FMI wrappers, the FMU scripts
-and the vocabulary they share with the master (what the FMUs compute), the report itself (its runs, metrics and
-text), and the master's code that changes numbers: the algorithms and the execution loop (the schedule), the bonds
-(the line delays the master sets), the unit conversion on connections and the step metrics. The rest of the master
-(CLI, validation, recording, SSP) moves values without changing them and is left out, so that editing it does not
-mark the document stale."""
+FMU_SCRIPTS = "FMU scripts"   # the folder ehsm build reads them from (ehsm.build.FMU_SRC)
+RESULT_SOURCES = ("ehsm_physics", "ehsm_fmi", "ehsm_format", "ehsm_report", "ehsm.algorithms", "ehsm.execution",
+                  "ehsm.bonds", "ehsm.units", "ehsm.metrics", FMU_SCRIPTS)
+"""The code the report's figures depend on besides the scenario files (packages and modules by import name, found
+wherever they are installed, and the FMU scripts), digested into one hash by :func:`source_digest`: the physics,
+its FMI wrappers, the FMU scripts and the vocabulary they share with the master (what the FMUs compute), the report
+itself (its runs, metrics and text), and the master's code that changes numbers: the algorithms and the execution
+loop (the schedule), the bonds (the line delays the master sets), the unit conversion on connections and the step
+metrics. The rest of the master (CLI, validation, recording, SSP) moves values without changing them and is left
+out, so that editing it does not mark the document stale."""
 
 P_C0 = 67.54e5          # settled null line pressure at 200 bar (scenarios' p_c0)
 P_C0_RATIO = P_C0 / 200e5
@@ -52,24 +53,43 @@ def scenario_hashes() -> dict[str, str]:
     return {name: sha256(SCEN / name) for name in SCENARIO_FILES}
 
 
-def source_digest() -> str:
-    """One SHA-256 over the contents and relative paths of every file under :data:`RESULT_SOURCES` (caches left
-    out), in sorted order: any change to the code the figures depend on changes it. A source that is missing is an
-    error, not a silently smaller digest."""
-    files = []
-    for rel in RESULT_SOURCES:
-        path = ROOT / rel
+def locate(source: str) -> Path:
+    """Where an entry of :data:`RESULT_SOURCES` is: a package's folder, a module's file, the FMU scripts' folder."""
+    import importlib.util
+
+    if source == FMU_SCRIPTS:
+        from ehsm.build import FMU_SRC
+
+        return Path(FMU_SRC)
+    spec = importlib.util.find_spec(source)
+    if spec is None or spec.origin is None:
+        raise FileNotFoundError(f"{source}: a source of the report's figures (RESULT_SOURCES) is not importable")
+    return Path(spec.origin).parent if spec.submodule_search_locations else Path(spec.origin)
+
+
+def source_files() -> dict[str, Path]:
+    """Every file of :data:`RESULT_SOURCES` (caches left out), keyed by entry and path inside it (the same keys in a
+    checkout and in an installed copy). A source that is missing is an error, not a silently smaller digest."""
+    files = {}
+    for source in RESULT_SOURCES:
+        path = locate(source)
         if path.is_file():
-            files.append(path)
+            files[source] = path
         elif path.is_dir():
-            files += [f for f in path.rglob("*") if f.is_file() and "__pycache__" not in f.parts
-                      and f.suffix != ".pyc"]
+            files.update({f"{source}/{f.relative_to(path).as_posix()}": f for f in path.rglob("*")
+                          if f.is_file() and "__pycache__" not in f.relative_to(path).parts and f.suffix != ".pyc"})
         else:
-            raise FileNotFoundError(f"{path}: a source of the report's figures (RESULT_SOURCES) is missing")
+            raise FileNotFoundError(f"{path}: a source of the report's figures (RESULT_SOURCES, {source}) is missing")
+    return files
+
+
+def source_digest() -> str:
+    """One SHA-256 over the keys and contents of :func:`source_files`, in sorted order: any change to the code the
+    figures depend on changes it."""
     digest = hashlib.sha256()
-    for f in sorted(files, key=lambda f: f.relative_to(ROOT).as_posix()):
-        data = f.read_bytes()
-        digest.update(f"{f.relative_to(ROOT).as_posix()}\0{len(data)}\0".encode())
+    for key, path in sorted(source_files().items()):
+        data = path.read_bytes()
+        digest.update(f"{key}\0{len(data)}\0".encode())
         digest.update(data)
     return digest.hexdigest()
 

@@ -41,22 +41,26 @@ def test_the_source_digest_follows_the_physics_and_ignores_caches(tmp_path, monk
 
     from ehsm_report import paper
 
-    for rel in paper.RESULT_SOURCES:
-        src, dst = paper.ROOT / rel, tmp_path / rel
-        dst.parent.mkdir(parents=True, exist_ok=True)
+    copies = {}
+    for source in paper.RESULT_SOURCES:
+        src = paper.locate(source)
+        dst = tmp_path / source.replace(" ", "_") / src.name
         if src.is_dir():
             shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__"))
         else:
+            dst.parent.mkdir(parents=True)
             shutil.copy2(src, dst)
+        copies[source] = dst
     before = source_digest()
-    monkeypatch.setattr(paper, "ROOT", tmp_path)
-    assert source_digest() == before
-    (tmp_path / "ehsm_physics" / "__pycache__").mkdir(exist_ok=True)
-    (tmp_path / "ehsm_physics" / "__pycache__" / "motor.cpython-311.pyc").write_bytes(b"cache")
-    assert source_digest() == before
-    motor = tmp_path / "ehsm_physics" / "motor.py"
+    monkeypatch.setattr(paper, "locate", copies.__getitem__)
+    assert source_digest() == before                      # the same files elsewhere: the same digest
+    physics = copies["ehsm_physics"]
+    (physics / "__pycache__").mkdir(exist_ok=True)
+    (physics / "__pycache__" / "motor.cpython-311.pyc").write_bytes(b"cache")
+    assert source_digest() == before                      # caches do not count
+    motor = physics / "motor.py"
     motor.write_text(motor.read_text().replace("=", "= ", 1))
-    assert source_digest() != before
-    (tmp_path / "ehsm" / "metrics.py").unlink()
-    with pytest.raises(FileNotFoundError, match="metrics.py"):
+    assert source_digest() != before                      # a physics change does
+    copies["ehsm.metrics"].unlink()
+    with pytest.raises(FileNotFoundError, match="ehsm.metrics"):
         source_digest()
