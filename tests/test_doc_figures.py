@@ -48,8 +48,9 @@ def test_fmus_doc_parameter_lines_match_the_declarations():
                                                     f"{len(cls.parameters)}"
         assert line[2] == (", ".join(tunable) or "none"), name
         assert line[3] == (", ".join(states) or "none"), name
-        rows = re.findall(r"^\| `([^`]+)` \| (input|output) \|", body, flags=re.M)
-        assert [r[0] for r in rows] == [v.name for v in (*cls.inputs, *cls.outputs)], name
+        rows = re.findall(r"^\| `([^`]+)` \| (input|output) \| ([^|]*) \|", body, flags=re.M)
+        declared = [(v.name, "input", v.unit) for v in cls.inputs] + [(v.name, "output", v.unit) for v in cls.outputs]
+        assert [(n, c, u.strip()) for n, c, u in rows] == declared, name
         checked.append(name)
     assert len(checked) >= 6, checked
 
