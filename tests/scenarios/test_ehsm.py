@@ -19,7 +19,8 @@ MA = 1e-3
 def test_fig13_open_loop_angle_grows_while_the_current_is_held(run):
     # Shortened to 50 ms (40 ms of 10 mA). At rest before the current step (measured |theta| 4.8e-16 rad: round-off);
     # after the first 5 ms of run-up the angle rises at every point and the speed keeps growing toward the no-load
-    # speed (about 545 rad/s): measured 473.6 rad/s at 50 ms, the smallest speed change per 0.1 ms +0.48 rad/s.
+    # speed (553.0 rad/s, settled in a 0.6 s run): measured 473.6 rad/s at 50 ms (bounded to +-5 %), the smallest
+    # speed change per 0.1 ms +0.48 rad/s.
     res = run("fig13_open_loop", {"experiment.stop": 0.05})
     t, th, w = res.column("time"), res.column("motor.theta"), res.column("motor.omega")
     after = t > 0.015
@@ -27,7 +28,7 @@ def test_fig13_open_loop_angle_grows_while_the_current_is_held(run):
           f"min d omega {np.diff(w[after]).min():.3g}")
     assert np.abs(th[t < 0.01]).max() < 1e-15
     assert np.all(np.diff(th[after]) > 0.0)
-    assert 450.0 < w[-1] < 545.0 and np.all(np.diff(w[after]) > 0.2)
+    assert 450.0 < w[-1] < 497.0 and np.all(np.diff(w[after]) > 0.2)
 
 
 def test_fig14_pid_settles_on_the_set_point_open_loop_runs_away(run):
