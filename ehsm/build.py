@@ -8,8 +8,8 @@ scripts and the bundled packages from its own installation (package data) and wr
 ``--fmi 3`` builds their FMI 3.0 variants with pythonfmu3 into ``dist/fmi3/`` instead (:mod:`ehsm.build3`: same
 scripts, same physics; the checks below in their FMI 3.0 form). The default stays FMI 2.0.
 
-Every FMU is built with pythonfmu's ``FmuBuilder.build_FMU`` from its script, with the packages ``ehsm_physics``
-and ``ehsm_fmi`` bundled as top-level packages in ``resources/`` (caches left out) and a ``documentation/index.html``
+Every FMU is built with pythonfmu's ``FmuBuilder.build_FMU`` from its script, with the packages ``ehsm_physics``,
+``ehsm_fmi`` and ``ehsm_format`` bundled as top-level packages in ``resources/`` (caches left out) and a ``documentation/index.html``
 generated from the subsystem's declarations. Its Linux binary is then replaced by ehsm's build of pythonfmu's export
 wrapper (:mod:`ehsm.wrapper`: links libpython, finds its site-packages by the recorded search order, compiled once
 and cached), or, where that cannot be compiled, pythonfmu's stock binary is kept and the command says so;
@@ -40,7 +40,7 @@ from pathlib import Path
 from ehsm_fmi.catalog import fmu_names, source_dir
 
 FMU_SRC = source_dir()
-BUNDLED_PACKAGES = ("ehsm_physics", "ehsm_fmi")
+BUNDLED_PACKAGES = ("ehsm_physics", "ehsm_fmi", "ehsm_format")
 BUNDLE_IGNORE = ("__pycache__", "*.pyc", "*.nbi", "*.nbc", "fmu_src")
 """Left out of the bundled packages: caches, and the FMU scripts (package data of ehsm_fmi, not run in an FMU)."""
 FMU_NAMES = fmu_names()

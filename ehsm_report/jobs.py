@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 
 from .paper import (DT_OUT, FIG17_I, FIG17_PS, HALVING_STEPS, KFB_GRID, P_C0, P_C0_RATIO, PID_GAINS, SCEN,
-                    T_STEP_CL, T_STEP_OL, pdpi_gains, reference_model)
+                    T_STEP_CL, T_STEP_OL, fig17_stop, pdpi_gains, reference_model)
 
 
 def step_overrides(path: Path, H: float) -> dict:
@@ -109,6 +109,6 @@ def jobs(work: Path, fmu_dir: Path | None = None) -> list[dict]:
         ref(f"kfb_{k:g}", "PID", 0.32, ("ref", T_STEP_CL, 1.0), dict(PID_GAINS, K_fb=k), rtol=1e-6)
     for ps in FIG17_PS:
         for i in FIG17_I:
-            ref(f"ref17_p{ps / 1e5:g}_i{i * 1e3:g}", "open", 0.12, ("current", 0.0, i), p_supply=ps,
+            ref(f"ref17_p{ps / 1e5:g}_i{i * 1e3:g}", "open", fig17_stop(), ("current", 0.0, i), p_supply=ps,
                 p_c0=P_C0_RATIO * ps, rtol=1e-6)
     return J

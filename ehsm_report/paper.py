@@ -19,6 +19,17 @@ SCENARIO_FILES = ("fig02_hps.toml", "fig06_ehsv.toml", "fig09_motor.toml", "fig1
                   "default.toml")
 """Every scenario file the report is produced from (their hashes are written into the document)."""
 
+FMU_SCRIPTS = "FMU scripts"   # the folder ehsm build reads them from (ehsm.build.FMU_SRC)
+RESULT_SOURCES = ("ehsm_physics", "ehsm_fmi", "ehsm_format", "ehsm_report", "ehsm.algorithms", "ehsm.execution",
+                  "ehsm.bonds", "ehsm.units", "ehsm.metrics", FMU_SCRIPTS)
+"""The code the report's figures depend on besides the scenario files (packages and modules by import name, found
+wherever they are installed, and the FMU scripts), digested into one hash by :func:`source_digest`: the physics,
+its FMI wrappers, the FMU scripts and the vocabulary they share with the master (what the FMUs compute), the report
+itself (its runs, metrics and text), and the master's code that changes numbers: the algorithms and the execution
+loop (the schedule), the bonds (the line delays the master sets), the unit conversion on connections and the step
+metrics. The rest of the master (CLI, validation, recording, SSP) moves values without changing them and is left
+out, so that editing it does not mark the document stale."""
+
 P_C0 = 67.54e5          # settled null line pressure at 200 bar (scenarios' p_c0)
 P_C0_RATIO = P_C0 / 200e5
 H_DEFAULT = 1e-5
@@ -26,6 +37,9 @@ HALVING_STEPS = (2e-5, 1e-5, 5e-6)
 DT_OUT = 1e-4           # recorded output interval of every closed-loop / open-loop run
 FIG17_PS = (100e5, 150e5, 200e5)
 FIG17_I = (2e-3, 4e-3, 6e-3, 8e-3, 10e-3)
+FIG17_WINDOW = 0.01    # Fig. 17's steady speed: the mean over the last 10 ms of a run
+FIG17_LAG = 0.1        # ... settled when it differs by less than FIG17_SETTLED from the mean 0.1 s earlier
+FIG17_SETTLED = 1e-3
 KFB_GRID = (0.05, 0.06, 0.08, 0.1, 0.12, 0.15, 0.2, 0.5, 1.0)
 PID_GAINS = {"K_fb": 0.1, "Kp": 21.0, "Ki": 5.0, "Kd": 0.0}
 T_STEP_CL = 0.02        # set-point step time of the closed-loop scenarios
@@ -39,6 +53,71 @@ def sha256(path: Path) -> str:
 def scenario_hashes() -> dict[str, str]:
     """SHA-256 of every scenario file the report is produced from (written into the document)."""
     return {name: sha256(SCEN / name) for name in SCENARIO_FILES}
+
+
+def locate(source: str) -> Path:
+    """Where an entry of :data:`RESULT_SOURCES` is: a package's folder, a module's file, the FMU scripts' folder."""
+    import importlib.util
+
+    if source == FMU_SCRIPTS:
+        from ehsm.build import FMU_SRC
+
+        return Path(FMU_SRC)
+    spec = importlib.util.find_spec(source)
+    if spec is None or spec.origin is None:
+        raise FileNotFoundError(f"{source}: a source of the report's figures (RESULT_SOURCES) is not importable")
+    return Path(spec.origin).parent if spec.submodule_search_locations else Path(spec.origin)
+
+
+def source_files() -> dict[str, Path]:
+    """Every file of :data:`RESULT_SOURCES` (caches left out), keyed by entry and path inside it (the same keys in a
+    checkout and in an installed copy: ehsm_fmi's link to the FMU scripts, a copy in a wheel, is left to their own
+    entry). A source that is missing is an error, not a silently smaller digest."""
+    files = {}
+    for source in RESULT_SOURCES:
+        path = locate(source)
+        if path.is_file():
+            files[source] = path
+        elif path.is_dir():
+            files.update({f"{source}/{f.relative_to(path).as_posix()}": f for f in path.rglob("*")
+                          if f.is_file() and f.suffix != ".pyc"
+                          and not {"__pycache__", "fmu_src"} & set(f.relative_to(path).parts)})
+        else:
+            raise FileNotFoundError(f"{path}: a source of the report's figures (RESULT_SOURCES, {source}) is missing")
+    return files
+
+
+def source_digest() -> str:
+    """One SHA-256 over the keys and contents of :func:`source_files`, in sorted order: any change to the code the
+    figures depend on changes it."""
+    digest = hashlib.sha256()
+    for key, path in sorted(source_files().items()):
+        data = path.read_bytes()
+        digest.update(f"{key}\0{len(data)}\0".encode())
+        digest.update(data)
+    return digest.hexdigest()
+
+
+def fig17_stop() -> float:
+    """The horizon of the Fig. 17 runs, as written in fig17_supply.toml (the reference runs take the same)."""
+    import tomllib
+
+    return float(tomllib.loads((SCEN / "fig17_supply.toml").read_text())["experiment"]["stop"])
+
+
+def steady_speed(t, omega) -> tuple[float, float]:
+    """(steady speed, drift) of a constant-current run: the mean speed over the last FIG17_WINDOW and its relative
+    change from the same window FIG17_LAG earlier; the speed counts as settled when |drift| < FIG17_SETTLED."""
+    import numpy as np
+
+    t, omega = np.asarray(t), np.asarray(omega)
+    end = t[-1]
+    if end - t[0] < FIG17_LAG + FIG17_WINDOW:
+        raise ValueError(f"a run of {end - t[0]:g} s is too short for the settled-speed test "
+                         f"({FIG17_LAG + FIG17_WINDOW:g} s)")
+    last = float(np.mean(omega[t >= end - FIG17_WINDOW]))
+    before = float(np.mean(omega[(t >= end - FIG17_LAG - FIG17_WINDOW) & (t <= end - FIG17_LAG)]))
+    return last, (last - before) / last
 
 
 def reference_model(controller: str, p_supply: float = 200e5, gains: dict | None = None, p_c0: float = P_C0):

@@ -4,8 +4,9 @@ The scenarios ``scenarios/fig*.toml`` and ``scenarios/default.toml`` run through
 (:func:`ehsm.runner.run_scenario`); the monolithic reference model (:mod:`ehsm_physics.reference`, scipy Radau
 at rtol 1e-8) gives the ground truth the co-simulation is measured against. Runs go to a process pool (``--jobs``);
 a progress line with the overall ETA is printed as each one finishes and at least every minute. The document records
-the SHA-256 of every scenario file it was produced from, so a test can tell whether the committed report still
-matches the scenarios without a regeneration (its header states how long that took, measured, and the load).
+the SHA-256 of every scenario file it was produced from and one digest of the code its figures depend on
+(:func:`ehsm_report.paper.source_digest`), so a test can tell whether the committed report still matches the
+scenarios and the physics without a regeneration (its header states how long that took, measured, and the load).
 
 Interrupting: Ctrl-C (SIGINT) or SIGTERM cancels the queued runs, ends the worker processes (which ignore SIGINT
 themselves, so a terminal's Ctrl-C reaching the whole process group prints no traceback from them) and exits 130
@@ -34,7 +35,7 @@ from pathlib import Path
 from .analysis import write_atomic
 from .document import build_document
 from .jobs import jobs
-from .paper import scenario_hashes, sha256
+from .paper import scenario_hashes, sha256, source_digest
 from .pool import _SIGNALLED, Interrupted, _raise_interrupted, execute
 
 
@@ -131,7 +132,7 @@ def run(args) -> int:
     n_done = 0
     try:
         work.mkdir(parents=True, exist_ok=True)
-        hashes = scenario_hashes()
+        hashes, sources = scenario_hashes(), source_digest()
         log(f"ehsm report: {len(J)} runs on {args.jobs} worker(s); outputs in {work}"
             + ("" if out else "; no document (--only without --out)"))
         R = execute(J, max(1, args.jobs), lambda m: log(m))
@@ -146,7 +147,7 @@ def run(args) -> int:
             conditions = f" with --jobs {args.jobs} on {os.cpu_count()} cores{_load()}" + (
                 f"; a partial report, only the jobs matching {', '.join(args.only)}" if args.only else "")
             doc = build_document(R, figdir, hashes, tune, sha256(tune_file) if tune else None,
-                                 time.perf_counter() - t0, conditions)
+                                 time.perf_counter() - t0, conditions, sources)
             write_atomic(out, lambda tmp: tmp.write_text(doc))
             failed += getattr(build_document, "failures", [])
     except Interrupted as exc:

@@ -24,6 +24,7 @@ class Jacobi(InputSchemeOption, FixedStep):
 
     name = "jacobi"
     Options = JacobiOptions
+    libcosim_fixed_step = True
 
     def do_step(self, tick, limit):
         ph = (tick // self.macro) % self.period

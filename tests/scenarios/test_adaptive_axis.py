@@ -13,7 +13,7 @@ STEP_TIME, STOP = 0.05, 0.4
 
 def test_adaptive_axis_meets_the_accuracy_target_with_fewer_steps(run):
     # Issue 18's target: the angle within 0.4 % of its final value of the monolithic model (Radau, rtol 1e-8), on
-    # the 1 ms grid, over the set-point step and the settling that follows (measured 0.32 %, linear inputs).
+    # the 1 ms grid, over the set-point step and the settling that follows (linear inputs; pytest -s prints it).
     exp = tomllib.loads((Path(__file__).resolve().parents[2] / "scenarios" / "bench_axis.toml").read_text())[
         "experiment"]
     step, max_step = exp["step"], exp["options"]["max_step"]
@@ -21,13 +21,17 @@ def test_adaptive_axis_meets_the_accuracy_target_with_fewer_steps(run):
     res = run("bench_axis", {"experiment.stop": STOP})
     t = res.column("time")
     theta = np.interp(ref.t, t, res.column("motor1.theta"))
-    assert np.max(np.abs(theta - ref["theta"])) / abs(ref["theta"][-1]) < 0.004
-    assert res.manifest["master"]["coupling"]["inputs"] == "linear"
+    err = np.max(np.abs(theta - ref["theta"])) / abs(ref["theta"][-1])
     h = np.diff(t)
+    settled = h[:-1][t[1:-1] > 0.3]  # the last step ends at the stop time
+    print(f"bench axis: error {err:.4%} of the final angle, {len(h)} steps, largest {h.max():.3g} s, smallest after "
+          f"0.3 s {settled.min():.3g} s")
+    assert err < 0.004
+    assert res.manifest["master"]["coupling"]["inputs"] == "linear"
     # The step is the smallest while the axis moves and grows once it has settled: fewer than a tenth of the
-    # 1e-4 s fixed-step count, with steps up to max_step.
+    # 1e-4 s fixed-step count, and after 0.3 s every step is max_step (measured: 226 steps, 0.32 %).
     assert len(h) < 0.1 * STOP / 1e-4
-    assert h.max() == pytest.approx(max_step) or h[t[1:] > 0.3].min() > step
+    assert settled == pytest.approx(max_step)
     assert h[(t[1:] > STEP_TIME) & (t[1:] < STEP_TIME + 0.02)].max() == pytest.approx(step)
 
 
@@ -40,19 +44,23 @@ def reference_angle(set_point):
 
 def test_two_planes_on_one_supply_against_the_reference(run):
     # scenarios/launcher_two_planes.toml: azimuth to 1 rad, elevation to 0.5 rad on one HPS2 sized for two axes.
-    # Each axis against the monolithic single-axis model at its own set point: within 1 % of its final angle
-    # (0.5 % is the co-simulation's own error on one axis; the axes now also share the supply pressure, which
-    # sags less than 1 bar while both move).
+    # Each axis against the monolithic single-axis model at its own set point: within 0.9 % of its final angle
+    # (measured 0.433 % and 0.415 %, about the co-simulation's own error on one axis; the axes now also share the
+    # supply pressure, which sags less than 1 bar while both move).
     res = run("launcher_two_planes", {"experiment.stop": STOP})
     t = res.column("time")
     for axis, set_point in (("motor1", 1.0), ("motor2", 0.5)):
         ref = reference_angle(set_point)
         theta = np.interp(ref.t, t, res.column(f"{axis}.theta"))
-        assert np.max(np.abs(theta - ref["theta"])) / abs(ref["theta"][-1]) < 0.01, axis
-    # Continuity of the supply at the end: pump = relief + what the valves draw from it.
+        err = np.max(np.abs(theta - ref["theta"])) / abs(ref["theta"][-1])
+        print(f"two planes: {axis} error {err:.4%} of its final angle")
+        assert err < 0.009, axis
+    # Continuity of the supply at the end: pump = relief + what the valves draw from it (measured to 3.8e-10, the
+    # settled supply's residual).
     q_pump, q_relief = res.column("hps.Q_pump")[-1], res.column("hps.Q_relief")[-1]
     q_valves = -(res.column("valve1.P_q")[-1] + res.column("valve2.P_q")[-1])
-    assert q_pump == pytest.approx(q_relief + q_valves, rel=1e-3)
+    print(f"two planes: continuity {q_pump / (q_relief + q_valves) - 1:.3g}")
+    assert q_pump == pytest.approx(q_relief + q_valves, rel=8e-10)
 
 
 def test_identical_axes_on_a_shared_supply_are_independent_axes(run):
