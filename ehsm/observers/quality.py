@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .base import Observer
 
@@ -71,6 +72,43 @@ def quality_summary(bonds: list[dict]) -> str:
             f"created and destroyed {figure:.2%} of the energy it carried; quality.json explains each figure)")
 
 
+@njit(cache=True)
+def bond_accounts(Y, refs, signs, has_store, h, acc):
+    """One step of :class:`BondMonitor`'s accounts ``acc`` (rows in the order of ``BondMonitor.ACCOUNTS``), in
+    place: powers P_a, P_b from ``Y`` (``refs`` rows: effort a, flow a, effort b, flow b, stored energy; ``signs``
+    rows: a, b), trapezoidal energies over the step h, residuals and maxima. Compiled, one call per step: the two
+    dozen numpy calls on arrays of a few bonds cost more than the rest of the master's own loop. The same operations
+    in the same order as numpy does them element-wise, so the accounts are the same bit for bit."""
+    Ea, Eb, Eres_abs, Pmax, Presmax, Pa, Pb, Es_last, Eabs, Ecres_abs = (acc[1], acc[2], acc[3], acc[4], acc[5],
+                                                                         acc[6], acc[7], acc[8], acc[9], acc[10])
+    hh = 0.5 * h
+    for k in range(refs.shape[1]):
+        pa = signs[0, k] * Y[refs[0, k]] * Y[refs[1, k]]
+        pb = signs[1, k] * Y[refs[2, k]] * Y[refs[3, k]]
+        Ea[k] += hh * (pa + Pa[k])
+        Eb[k] += hh * (pb + Pb[k])
+        r = abs(pa - pb)
+        Eres_abs[k] += hh * (r + abs(Pa[k] - Pb[k]))
+        Presmax[k] = _nan_max(Presmax[k], r)
+        Pmax[k] = _nan_max(Pmax[k], _nan_max(abs(pa), abs(pb)))
+        es = Y[refs[4, k]] if has_store[k] else 0.0
+        # over the step: energy in at a, out at b, minus what the line stored; |.| summed: created and destroyed
+        # energy do not cancel
+        Ecres_abs[k] += abs(hh * (pa + Pa[k] - pb - Pb[k]) - (es - Es_last[k]))
+        Eabs[k] += hh * (abs(pa) + abs(Pa[k]))
+        Es_last[k] = es
+        Pa[k] = pa
+        Pb[k] = pb
+
+
+@njit(cache=True)
+def _nan_max(a, b):
+    """np.maximum of two floats: NaN if either is."""
+    if a != a or b != b:
+        return a + b
+    return a if a >= b else b
+
+
 class BondMonitor(Observer):
     checkpoint_key = "bonds"
     ACCOUNTS = ("Es0", "Ea", "Eb", "Eres_abs", "Pmax", "Presmax", "Pa", "Pb", "Es_last", "Eabs", "Ecres_abs")
@@ -89,7 +127,7 @@ class BondMonitor(Observer):
         if state is None or any(np.shape(state[k]) != np.shape(getattr(self, k)) for k in self.ACCOUNTS):
             raise CheckpointError("the checkpoint's bond accounts do not match this scenario's bonds")
         for k in self.ACCOUNTS:
-            setattr(self, k, np.array(state[k], float))
+            getattr(self, k)[:] = np.asarray(state[k], float)
         self.t = state["t"]
 
     def start(self, execution):
@@ -106,13 +144,16 @@ class BondMonitor(Observer):
         self.sb = np.array([b.b.sign for b in B])
         self.has_store = np.array([getattr(b, "stored", None) is not None for b in B])
         self.es = idx([b.stored if getattr(b, "stored", None) is not None else b.a.effort for b in B])
-        self.Es0 = np.where(self.has_store, self.Y[self.es], 0.0)
         n = len(B)
-        self.Ea, self.Eb, self.Eres_abs = np.zeros(n), np.zeros(n), np.zeros(n)
-        self.Pmax, self.Presmax = np.zeros(n), np.zeros(n)
-        self.Pa, self.Pb = self._power()
-        self.Es_last = self.Es0.copy()
-        self.Eabs, self.Ecres_abs = np.zeros(n), np.zeros(n)
+        # the accounts are the rows of one array (one argument of the compiled step), named by ACCOUNTS
+        self.accounts = np.zeros((len(self.ACCOUNTS), n))
+        for k, name in enumerate(self.ACCOUNTS):
+            setattr(self, name, self.accounts[k])
+        self.Es0[:] = np.where(self.has_store, self.Y[self.es], 0.0)
+        self.Pa[:], self.Pb[:] = self._power()
+        self.Es_last[:] = self.Es0
+        self.refs = np.array([self.ea, self.fa, self.eb, self.fb, self.es], np.intp).reshape(5, n)
+        self.signs = np.array([self.sa, self.sb], float).reshape(2, n)
         self.t = execution.timebase.time(0)
 
     def _power(self):
@@ -120,21 +161,8 @@ class BondMonitor(Observer):
         return self.sa * Y[self.ea] * Y[self.fa], self.sb * Y[self.eb] * Y[self.fb]
 
     def step_complete(self, tick, t):
-        pa, pb = self._power()
-        h = t - self.t
-        self.Ea += 0.5 * h * (pa + self.Pa)
-        self.Eb += 0.5 * h * (pb + self.Pb)
-        r = np.abs(pa - pb)
-        self.Eres_abs += 0.5 * h * (r + np.abs(self.Pa - self.Pb))
-        np.maximum(self.Presmax, r, out=self.Presmax)
-        np.maximum(self.Pmax, np.maximum(np.abs(pa), np.abs(pb)), out=self.Pmax)
-        es = np.where(self.has_store, self.Y[self.es], 0.0)
-        # over the step: energy in at a, out at b, minus what the line stored; |.| summed: created and destroyed
-        # energy do not cancel
-        self.Ecres_abs += np.abs(0.5 * h * (pa + self.Pa - pb - self.Pb) - (es - self.Es_last))
-        self.Eabs += 0.5 * h * (np.abs(pa) + np.abs(self.Pa))
-        self.Es_last = es
-        self.Pa, self.Pb, self.t = pa, pb, t
+        bond_accounts(self.Y, self.refs, self.signs, self.has_store, t - self.t, self.accounts)
+        self.t = t
 
     def report(self) -> list[dict]:
         out = []
