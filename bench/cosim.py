@@ -1,223 +1,371 @@
-"""Co-simulation cost, measured side by side in one process: monolithic solve, plain fmpy loop, the project's master.
+"""Co-simulation cost, like for like, measured side by side in one process (issue 18).
 
 One closed-loop axis (``scenarios/bench_axis.toml``: HPS, EHSV, BentAxisMotor, PID; axis 1 of
-``scenarios/default.toml``) following a 1 rad set-point step at 0.05 s, simulated for ``--stop`` seconds, run as
+``scenarios/default.toml``) following a 1 rad set-point step at 0.05 s, simulated for ``--stop`` seconds. Runs:
 
-(a) ``reference``: the monolithic model as a user would write it instead of a co-simulation: one stiff
-    ``solve_ivp`` (Radau, rtol 1e-6) of :class:`ehsm_physics.reference.ReferenceModel` with the same supply
-    (``supply="hps"``, D_p = 1.5e-5 m3/rev, p_cr = 195e5 Pa) and the same PID (K_fb = 0.1);
-(b) ``plain``: a fixed-step loop over the same FMUs in the shape of ``fmpy.ssp.simulation.simulate_ssp`` (per FMU:
-    set each input, doStep, get each output, one fmpy call per variable as fmpy's ``set_value`` / ``get_value``
-    do), outputs read once after initialisation, on the same schedule and step as (c) but every FMU every step;
-(c) ``master``: ``ehsm`` (``ehsm.simulate`` on the scenario, the angle recorded every 1 ms).
+(a) ``reference``: the monolithic model a user would write instead of a co-simulation, one stiff ``solve_ivp``
+    (Radau) of :class:`ehsm_physics.reference.ReferenceModel` with the same supply and PID. Ground truth: rtol 1e-8.
+    Matched accuracy: the loosest rtol of ``RTOL_GRID`` whose max angle error is not above the master's (c) error,
+    searched once from rtol 1e-6 outwards (a try slower than 3 times the rtol 1e-6 solve is abandoned: loose
+    Radau on this stiff model can take minutes), then timed in every repetition.
+(b) ``plain``: the fixed-step loop a careful fmpy user writes: ``fmpy.fmi2.FMU2Slave`` objects, value references
+    cached, per FMU and step one ``setReal`` of all its inputs (lists), ``doStep``, one ``getReal`` of its connected
+    outputs; Gauss-Seidel in the scenario's order (motor, controller, valve, supply) at the scenario's smallest step;
+    wiring, parameters and set-point signal from the same scenario (loaded with ehsm, untimed), initialised as the
+    master initialises.
+(c0) ``master_plain_schedule``: the master (``ehsm.execution.Execution`` with the observers ``ehsm run`` attaches:
+    recorder and bond energy monitor) on exactly (b)'s schedule: Gauss-Seidel, same order and step, no multirate,
+    no adaptivity. (b) and (c0) compute the same thing; their angle difference is reported.
+(c) ``master``: the master on the scenario's own schedule (``experiment`` of bench_axis.toml, with ``--option``
+    overrides of ``experiment.options``): the best schedule the master offers for this axis.
 
-Schedule of (b) and (c) (``--step``, default 1e-4 s): Gauss-Seidel in the order motor, controller, valve, supply,
-so the controller reads the angle of the same step and every TLM line has T_line = H / 2 (half the exchange round
-trip, docs/model.md); the master steps the supply every ``--supply-multiple`` steps (multirate; its line then has
-T_line = multiple H / 2). (d) ``default_settings``: the master on the default scenario's own schedule (Jacobi,
-H = T_line = 1e-5 s, every FMU every step), for comparison.
+Timing: set-up (extraction, instantiation, initialisation) and the stepping loop are timed separately on both
+sides; every headline figure uses the loop only. Each repetition runs a, b, c0, c in that order (interleaved, the
+machine being shared); headline figures are medians over ``--repeats`` repetitions (at least 3), with the spread
+(min, max). Figures:
 
-Before the timed runs a short master run loads every kernel of the FMUs into this process (from the kernel cache, or
-compiled on a machine that has none yet), so (b), (c) and (d) start warm; the reference does the same for its own
-kernels in a short untimed solve.
+- ``per_step_ratio_vs_plain_loop`` = loop time per step of (c0) / of (b) (same steps);
+- ``master_overhead_share`` on (c0) = 1 - (time inside FMU calls) / (loop time), from an extra (c0) run per
+  repetition with the FMU calls timed at the slave layer's single call point (:func:`ehsm.slave.timed_calls`);
+- ``speedup_vs_plain_loop`` = loop time of (b) / of (c); valid when (c)'s error is not above (b)'s
+  (``speedup_at_equal_or_better_error``);
+- ``ratio_vs_matched_reference`` = loop time of (c) / solve time of (a) at the matched rtol;
+- ``rtf`` = simulated time / loop time of (c); ``max_angle_error_pct`` of (c) = max over the 1 ms grid of
+  |theta - theta_truth| / |theta_truth(stop)| * 100.
 
-Accuracy: ``max_angle_error_pct`` = max over the 1 ms grid of |theta - theta_ref| / |theta_ref(stop)| * 100, with
-theta_ref from Radau at rtol 1e-8 (the ground truth). ``master_overhead_share`` = 1 - (time inside FMU calls) /
-(master wall time), the FMU calls timed at the slave layer's single call point (:func:`ehsm.slave.timed_calls`).
+Scaling: 1, 2 and 4 axes sharing one supply (HPS, HPS2, HPS4; pump displacement, relief gain and outlet volume
+scaled with the number of axes), master on the (c0) schedule: loop cost per macro step and per FMU, median of
+``--repeats``, and the spread of the axes' angles (identical axes on a symmetric supply move identically).
 
-Scaling (each configuration run three times, the fastest kept: the machine is shared): 1, 2 and 4 axes sharing one
-supply (HPS, HPS2, HPS4: the pump node branches into one TLM line per valve; pump displacement, relief gain and
-outlet volume scaled with the number of axes, so each axis sees the supply of the single-axis run), on the fixed
-step: cost per macro step against the number of FMUs, and the spread of the axes' angles (identical axes on a
-symmetric supply must move identically).
+``--profile`` adds the cProfile of one (c) run (top functions by own time). ``--update-doc`` writes the tables
+between the markers of docs/performance.md (with the machine load from ``os.getloadavg``).
 
-    .venv/bin/python bench/cosim.py                  # 1 s simulated, table
-    .venv/bin/python bench/cosim.py --json           # the same, one JSON object on stdout
+    .venv/bin/python bench/cosim.py                       # tables
+    .venv/bin/python bench/cosim.py --json                # one JSON object on stdout
+    .venv/bin/python bench/cosim.py --update-doc          # tables and profile into docs/performance.md
+    .venv/bin/python bench/cosim.py --option max_step=3.2e-3 --option rtol=5e-3   # another (c) schedule
 """
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
 import json
 import os
+import pstats
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
+import tomllib
+from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "scenarios" / "bench_axis.toml"
+DOC = ROOT / "docs" / "performance.md"
+BEGIN, END = "<!-- bench/cosim.py: begin -->", "<!-- bench/cosim.py: end -->"
 STEP_TIME = 0.05
 HPS = {"D_p": 1.5e-5, "p_cr": 195e5}
 PID = {"K_fb": 0.1}
 DT_OUT = 1e-3
-ORDER = ("motor", "pid", "valve", "hps")
-"""Gauss-Seidel order by component prefix: the controller reads the angle of the same step."""
+ANGLE = "motor1.theta"
+TRUTH_RTOL = 1e-8
+RTOL_GRID = (1e-2, 5e-3, 2e-3, 1e-3, 5e-4, 2e-4, 1e-4, 5e-5, 2e-5, 1e-5, 5e-6, 2e-6, 1e-6, 1e-7, 1e-8)
+"""Radau tolerances searched for the matched reference (:func:`matched_rtol`)."""
+BUDGET_FACTOR = 3.0
 
 
 def inputs(t: float) -> tuple[float, float, float]:
     return 0.0, (1.0 if t >= STEP_TIME else 0.0), 0.0
 
 
-def gauss_seidel_order(names) -> list[str]:
-    return sorted(names, key=lambda n: (next(i for i, p in enumerate(ORDER) if n.startswith(p)), n))
+def grid(stop: float) -> np.ndarray:
+    return np.linspace(0.0, stop, int(round(stop / DT_OUT)) + 1)
+
+
+def angle_error_pct(theta: np.ndarray, theta_ref: np.ndarray) -> float:
+    n = min(len(theta), len(theta_ref))
+    return float(np.max(np.abs(theta[:n] - theta_ref[:n])) / abs(theta_ref[n - 1]) * 100.0)
+
+
+def spread(values) -> dict:
+    v = [float(x) for x in values]
+    return {"median": statistics.median(v), "min": min(v), "max": max(v), "n": len(v)}
 
 
 # --- (a) monolithic reference -------------------------------------------------------------------------------------
-def reference(stop: float, rtol: float) -> tuple[float, np.ndarray, np.ndarray, int]:
+def reference(stop: float, rtol: float) -> tuple[float, np.ndarray, int]:
+    """Solve time (the model built and its kernels loaded before the clock starts), angle on the 1 ms grid,
+    rhs calls."""
     from ehsm_physics.reference import ReferenceModel
 
     m = ReferenceModel(controller="PID", supply="hps", hps_params=HPS, controller_params=PID)
     t0 = time.perf_counter()
     tr = m.simulate_scipy(stop, DT_OUT, inputs, method="Radau", rtol=rtol, breakpoints=(STEP_TIME,))
-    return time.perf_counter() - t0, tr.t, tr["theta"], m.scipy_nfev
+    return time.perf_counter() - t0, tr["theta"], m.scipy_nfev
 
 
-# --- (c) the project's master ---------------------------------------------------------------------------------------
-def fixed_schedule(scenario: Path, step: float, supply_multiple: int = 1, jacobi: bool = False) -> dict:
-    """Overrides that put a scenario of axes on a fixed step: Gauss-Seidel (motor, controller, valve, supply) with
-    T_line = H / 2 and the supply every ``supply_multiple`` steps, or the default scenario's Jacobi with T_line = H."""
-    import tomllib
+class _OverBudget(Exception):
+    pass
 
-    names = list(tomllib.loads(scenario.read_text())["components"])
-    ov = {"experiment.step": step}
-    if jacobi:
-        ov["experiment.algorithm"] = "jacobi"
-        ov["experiment.options"] = {}
-    else:
-        ov["experiment.algorithm"] = "gauss-seidel"
-        ov["experiment.options"] = {"order": gauss_seidel_order(names)}
-    for n in names:
-        if n.startswith("motor"):
-            ov[f"components.{n}.parameters.T_line"] = step if jacobi else step / 2
-            ov[f"components.{n}.parameters.line_delay_steps"] = 0.0
-        elif n.startswith("hps"):
-            m = 1 if jacobi else supply_multiple
-            ov[f"components.{n}.step_multiple"] = m
-            ov[f"components.{n}.parameters.T_line"] = step if jacobi else m * step / 2
-            ov[f"components.{n}.parameters.line_delay_steps"] = 0.0
+
+def reference_within(stop: float, rtol: float, budget_s: float):
+    """:func:`reference`, abandoned (None) after ``budget_s`` of wall time: at loose tolerances Radau on this stiff
+    model can take minutes (its Newton iteration fails and the step collapses)."""
+    import signal
+
+    def on_alarm(signum, frame):
+        raise _OverBudget
+
+    old = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, budget_s)
+    try:
+        return reference(stop, rtol)
+    except _OverBudget:
+        return None
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, old)
+
+
+def matched_rtol(stop: float, target_pct: float, truth: np.ndarray) -> tuple[float, list[dict]]:
+    """The loosest rtol of RTOL_GRID whose max angle error is not above ``target_pct``: from rtol 1e-6 (errors far
+    below any co-simulation's) loosening while the error stays within the target and the solve within
+    BUDGET_FACTOR times the rtol 1e-6 solve (a looser rtol that is slower is nobody's choice). Returns the rtol and
+    every try."""
+    tried = []
+    grid_ = sorted(RTOL_GRID)
+    start = grid_.index(1e-6)
+    best, budget = None, None
+    for rtol in reversed(grid_[:start + 1]):          # 1e-6 and tighter, until one meets the target
+        wall, th, nfev = reference(stop, rtol)
+        err = angle_error_pct(th, truth)
+        tried.append({"rtol": rtol, "solve_s": wall, "max_angle_error_pct": err, "rhs_calls": nfev})
+        budget = budget or BUDGET_FACTOR * wall
+        if err <= target_pct:
+            best = rtol
+            break
+    if best is None:
+        return grid_[0], tried
+    for rtol in grid_[start + 1:]:
+        got = reference_within(stop, rtol, budget)
+        if got is None:
+            tried.append({"rtol": rtol, "solve_s": None, "abandoned_after_s": budget})
+            break
+        wall, th, nfev = got
+        err = angle_error_pct(th, truth)
+        tried.append({"rtol": rtol, "solve_s": wall, "max_angle_error_pct": err, "rhs_calls": nfev})
+        if err > target_pct:
+            break
+        best = rtol
+    return best, tried
+
+
+# --- schedules ----------------------------------------------------------------------------------------------------
+def best_schedule(options: dict) -> dict:
+    """Overrides of (c): the scenario's own experiment, its options changed by ``--option``."""
+    return {f"experiment.options.{k}": v for k, v in options.items()}
+
+
+def plain_schedule(scenario: Path) -> dict:
+    """Overrides of (c0): Gauss-Seidel at the scenario's smallest step in the scenario's order, every component
+    every step (the lines follow the step as the scenario says: T_line = H / 2 under Gauss-Seidel)."""
+    data = tomllib.loads(scenario.read_text())
+    exp = data["experiment"]
+    ov = {"experiment.algorithm": "gauss-seidel", "experiment.step": exp["step"],
+          "experiment.options": {"order": list(exp.get("options", {}).get("order") or data["components"])}}
+    for n in data["components"]:
+        ov[f"components.{n}.step_multiple"] = 1
     return ov
 
 
-def master(scenario: Path, stop: float, overrides: dict, record: list[str]):
-    """The master on a scenario (``ehsm.simulate``, kept in memory); the recorded angle is interpolated onto the
-    1 ms grid of the reference."""
-    import tomllib
+# --- (c), (c0): the master ----------------------------------------------------------------------------------------
+class LoopClock:
+    """Observer: wall time between the start of stepping and its end (the master's loop; set-up excluded)."""
 
-    from ehsm import simulate
-    from ehsm.algorithms import REGISTRY
+    checkpoint_key = None
+
+    def phase(self, text): pass
+    def resume(self, execution, state): self.start(execution)
+    def step_complete(self, tick, t): pass
+    def checkpoint_state(self): return {}
+
+    def start(self, execution):
+        self.t0 = time.perf_counter()
+
+    def finish(self, execution):
+        self.loop = time.perf_counter() - self.t0
+
+
+def load(scenario: Path, overrides: dict, stop: float, record: list[str]):
+    from ehsm.algorithms import algorithm_class
+    from ehsm.system import load_system
+
+    system = load_system(scenario, {**overrides, "experiment.stop": stop, "recording.variables": record})
+    exp = system.experiment
+    if not algorithm_class(exp).variable_step:
+        system = load_system(scenario, {**overrides, "experiment.stop": stop, "recording.variables": record,
+                                        "recording.decimation": max(1, round(DT_OUT / exp.step))})
+    return system
+
+
+def master(scenario: Path, overrides: dict, stop: float, record: list[str], timed: bool = False,
+           profile: cProfile.Profile | None = None) -> dict:
+    """The master as ``ehsm run`` runs it (recorder and bond monitor attached), results kept in memory; the
+    recorded angles interpolated onto the 1 ms grid."""
+    from ehsm.execution import Execution
+    from ehsm.observers import BondMonitor, Recorder
     from ehsm.slave import timed_calls
 
-    exp = tomllib.loads(scenario.read_text())["experiment"]
-    algorithm = REGISTRY[overrides.get("experiment.algorithm", exp.get("algorithm", "jacobi"))]
-    step = overrides.get("experiment.step", exp["step"])
-    decimation = 1 if algorithm.variable_step else max(1, round(DT_OUT / step))
-    with timed_calls() as timer:
-        res = simulate(scenario, overrides={**overrides, "recording.decimation": decimation}, stop=stop,
-                       record=record)
-    if res.status != "completed":
-        raise RuntimeError(f"master run failed: {res.reason}")
-    grid = np.linspace(0.0, stop, int(round(stop / DT_OUT)) + 1)
-    t = res["time"]
-    series = {v: np.interp(grid, t, res[v]) for v in record}
-    return res, timer, series, len(res.manifest["components"]), res.quality["counters"]
+    system = load(scenario, overrides, stop, record)
+    rec = Recorder(system.recording.variables, system.recording.decimation)
+    clock = LoopClock()
+    observers = [rec] + ([BondMonitor(system.bonds)] if system.bonds else []) + [clock]
+    with timed_calls() if timed else _null() as timer:
+        ex = Execution(system, observers)
+        if profile is not None:
+            profile.enable()
+        result = ex.run()
+        if profile is not None:
+            profile.disable()
+    if result.status != "completed":
+        raise RuntimeError(f"master run failed: {result.reason}")
+    t = rec.column("time")
+    return {"loop_s": clock.loop, "setup_s": result.wall_time - clock.loop, "steps": result.steps,
+            "series": {v: np.interp(grid(stop), t, rec.column(v)) for v in record},
+            "fmu_s": timer.total if timed else None,
+            "fmu_s_by_component": {k: v[0] for k, v in timer.by_slave.items()} if timed else None,
+            "fmu_calls_by_component": {k: v[1] for k, v in timer.by_slave.items()} if timed else None,
+            "fmus": len(system.components), "stats": dict(ex.algorithm.stats)}
 
 
-# --- (b) plain fmpy loop (the shape of fmpy.ssp.simulation.simulate_ssp) -------------------------------------------
-def plain_loop(stop: float, step: float):
-    """Gauss-Seidel over the scenario's FMUs in the benchmark's order: per component set every input from the
-    latest values (one fmpy setReal per variable), doStep, get every connected output (one getReal per variable)."""
-    import tomllib
+class _null:
+    def __enter__(self): return None
+    def __exit__(self, *exc): return False
 
+
+# --- (b) plain fmpy loop ------------------------------------------------------------------------------------------
+def plain_loop(scenario: Path, stop: float) -> dict:
+    """(b): see the module docstring. Wiring, parameters and order are read from the scenario on (c0)'s schedule."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    scen = tomllib.loads(SCENARIO.read_text())
-    params = {n: dict(c.get("parameters", {})) for n, c in scen["components"].items()}
-    for n in params:
-        if n.startswith(("motor", "hps")):
-            params[n]["T_line"] = step / 2
-    comps, vrs = {}, {}
-    t_wall = time.perf_counter()
-    for name in gauss_seidel_order(scen["components"]):
-        path = (SCENARIO.parent / scen["components"][name]["fmu"]).resolve()
-        md = read_model_description(str(path))
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
-                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    system = load(scenario, plain_schedule(scenario), stop, [ANGLE])
+    exp = system.experiment
+    h = exp.step
+    names = list(system.components)
+    order = [names[i] for i in _order(system)]
+    t_setup = time.perf_counter()
+    fmus, vr = {}, {}
+    for n in order:
+        comp = system.components[n]
+        md = read_model_description(str(comp.fmu))
+        vr[n] = {v.name: v.valueReference for v in md.modelVariables}
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(comp.fmu)),
+                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=n)
         fmu.instantiate()
-        fmu.setupExperiment(startTime=0.0)
-        vrs[name] = {v.name: v.valueReference for v in md.modelVariables}
-        for k, v in params[name].items():
-            fmu.setReal([vrs[name][k]], [float(v)])
+        fmu.setupExperiment(startTime=exp.start, stopTime=exp.stop)
+        if comp.parameters:
+            fmu.setReal([vr[n][k] for k in comp.parameters], [float(v) for v in comp.parameters.values()])
         fmu.enterInitializationMode()
+        fmus[n] = fmu
+    # per FMU: the value references of its inputs (connected ones, then the set-point signal) and of its outputs
+    value: dict[str, float] = {}
+    outs = {n: [] for n in order}
+    for c in system.connections:
+        if str(c.src) not in outs[c.src.component]:
+            outs[c.src.component].append(str(c.src))
+    if ANGLE not in outs["motor1"]:
+        outs["motor1"].append(ANGLE)
+    ins = {n: [c for c in system.connections if c.dst.component == n] for n in order}
+    sigs = {n: [i for i in system.inputs if i.target.component == n] for n in order}
+    plan = []
+    for n in order:
+        in_vr = [vr[n][c.dst.variable] for c in ins[n]] + [vr[n][i.target.variable] for i in sigs[n]]
+        plan.append((fmus[n], in_vr, [str(c.src) for c in ins[n]], [i.signal for i in sigs[n]],
+                     [vr[n][o.split(".", 1)[1]] for o in outs[n]], outs[n]))
+
+    def exchange(t):
+        for fmu, in_vr, srcs, signals, out_vr, out_names in plan:
+            if in_vr:
+                fmu.setReal(in_vr, [value[s] for s in srcs] + [s(t) for s in signals])
+            value.update(zip(out_names, fmu.getReal(out_vr)))
+
+    for fmu, _, _, _, out_vr, out_names in plan:      # as the master: outputs, then inputs in order, three passes
+        value.update(zip(out_names, fmu.getReal(out_vr)))
+    for _ in range(3):
+        exchange(exp.start)
+    for fmu in fmus.values():
         fmu.exitInitializationMode()
-        comps[name] = fmu
-    conns = []
-    for text in scen["connections"]:
-        a, b = (s.strip() for s in text.split("->"))
-        ca, va = a.split(".", 1)
-        cb, vb = b.split(".", 1)
-        conns.append((ca, va, cb, vb))
-    outputs = {n: sorted({va for ca, va, _, _ in conns if ca == n} | ({"theta"} if n == "motor1" else set()))
-               for n in comps}
-    inputs_of = {n: [(vb, (ca, va)) for ca, va, cb, vb in conns if cb == n] for n in comps}
-    value = {}
-    for n, fmu in comps.items():                     # outputs after initialisation
-        for v in outputs[n]:
-            value[(n, v)] = fmu.getReal([vrs[n][v]])[0]
-    n_steps = int(round(stop / step))
-    rec_every = max(1, round(DT_OUT / step))
-    theta = [value[("motor1", "theta")]]
-    t_loop = time.perf_counter()
+    exchange(exp.start)
+    setup = time.perf_counter() - t_setup
+
+    n_steps = int(round((exp.stop - exp.start) / h))
+    every = system.recording.decimation
+    theta = [value[ANGLE]]
+    times = [exp.start]
+    t0 = time.perf_counter()
     for k in range(n_steps):
-        t = k * step
-        ref = 1.0 if t >= STEP_TIME else 0.0
-        for n, fmu in comps.items():
-            for vb, src in inputs_of[n]:
-                fmu.setReal([vrs[n][vb]], [float(value[src])])
-            if n == "pid":
-                fmu.setReal([vrs[n]["theta_ref"]], [ref])
-            fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
-            for v in outputs[n]:
-                value[(n, v)] = fmu.getReal([vrs[n][v]])[0]
-        if (k + 1) % rec_every == 0:
-            theta.append(value[("motor1", "theta")])
-    loop = time.perf_counter() - t_loop
-    for fmu in comps.values():
+        t = exp.start + k * h
+        for fmu, in_vr, srcs, signals, out_vr, out_names in plan:
+            if in_vr:
+                fmu.setReal(in_vr, [value[s] for s in srcs] + [s(t) for s in signals])
+            fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+            value.update(zip(out_names, fmu.getReal(out_vr)))
+        if (k + 1) % every == 0:
+            theta.append(value[ANGLE])
+            times.append(exp.start + (k + 1) * h)
+    loop = time.perf_counter() - t0
+    for fmu in fmus.values():
         fmu.terminate()
         fmu.freeInstance()
-    return time.perf_counter() - t_wall, loop, np.array(theta)
+    return {"loop_s": loop, "setup_s": setup, "steps": n_steps,
+            "series": {ANGLE: np.interp(grid(stop), times, theta)}}
 
 
-# --- scaling ---------------------------------------------------------------------------------------------------------
+def _order(system) -> list[int]:
+    names = list(system.components)
+    return [names.index(n) for n in system.experiment.options["order"]]
+
+
+# --- scaling ------------------------------------------------------------------------------------------------------
 SUPPLY_FMU = {1: "HPS", 2: "HPS2", 4: "HPS4"}
 
 
 def axes_scenario(n: int, directory: Path) -> Path:
-    """n copies of the bench axis (valve<k>, motor<k>, pid<k>) fed by one supply ``hps`` with a port per axis.
-
-    Pump displacement, relief gain and outlet volume scale with n, so that with the axes drawing alike each one
-    sees the single-axis supply (tests/scenarios/test_adaptive_axis.py checks this for two axes)."""
-    import tomllib
+    """n copies of the bench axis (valve<k>, motor<k>, pid<k>) fed by one supply ``hps`` with a port per axis,
+    on the (c0) schedule. Pump displacement, relief gain and outlet volume scale with n, so that with the axes
+    drawing alike each one sees the single-axis supply (tests/scenarios/test_adaptive_axis.py checks two axes)."""
+    from ehsm_physics.supply import HPS_PARAMETERS
 
     base = tomllib.loads(SCENARIO.read_text())
     comps = base["components"]
+    rename = {"valve1": "valve{k}", "motor1": "motor{k}", "pid": "pid{k}"}
+    order = []
     lines = ["connections = ["]
     for k in range(1, n + 1):
         port = "P" if n == 1 else f"P{k}"
 
         def ren(s, port=port, k=k):
-            return s.replace("hps1.P_", f"hps.{port}_").replace("valve1.", f"valve{k}.").replace(
+            return s.replace("hps1.P", f"hps.{port}").replace("valve1.", f"valve{k}.").replace(
                 "motor1.", f"motor{k}.").replace("pid.", f"pid{k}.")
 
-        for c in base["connections"]:
-            a, b = (s.strip() for s in c.split("->"))
-            lines.append(f'  "{ren(a)} -> {ren(b)}",')
-    lines += ["]", "[experiment]", "stop = 0.01", "step = 1e-4", 'algorithm = "jacobi"']
-    hps = dict(comps["hps1"]["parameters"])
-    from ehsm_physics.supply import HPS_PARAMETERS
-
+        lines += [f'  "{ren(c)}",' for c in base["connections"]]
+        order += [f"motor{k}", f"pid{k}", f"valve{k}"]
+    lines += ["]", "bonds = ["]
+    for k in range(1, n + 1):
+        port = "P" if n == 1 else f"P{k}"
+        for b in base["bonds"]:
+            lines.append('  "' + b.replace("hps1.P", f"hps.{port}").replace("valve1.", f"valve{k}.").replace(
+                "motor1.", f"motor{k}.") + '",')
+    step = base["experiment"]["step"]
+    lines += ["]", "[experiment]", "stop = 0.01", f"step = {step!r}", 'algorithm = "gauss-seidel"',
+              "[experiment.options]", "order = [" + ", ".join(f'"{c}"' for c in order + ["hps"]) + "]"]
+    hps = dict(comps["hps1"].get("parameters", {}))
     defaults = HPS_PARAMETERS.resolve({})
     hps["D_p"] = hps["D_p"] * n
     hps["V_hps"] = defaults["V_hps"] * n
@@ -226,159 +374,255 @@ def axes_scenario(n: int, directory: Path) -> Path:
     lines += ["[components.hps]", f'fmu = "{fmu}"',
               "parameters = { " + ", ".join(f"{p} = {v!r}" for p, v in hps.items()) + " }"]
     for k in range(1, n + 1):
-        for name in ("valve1", "motor1", "pid"):
+        for name, new in rename.items():
             c = comps[name]
-            new = {"valve1": f"valve{k}", "motor1": f"motor{k}", "pid": f"pid{k}"}[name]
-            fmu = (SCENARIO.parent / c["fmu"]).resolve()
-            params = ", ".join(f"{p} = {v!r}" for p, v in c.get("parameters", {}).items())
-            lines += [f"[components.{new}]", f'fmu = "{fmu}"', f"parameters = {{ {params} }}"]
+            lines += [f"[components.{new.format(k=k)}]", f'fmu = "{(SCENARIO.parent / c["fmu"]).resolve()}"']
+            if c.get("parameters"):
+                lines.append("parameters = { " + ", ".join(f"{p} = {v!r}" for p, v in c["parameters"].items()) + " }")
+            if c.get("ports"):
+                ports = ", ".join(f"{p} = {{ " + ", ".join(f"{a} = {b!r}" for a, b in v.items()) + " }"
+                                  for p, v in c["ports"].items())
+                lines.append(f"ports = {{ {ports} }}")
         lines += ["[[inputs]]", f'to = "pid{k}.theta_ref"', 'signal = "step"', f"time = {STEP_TIME}", "after = 1.0"]
     path = directory / f"axes{n}.toml"
     path.write_text("\n".join(lines) + "\n")
     return path
 
 
-def scaling(stop: float, step: float, repeats: int = 3) -> list[dict]:
+def scaling(stop: float, repeats: int) -> list[dict]:
     rows = []
     with tempfile.TemporaryDirectory() as d:
-        for n in (1, 2, 4):
-            scen = axes_scenario(n, Path(d))
-            record = [f"motor{k}.theta" for k in range(1, n + 1)]
-            ov = fixed_schedule(scen, step)
-            master(scen, 20 * step, ov, record)          # compiles the kernels of a supply not run before
-            runs = [master(scen, stop, ov, record) for _ in range(repeats)]
-            res, timer, series, n_fmus, _ = min(runs, key=lambda r: r[0].wall_time)   # least disturbed run
-            th = np.array([series[v] for v in record])
-            rows.append({"axes": n, "fmus": n_fmus, "steps": res.steps, "wall_s": res.wall_time,
-                         "us_per_macro_step": res.wall_time / res.steps * 1e6,
-                         "us_per_macro_step_per_fmu": res.wall_time / res.steps * 1e6 / n_fmus,
-                         "us_per_macro_step_per_axis": res.wall_time / res.steps * 1e6 / n,
-                         "fmu_share": timer.total / res.wall_time, "repeats": repeats,
+        scen = {n: axes_scenario(n, Path(d)) for n in (1, 2, 4)}
+        record = {n: [f"motor{k}.theta" for k in range(1, n + 1)] for n in scen}
+        for n in scen:                                  # loads the kernels of a supply not run before
+            master(scen[n], {}, 0.002, record[n])
+        runs = {n: [] for n in scen}
+        for _ in range(repeats):                        # interleaved
+            for n in scen:
+                runs[n].append(master(scen[n], {}, stop, record[n]))
+        for n, rs in runs.items():
+            per_step = [r["loop_s"] / r["steps"] * 1e6 for r in rs]
+            th = np.array([rs[0]["series"][v] for v in record[n]])
+            fmus = rs[0]["fmus"]
+            rows.append({"axes": n, "fmus": fmus, "steps": rs[0]["steps"],
+                         "us_per_macro_step": spread(per_step),
+                         "us_per_macro_step_per_fmu": spread([x / fmus for x in per_step]),
+                         "us_per_macro_step_per_axis": spread([x / n for x in per_step]),
                          "final_angle_rad": float(th[0, -1]),
                          "axis_spread_rad": float(np.max(th.max(axis=0) - th.min(axis=0)))})
     return rows
 
 
-def angle_error_pct(theta: np.ndarray, theta_ref: np.ndarray) -> float:
-    n = min(len(theta), len(theta_ref))
-    return float(np.max(np.abs(theta[:n] - theta_ref[:n])) / abs(theta_ref[n - 1]) * 100.0)
+# --- the measurement ----------------------------------------------------------------------------------------------
+def parse_option(text: str):
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"--option wants key=value (a TOML value), not {text!r}")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key.strip(), value
+
+
+def measure(args, log) -> dict:
+    stop, repeats = args.stop, args.repeats
+    best = best_schedule(dict(args.option))
+    plain = plain_schedule(SCENARIO)
+    angle = [ANGLE]
+    load_start = os.getloadavg()
+    t_all = time.perf_counter()
+
+    log("warming up (kernels loaded from the cache, FMUs extracted) ...")
+    for ov in (best, plain):
+        master(SCENARIO, ov, 2e-3, angle)
+    plain_loop(SCENARIO, 2e-3)
+    reference(1e-3, 1e-6)
+
+    log(f"ground truth: Radau rtol {TRUTH_RTOL:g} ...")
+    truth_s, truth, truth_nfev = reference(stop, TRUTH_RTOL)
+    log("(c) once, for the error the reference must match ...")
+    c_err = angle_error_pct(master(SCENARIO, best, stop, angle)["series"][ANGLE], truth)
+    log(f"(a) searching the loosest Radau rtol with max angle error <= {c_err:.4g} % ...")
+    rtol, search = matched_rtol(stop, c_err, truth)
+
+    runs = {k: [] for k in ("a", "b", "c0", "c", "c0_timed")}
+    for r in range(repeats):
+        log(f"repetition {r + 1}/{repeats}: (a) Radau rtol {rtol:g}, (b) plain loop, (c0) master on (b)'s schedule, "
+            "(c) master, (c0) with FMU calls timed ...")
+        wall, th, nfev = reference(stop, rtol)
+        runs["a"].append({"loop_s": wall, "series": {ANGLE: th}, "rhs_calls": nfev})
+        runs["b"].append(plain_loop(SCENARIO, stop))
+        runs["c0"].append(master(SCENARIO, plain, stop, angle))
+        runs["c"].append(master(SCENARIO, best, stop, angle))
+        runs["c0_timed"].append(master(SCENARIO, plain, stop, angle, timed=True))
+
+    def err(run):
+        return angle_error_pct(run["series"][ANGLE], truth)
+
+    loop = {k: [r["loop_s"] for r in v] for k, v in runs.items()}
+    a, b, c0, c = (runs[k][0] for k in ("a", "b", "c0", "c"))
+    per_step = [x / c0["steps"] / (y / b["steps"]) for x, y in zip(loop["c0"], loop["b"])]
+    overhead = [1.0 - r["fmu_s"] / r["loop_s"] for r in runs["c0_timed"]]
+    speedup = [y / x for x, y in zip(loop["c"], loop["b"])]
+    vs_ref = [x / y for x, y in zip(loop["c"], loop["a"])]
+    rtf = [stop / x for x in loop["c"]]
+    errors = {k: err(runs[k][0]) for k in ("a", "b", "c0", "c")}
+    timed = runs["c0_timed"]
+    by_comp = {k: spread([r["fmu_s_by_component"][k] / r["steps"] * 1e6 for r in timed]) for k in
+               timed[0]["fmu_s_by_component"]}
+    out = {
+        "stop_s": stop, "repeats": repeats, "scenario": str(SCENARIO.relative_to(ROOT)),
+        "options": dict(args.option),
+        "per_step_ratio_vs_plain_loop": statistics.median(per_step),
+        "master_overhead_share": statistics.median(overhead),
+        "speedup_vs_plain_loop": statistics.median(speedup),
+        "speedup_at_equal_or_better_error": errors["c"] <= errors["b"],
+        "ratio_vs_matched_reference": statistics.median(vs_ref),
+        "rtf": statistics.median(rtf),
+        "max_angle_error_pct": errors["c"],
+        "spread": {"per_step_ratio_vs_plain_loop": spread(per_step), "master_overhead_share": spread(overhead),
+                   "speedup_vs_plain_loop": spread(speedup), "ratio_vs_matched_reference": spread(vs_ref),
+                   "rtf": spread(rtf)},
+        "runs": {
+            "a_matched_reference": {"rtol": rtol, "solve_s": spread(loop["a"]), "rhs_calls": a["rhs_calls"],
+                                    "max_angle_error_pct": errors["a"], "search": search},
+            "truth": {"rtol": TRUTH_RTOL, "solve_s": truth_s, "rhs_calls": truth_nfev,
+                      "final_angle_rad": float(truth[-1])},
+            "b_plain_loop": {"step_s": b["steps"] and (stop / b["steps"]), "steps": b["steps"],
+                             "loop_s": spread(loop["b"]), "setup_s": spread([r["setup_s"] for r in runs["b"]]),
+                             "us_per_step": spread([x / b["steps"] * 1e6 for x in loop["b"]]),
+                             "max_angle_error_pct": errors["b"], "final_angle_rad": float(b["series"][ANGLE][-1])},
+            "c0_master_plain_schedule": {
+                "steps": c0["steps"], "loop_s": spread(loop["c0"]), "setup_s": spread([r["setup_s"] for r in runs["c0"]]),
+                "us_per_step": spread([x / c0["steps"] * 1e6 for x in loop["c0"]]),
+                "max_angle_error_pct": errors["c0"],
+                "max_angle_difference_vs_plain_loop_rad": float(np.max(np.abs(c0["series"][ANGLE] - b["series"][ANGLE]))),
+                "timed_loop_s": spread(loop["c0_timed"]),
+                "fmu_us_per_step_by_component": by_comp},
+            "c_master": {"steps": c["steps"], "loop_s": spread(loop["c"]),
+                         "setup_s": spread([r["setup_s"] for r in runs["c"]]),
+                         "us_per_step": spread([x / c["steps"] * 1e6 for x in loop["c"]]),
+                         "max_angle_error_pct": errors["c"], "final_angle_rad": float(c["series"][ANGLE][-1]),
+                         "step_stats": {k: c["stats"][k] for k in c["stats"] if k in
+                                        ("steps", "smallest_step", "largest_step", "step_changes")}},
+        },
+    }
+    if args.scaling_stop > 0:
+        log("scaling (1, 2, 4 axes on one supply, (c0) schedule) ...")
+        out["scaling"] = scaling(args.scaling_stop, repeats)
+    if args.profile or args.update_doc:
+        log("cProfile of one (c) run ...")
+        out["profile_c"] = profile(best, stop)
+    out["machine"] = {"cpus": os.cpu_count(), "loadavg_start": load_start, "loadavg_end": os.getloadavg()}
+    out["bench_wall_s"] = time.perf_counter() - t_all
+    return out
+
+
+def profile(best: dict, stop: float, top: int = 14) -> dict:
+    prof = cProfile.Profile()
+    run = master(SCENARIO, best, stop, [ANGLE], profile=prof)
+    st = pstats.Stats(prof, stream=io.StringIO())
+    total = sum(v[2] for v in st.stats.values())
+    rows = sorted(((v[2], v[3], v[1], k) for k, v in st.stats.items()), reverse=True)[:top]
+    return {"loop_s_profiled": run["loop_s"], "total_own_s": total,
+            "top": [{"function": f"{Path(k[0]).name}:{k[1]}({k[2]})", "own_s": own, "cumulative_s": cum,
+                     "calls": calls, "own_share": own / total} for own, cum, calls, k in rows]}
+
+
+# --- output -------------------------------------------------------------------------------------------------------
+def fmt(s: dict, f: str = ".3g") -> str:
+    return f"{s['median']:{f}} ({s['min']:{f}}-{s['max']:{f}})"
+
+
+def tables(out: dict) -> str:
+    r = out["runs"]
+    a, t, b, c0, c = (r[k] for k in ("a_matched_reference", "truth", "b_plain_loop", "c0_master_plain_schedule",
+                                     "c_master"))
+    n, stop = out["repeats"], out["stop_s"]
+    L = [f"One axis (4 FMUs), {stop:g} s simulated. Loop and solve times in s: median (min-max) of {n} interleaved "
+         "repetitions; set-up timed separately.", "",
+         "| run | macro steps | loop s | us per step | set-up s | max angle error, % of final angle |",
+         "|---|---|---|---|---|---|",
+         f"| (a) monolithic reference, Radau rtol {a['rtol']:g} (matched: loosest rtol not above (c)'s error; "
+         f"{a['rhs_calls']} rhs calls) | | {fmt(a['solve_s'])} | | | {a['max_angle_error_pct']:.3g} |",
+         f"| ground truth, Radau rtol {t['rtol']:g} ({t['rhs_calls']} rhs calls) | | {t['solve_s']:.3g} | | | 0 |",
+         f"| (b) plain fmpy loop, batched, H = {b['step_s']:g} s, Gauss-Seidel | {b['steps']} | {fmt(b['loop_s'])} | "
+         f"{fmt(b['us_per_step'], '.0f')} | {fmt(b['setup_s'], '.2f')} | {b['max_angle_error_pct']:.3g} |",
+         f"| (c0) master on (b)'s schedule | {c0['steps']} | {fmt(c0['loop_s'])} | {fmt(c0['us_per_step'], '.0f')} | "
+         f"{fmt(c0['setup_s'], '.2f')} | {c0['max_angle_error_pct']:.3g} |",
+         f"| (c) master, `{out['scenario']}`{' with ' + str(out['options']) if out['options'] else ''} | "
+         f"{c['steps']} | {fmt(c['loop_s'])} | {fmt(c['us_per_step'], '.0f')} | {fmt(c['setup_s'], '.2f')} | "
+         f"{c['max_angle_error_pct']:.3g} |", "",
+         f"(b) and (c0) differ in angle by at most {c0['max_angle_difference_vs_plain_loop_rad']:.3g} rad. "
+         "Time inside FMU calls on (c0), us per macro step: " + ", ".join(
+             f"{k} {fmt(v, '.0f')}" for k, v in c0["fmu_us_per_step_by_component"].items()) + ".", "",
+         "| figure | median (min-max) | target |", "|---|---|---|"]
+    sp = out["spread"]
+    targets = {"per_step_ratio_vs_plain_loop": "<= 1.0", "master_overhead_share": "<= 0.05 (on (c0))",
+               "speedup_vs_plain_loop": ">= 5 at equal or better error", "ratio_vs_matched_reference": "<= 1.0",
+               "rtf": ">= 5"}
+    for k, target in targets.items():
+        L.append(f"| `{k}` | {fmt(sp[k])} | {target} |")
+    L.append(f"| `max_angle_error_pct` (c) | {out['max_angle_error_pct']:.3g} ((b): {b['max_angle_error_pct']:.3g}; "
+             f"speedup at equal or better error: {'yes' if out['speedup_at_equal_or_better_error'] else 'no'}) | "
+             "<= 0.4 |")
+    if "scaling" in out:
+        L += ["", "Scaling: axes sharing one supply, master on the (c0) schedule, loop time per macro step in us, "
+              "median (min-max):", "",
+              "| axes | FMUs | us per macro step | per FMU | per axis | spread of the axes' angles, rad |",
+              "|---|---|---|---|---|---|"]
+        for s in out["scaling"]:
+            L.append(f"| {s['axes']} | {s['fmus']} | {fmt(s['us_per_macro_step'], '.0f')} | "
+                     f"{fmt(s['us_per_macro_step_per_fmu'], '.1f')} | {fmt(s['us_per_macro_step_per_axis'], '.0f')} | "
+                     f"{s['axis_spread_rad']:.2g} |")
+    if "profile_c" in out:
+        p = out["profile_c"]
+        L += ["", f"cProfile of one (c) run (loop {p['loop_s_profiled']:.3g} s under the profiler), top functions by "
+              "own time:", "", "| function | calls | own s | share of own time | cumulative s |", "|---|---|---|---|---|"]
+        for row in p["top"]:
+            L.append(f"| `{row['function']}` | {row['calls']} | {row['own_s']:.3f} | {row['own_share']:.1%} | "
+                     f"{row['cumulative_s']:.3f} |")
+    return "\n".join(L)
+
+
+def update_doc(out: dict) -> None:
+    text = DOC.read_text()
+    if BEGIN not in text or END not in text:
+        raise SystemExit(f"{DOC}: markers {BEGIN!r} / {END!r} not found")
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    commit = subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty"], capture_output=True,
+                            text=True).stdout.strip() or "unknown"
+    m = out["machine"]
+    stamp = (f"Generated by `bench/cosim.py --update-doc` on {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC at "
+             f"{commit}; load average {m['loadavg_start'][0]:.2f} at the start, {m['loadavg_end'][0]:.2f} at the "
+             f"end, on {m['cpus']} CPUs; the whole benchmark took {out['bench_wall_s']:.0f} s.")
+    DOC.write_text(head + BEGIN + "\n\n" + stamp + "\n\n" + tables(out) + "\n\n" + END + tail)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--stop", type=float, default=1.0, help="simulated time, s (default 1)")
-    ap.add_argument("--step", type=float, default=1e-4,
-                    help="fixed step of (b) and (c'), smallest step of (c), s (default 1e-4)")
-    ap.add_argument("--supply-multiple", type=int, default=4,
-                    help="(c') steps the supply every N communication steps (default 4)")
-    ap.add_argument("--plain-stop", type=float, default=None,
-                    help="simulate the plain loop only this long and extrapolate its wall time (default: --stop)")
-    ap.add_argument("--scaling-stop", type=float, default=0.2, help="simulated time of each scaling run, s")
-    ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    ap.add_argument("--repeats", type=int, default=3, help="interleaved repetitions (default 3, at least 1)")
+    ap.add_argument("--option", type=parse_option, action="append", default=[], metavar="KEY=VALUE",
+                    help="override experiment.options.KEY of (c) (a TOML value), e.g. max_step=3.2e-3; repeatable")
+    ap.add_argument("--scaling-stop", type=float, default=0.2, help="simulated time of each scaling run, s (0: none)")
+    ap.add_argument("--profile", action="store_true", help="add the cProfile of one (c) run")
+    ap.add_argument("--json", action="store_true", help="print one JSON object instead of the tables")
+    ap.add_argument("--update-doc", action="store_true", help="write the tables into docs/performance.md")
     args = ap.parse_args(argv)
-    stop, step = args.stop, args.step
+    if args.repeats < 1:
+        ap.error("--repeats must be at least 1")
     log = (lambda *a: print(*a, file=sys.stderr, flush=True)) if args.json else (lambda *a: print(*a, flush=True))
-    adaptive = {"experiment.step": step, "components.hps1.parameters.T_line": step / 2,
-                "components.motor1.parameters.T_line": step / 2}
-    fixed = fixed_schedule(SCENARIO, step, args.supply_multiple)
-    angle = ["motor1.theta"]
-
-    t_all = time.perf_counter()
-    log("warming up (loading the FMU kernels; compiled only where the kernel cache has none) ...")
-    t0 = time.perf_counter()
-    master(SCENARIO, 2e-3, adaptive, angle)
-    warm_master = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    reference(1e-3, 1e-6)
-    warm_ref = time.perf_counter() - t0
-
-    log("(a) reference: Radau rtol 1e-6 ...")
-    wall_ref, t_ref, th_ref6, nfev6 = reference(stop, 1e-6)
-    log("    ground truth: Radau rtol 1e-8 ...")
-    wall_truth, _, th_truth, nfev8 = reference(stop, 1e-8)
-
-    log(f"(c) master, scenarios/bench_axis.toml: adaptive step from {step:g} s, Gauss-Seidel ...")
-    res, timer, series, n_fmus, stats = master(SCENARIO, stop, adaptive, angle)
-    th_master = series["motor1.theta"]
-
-    log(f"(c') master, fixed step {step:g} s, Gauss-Seidel, supply every {args.supply_multiple} steps ...")
-    res_f, timer_f, series_f, _, _ = master(SCENARIO, stop, fixed, angle)
-
-    plain_stop = args.plain_stop or stop
-    log(f"(b) plain fmpy loop, fixed step {step:g} s, Gauss-Seidel, over {plain_stop:g} s ...")
-    wall_plain_run, loop_plain, th_plain = plain_loop(plain_stop, step)
-    wall_plain = wall_plain_run * stop / plain_stop
-    extrapolated = plain_stop < stop
-
-    log("(d) master on the default scenario's schedule (Jacobi, H = T_line = 1e-5 s) ...")
-    res_d, timer_d, series_d, _, _ = master(SCENARIO, stop, fixed_schedule(SCENARIO, 1e-5, jacobi=True), angle)
-
-    log("scaling (1, 2, 4 axes on one supply) ...")
-    scale = scaling(args.scaling_stop, step)
-
-    def row(r, tm, th):
-        return {"wall_s": r.wall_time, "rtf": stop / r.wall_time, "macro_steps": r.steps,
-                "us_per_macro_step": r.wall_time / r.steps * 1e6,
-                "master_overhead_share": 1.0 - tm.total / r.wall_time,
-                "max_angle_error_pct": angle_error_pct(th, th_truth)}
-
-    per_fmu = {k: {"s": v[0], "calls": v[1]} for k, v in timer.by_slave.items()}
-    out = {
-        "stop_s": stop, "smallest_step_s": step, "macro_steps": res.steps, "fmus": n_fmus,
-        "step_stats": {k: stats[k] for k in ("smallest_step", "largest_step", "step_changes")},
-        "wall_s": {"reference": wall_ref, "plain_loop": wall_plain, "master": res.wall_time},
-        "plain_loop_extrapolated_from_s": plain_stop if extrapolated else None,
-        "rtf": stop / res.wall_time,
-        "us_per_macro_step": res.wall_time / res.steps * 1e6,
-        "master_overhead_share": 1.0 - timer.total / res.wall_time,
-        "fmu_call_s": timer.total, "fmu_calls": timer.calls, "fmu_call_s_by_component": per_fmu,
-        "speedup_vs_plain_loop": wall_plain / res.wall_time,
-        "ratio_vs_reference": res.wall_time / wall_ref,
-        "max_angle_error_pct": angle_error_pct(th_master, th_truth),
-        "max_angle_error_pct_plain_loop": angle_error_pct(th_plain, th_truth),
-        "max_angle_error_pct_reference_rtol1e-6": angle_error_pct(th_ref6, th_truth),
-        "fixed_step": {"step_s": step, "supply_multiple": args.supply_multiple,
-                       **row(res_f, timer_f, series_f["motor1.theta"])},
-        "default_settings": {"algorithm": "jacobi", "step_s": 1e-5, **row(res_d, timer_d, series_d["motor1.theta"])},
-        "final_angle_rad": {"truth": float(th_truth[-1]), "master": float(th_master[-1]),
-                            "plain_loop": float(th_plain[-1])},
-        "reference_rhs_calls": {"rtol1e-6": nfev6, "rtol1e-8": nfev8}, "truth_wall_s": wall_truth,
-        "warmup_s": {"master_compile": warm_master, "reference_compile": warm_ref},
-        "scaling": scale,
-        "bench_wall_s": time.perf_counter() - t_all,
-    }
+    out = measure(args, log)
+    if args.update_doc:
+        update_doc(out)
+        log(f"wrote the tables into {DOC}")
     if args.json:
         print(json.dumps(out, indent=2))
-        return 0
-    w, f, d = out["wall_s"], out["fixed_step"], out["default_settings"]
-    print(f"\nOne axis (4 FMUs), {stop:g} s simulated; Gauss-Seidel motor, controller, valve, supply\n")
-    print("| run | macro steps | wall s | rtf | max angle error % |")
-    print("|---|---|---|---|---|")
-    print(f"| (a) reference, Radau rtol 1e-6 ({nfev6} rhs calls) | | {w['reference']:.2f} | "
-          f"{stop / w['reference']:.3g} | {out['max_angle_error_pct_reference_rtol1e-6']:.2g} |")
-    print(f"| (b) plain fmpy loop, H = {step:g} s{' (extrapolated from %g s)' % plain_stop if extrapolated else ''} | "
-          f"{int(round(stop / step))} | {w['plain_loop']:.2f} | {stop / w['plain_loop']:.3g} | "
-          f"{out['max_angle_error_pct_plain_loop']:.3g} |")
-    print(f"| (c) master, adaptive step {stats['smallest_step']:g}-{stats['largest_step']:g} s | {res.steps} | "
-          f"{w['master']:.2f} | {out['rtf']:.3g} | {out['max_angle_error_pct']:.3g} |")
-    print(f"| (c') master, H = {step:g} s, supply every {args.supply_multiple} steps | {f['macro_steps']} | "
-          f"{f['wall_s']:.2f} | {f['rtf']:.3g} | {f['max_angle_error_pct']:.3g} |")
-    print(f"| (d) master, default scenario's schedule (Jacobi, H = 1e-5 s) | {d['macro_steps']} | {d['wall_s']:.2f} | "
-          f"{d['rtf']:.3g} | {d['max_angle_error_pct']:.3g} |")
-    print(f"\n(c): {out['us_per_macro_step']:.1f} us per macro step; master_overhead_share "
-          f"{out['master_overhead_share']:.3f} ((c') {f['master_overhead_share']:.3f}, (d) {d['master_overhead_share']:.3f})")
-    print(f"speedup_vs_plain_loop {out['speedup_vs_plain_loop']:.2f}   ratio_vs_reference "
-          f"{out['ratio_vs_reference']:.2f}   max_angle_error_pct {out['max_angle_error_pct']:.3g}   rtf {out['rtf']:.2f}")
-    print("(c) time inside FMU calls by component: " + ", ".join(
-        f"{k} {v['s']:.3f} s ({v['s'] / v['calls'] * 1e6:.1f} us/call)" for k, v in per_fmu.items()))
-    print(f"\nScaling ({args.scaling_stop:g} s each, fixed step {step:g} s, Gauss-Seidel, axes on one supply: "
-          "HPS, HPS2, HPS4)\n")
-    print("| axes | FMUs | us per macro step | per FMU | per axis | share in FMU calls | axis spread rad |")
-    print("|---|---|---|---|---|---|---|")
-    for r in scale:
-        print(f"| {r['axes']} | {r['fmus']} | {r['us_per_macro_step']:.1f} | {r['us_per_macro_step_per_fmu']:.1f} | "
-              f"{r['us_per_macro_step_per_axis']:.1f} | {r['fmu_share']:.3f} | {r['axis_spread_rad']:.1e} |")
-    print(f"\nwarm-up (compile) {warm_master:.1f} s; whole benchmark {out['bench_wall_s']:.0f} s")
+    else:
+        print("\n" + tables(out))
     return 0
 
 
