@@ -26,8 +26,9 @@ that a call from Python types plain arrays and floats only.
 (gamma = 1 - 1/sqrt 2), with substeps chosen by an embedded first-order error estimate filtered through
 (I - h gamma J)^-1 (Hairer & Wanner, IV.8) so that stiff modes (piston chambers, flapper seat contact, pilot
 chambers) do not force tiny steps. Each stage is solved by Newton's method with a backtracking line search (the
-square-root orifice makes plain Newton overshoot) on a finite-difference Jacobian and an LU factorisation
-reused over the iterations. The Jacobian is computed at the first substep of a communication step and kept for the
+square-root orifice makes plain Newton overshoot) on the subsystem's Jacobian (its own analytical one where it
+has one, :func:`specialise`; else a forward difference of n rhs calls) and an LU factorisation reused over the
+iterations. The Jacobian is computed at the first substep of a communication step and kept for the
 next substeps while Newton converges in at most ``JAC_REUSE_MAX_ITER`` iterations per substep; a Newton failure on
 a kept Jacobian recomputes it before the substep is shortened (simplified Newton, Hairer & Wanner IV.8). On the
 motor at H = 1e-4 s this halves the Jacobians (4.8 -> 2.1 per step, 14 rhs calls each) and the stepper's cost.
@@ -264,7 +265,7 @@ def _sdirk2_work(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork):
         h_step = t_end - t if last else h
         if not have_jac:
             rhs(t, x, u, p, f0)
-            _fd_jacobian(t, x, u, p, f0, atol, jac, zt, f1)
+            jacobian(t, x, u, p, f0, atol, jac, zt, f1)
             stats[3] += 1
             have_jac = True
             fresh_jac = True
@@ -373,7 +374,7 @@ def _euler(x, t0, H, u, p, atol, rtol, hwork, stats):
         last = t + h >= t_end
         h_step = t_end - t if last else h
         rhs(t, x, u, p, f)
-        _fd_jacobian(t, x, u, p, f, atol, jac, zt, fp)
+        jacobian(t, x, u, p, f, atol, jac, zt, fp)
         stats[3] += 1
         ok = _euler_step(t, h_step, x, u, p, atol, rtol, jac, lu, piv, f, r, dz, zt, base, full, stats)
         if ok:
@@ -423,27 +424,41 @@ class Steppers:
     euler: Callable
     fd_jacobian: Callable
     cached: bool
-    """Stored in the persistent cache (the rhs is a function of this package)."""
+    """Stored in the persistent cache (the rhs, and the Jacobian if given, are functions of this package)."""
+    jacobian: Callable | None = None
+    """The subsystem's own Jacobian the steppers use, or None: the forward difference :func:`fd_jacobian`."""
 
 
 _SPECIALISED: dict = {}
 
 
-def specialise(rhs) -> Steppers:
-    """The integrators bound to ``rhs`` (an ``@njit`` function), created once per rhs and process (see the module
-    docstring); compiled, or loaded from the cache, on first call."""
-    steppers = _SPECIALISED.get(rhs)
+def specialise(rhs, jacobian=None) -> Steppers:
+    """The integrators bound to ``rhs`` (an ``@njit`` function), created once per rhs, Jacobian and process (see
+    the module docstring); compiled, or loaded from the cache, on first call.
+
+    ``jacobian``: an ``@njit`` function with the signature of :func:`fd_jacobian` without the rhs,
+    ``jacobian(t, x, u, p, f0, atol, jac, xp, fp)``, writing d rhs / dx at (t, x) into ``jac`` (``f0`` = rhs(t, x),
+    ``xp``, ``fp`` scratch vectors of length n); None: the forward difference of n rhs calls."""
+    key = (rhs, jacobian)
+    steppers = _SPECIALISED.get(key)
     if steppers is None:
-        steppers = _SPECIALISED[rhs] = _bind(rhs)
+        steppers = _SPECIALISED[key] = _bind(rhs, jacobian)
     return steppers
 
 
-def _bind(rhs) -> Steppers:
-    py_func = getattr(rhs, "py_func", None)
+def _qualified(fn) -> str:
+    py_func = getattr(fn, "py_func", None)
     if py_func is None:
-        raise TypeError(f"the right-hand side must be an @njit function, not {rhs!r}")
-    cached = covers(py_func)
-    name = f"{py_func.__module__}.{py_func.__qualname__}".replace("<", "").replace(">", "")
+        raise TypeError(f"the right-hand side and the Jacobian must be @njit functions, not {fn!r}")
+    return f"{py_func.__module__}.{py_func.__qualname__}".replace("<", "").replace(">", "")
+
+
+def _bind(rhs, jacobian=None) -> Steppers:
+    name = _qualified(rhs)
+    cached = covers(rhs.py_func)
+    if jacobian is not None:
+        name += "," + _qualified(jacobian)
+        cached = cached and covers(jacobian.py_func)
     namespace = dict(globals())
     namespace["rhs"] = rhs
     for template in _TEMPLATES:
@@ -451,29 +466,31 @@ def _bind(rhs) -> Steppers:
         copy.__qualname__ = f"{template.__name__}[{name}]"
         copy.__doc__ = template.__doc__
         namespace[template.__name__] = njit(cache=cached)(copy)
+        if template is _fd_jacobian:
+            namespace["jacobian"] = jacobian if jacobian is not None else namespace["_fd_jacobian"]
     return Steppers(rhs, namespace["_sdirk2"], namespace["_sdirk2_work"], namespace["_euler"],
-                    namespace["_fd_jacobian"], cached)
+                    namespace["_fd_jacobian"], cached, jacobian)
 
 
-def sdirk2_stepper(rhs) -> Callable:
+def sdirk2_stepper(rhs, jacobian=None) -> Callable:
     """``kernel(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork) -> code``: :func:`advance_sdirk2_work`
-    specialised on ``rhs``, for a subsystem's ``kernel``."""
-    return specialise(rhs).sdirk2_work
+    specialised on ``rhs`` (and the subsystem's ``jacobian``, :func:`specialise`), for a subsystem's ``kernel``."""
+    return specialise(rhs, jacobian).sdirk2_work
 
 
-def advance_sdirk2(rhs, x, t0, H, u, p, atol, rtol, hwork, stats):
+def advance_sdirk2(rhs, x, t0, H, u, p, atol, rtol, hwork, stats, jacobian=None):
     """Advance x from t0 to t0 + H with inputs u held (see the module docstring); allocates its work arrays."""
-    return specialise(rhs).sdirk2(x, t0, H, u, p, atol, rtol, hwork, stats)
+    return specialise(rhs, jacobian).sdirk2(x, t0, H, u, p, atol, rtol, hwork, stats)
 
 
-def advance_sdirk2_work(rhs, x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork):
+def advance_sdirk2_work(rhs, x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork, jacobian=None):
     """:func:`advance_sdirk2` on caller-owned work arrays (:func:`workspace`); the same result bit for bit."""
-    return specialise(rhs).sdirk2_work(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork)
+    return specialise(rhs, jacobian).sdirk2_work(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork)
 
 
-def advance_euler(rhs, x, t0, H, u, p, atol, rtol, hwork, stats):
+def advance_euler(rhs, x, t0, H, u, p, atol, rtol, hwork, stats, jacobian=None):
     """Backward Euler with step-doubling error control; same contract as :func:`advance_sdirk2`."""
-    return specialise(rhs).euler(x, t0, H, u, p, atol, rtol, hwork, stats)
+    return specialise(rhs, jacobian).euler(x, t0, H, u, p, atol, rtol, hwork, stats)
 
 
 def fd_jacobian(rhs, t, x, u, p, f0, atol, jac, xp, fp):

@@ -18,11 +18,12 @@ from __future__ import annotations
 
 from numba import njit
 
-from .fluid import P_ATM, effective_bulk_modulus
+from .fluid import BULK_FLOOR, CAVITATION_KNEE, P_ATM, effective_bulk_modulus
 from .params import positive
 from .tlm import line_impedance
 
-__all__ = ["LINE_PARAMETERS", "VAPOUR_BAND", "volume_pressure_rate", "line_pressure_rates", "line_impedance"]
+__all__ = ["LINE_PARAMETERS", "VAPOUR_BAND", "volume_pressure_rate", "volume_pressure_rate_partials",
+           "line_pressure_rates", "line_impedance"]
 
 VAPOUR_BAND = 100.0
 """Absolute pressure, Pa, over which the rate of a volume being emptied fades to zero at vacuum."""
@@ -57,6 +58,25 @@ def volume_pressure_rate(B, V, p, q_net):
         if p_abs < 0.0:
             rate -= VAPOUR_RELAX * p_abs
     return rate
+
+
+@njit(cache=True)
+def volume_pressure_rate_partials(B, V, p, q_net):
+    """(d rate / dp, d rate / dq_net) of :func:`volume_pressure_rate` at (p, q_net), V held; one-sided (from above
+    in p, from above in q_net) at the law's kinks: the cavitation knee, the vapour band, vacuum and q_net = 0."""
+    p_abs = p + P_ATM
+    Be = effective_bulk_modulus(B, p)
+    dBe = B * (1.0 - BULK_FLOOR) / CAVITATION_KNEE if 0.0 <= p_abs < CAVITATION_KNEE else 0.0
+    d_p = dBe * q_net / V
+    d_q = Be / V
+    if p_abs < VAPOUR_BAND:
+        if q_net < 0.0:
+            s = (p_abs if p_abs > 0.0 else 0.0) / VAPOUR_BAND
+            d_p = d_p * s + (Be * q_net / V) * (1.0 / VAPOUR_BAND if p_abs >= 0.0 else 0.0)
+            d_q *= s
+        if p_abs < 0.0:
+            d_p -= VAPOUR_RELAX
+    return d_p, d_q
 
 
 @njit(cache=True)

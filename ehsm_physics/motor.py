@@ -43,11 +43,11 @@ from numba import njit
 from . import integrator
 from .component import Subsystem, Variable
 from .fluid import P_ATM, P_VAPOUR_GAUGE, cavitation_clamp, fluid_params, transition_pressure_dh
-from .lines import LINE_PARAMETERS, line_impedance, volume_pressure_rate
+from .lines import LINE_PARAMETERS, line_impedance, volume_pressure_rate, volume_pressure_rate_partials
 from .params import Param, ParameterSet, nonnegative, positive
 from .tlm import LINE_DELAY_STEPS, LinesFollowingTheStep, Port, line_delay
 
-__all__ = ["BentAxisMotor", "MOTOR_PARAMETERS", "motor_core", "motor_tlm_rhs", "motor_tlm_outputs",
+__all__ = ["BentAxisMotor", "MOTOR_PARAMETERS", "motor_core", "motor_tlm_rhs", "motor_tlm_jacobian", "motor_tlm_outputs",
            "node_pressure", "kidney_areas", "piston_stroke", "displacement", "Z"]
 
 Z = 9
@@ -336,8 +336,111 @@ def motor_tlm_rhs(t, x, u, p, dxdt):
 
 
 
-motor_advance = integrator.sdirk2_stepper(motor_tlm_rhs)
-"""SDIRK2 specialised on :func:`motor_tlm_rhs` (the subsystem's ``kernel``), cached like every kernel."""
+@njit(cache=True)
+def _open_above(p):
+    """d cavitation_clamp / dp (from above at the vapour pressure)."""
+    return 1.0 if p >= P_VAPOUR_GAUGE else 0.0
+
+
+@njit(cache=True)
+def _node_sensitivity(Zc, p_node, Pc, K, dp_t, sign, dq, dnode):
+    """Orifice conductances dq[i] = df_i/d(dp) at the node pressure p_node (0 for a closed kidney) and dnode[j] =
+    d p_node / d P_cj from the implicit node equation p = c - Zc sum_i f_i(sign (p - P_ci)) (:func:`node_pressure`):
+    dp/dP_j = Zc dq_j clamp'(P_j) / (1 + Zc clamp'(p) sum_i dq_i); zero for Zc = 0 or no open kidney (p = c)."""
+    pn = cavitation_clamp(p_node)
+    total = 0.0
+    for i in range(Z):
+        dq[i] = 0.0
+        if K[i] > 0.0:
+            dq[i] = _orifice(K[i], sign * (pn - cavitation_clamp(Pc[i])), dp_t[i])[1]
+            total += dq[i]
+    for j in range(Z):
+        dnode[j] = 0.0
+    if Zc <= 0.0 or total == 0.0:
+        return
+    den = 1.0 + Zc * _open_above(p_node) * total
+    for j in range(Z):
+        dnode[j] = Zc * dq[j] * _open_above(Pc[j]) / den
+
+
+@njit(cache=True)
+def motor_tlm_jacobian(t, x, u, p, f0, atol, jac, xp, fp):
+    """d motor_tlm_rhs / dx at (t, x), the integrators' Jacobian contract (:func:`integrator.specialise`).
+
+    Analytical in the chamber pressures and the speed, exploiting the structure: each chamber couples to the others
+    only through the two node pressures p_A2, p_B2 of the port plate, so the 9 x 9 chamber block is a diagonal plus
+    two rank-one terms (the nodes' sensitivities d p_node / d P_cj from the implicit node equation). The angle
+    column (kidney areas, strokes and torque arms: piecewise smooth in theta) is the forward difference of
+    :func:`integrator.fd_jacobian`, one rhs call; the columns of the step-volume accumulators are zero. At the
+    law's kinks (closing kidneys, the cavitation clamp, the vapour band) the derivative is the one-sided one."""
+    n = x.shape[0]
+    for i in range(n):
+        for j in range(n):
+            jac[i, j] = 0.0
+    w = np.empty((N_WORK, Z))
+    port_coefficients(x[S_THETA], p, w)
+    Pc = x[0:Z]
+    c_A = u[U_AP] + p[P_ZCA] * u[U_AQ]
+    c_B = u[U_BP] + p[P_ZCB] * u[U_BQ]
+    p_A = node_pressure(c_A, p[P_ZCA], Pc, w[W_KA], w[W_DPTA])
+    p_B = node_pressure(c_B, p[P_ZCB], Pc, w[W_KB], w[W_DPTB])
+    dqa = np.empty(Z)
+    dqb = np.empty(Z)
+    dpa = np.empty(Z)
+    dpb = np.empty(Z)
+    _node_sensitivity(p[P_ZCA], p_A, Pc, w[W_KA], w[W_DPTA], 1.0, dqa, dpa)
+    _node_sensitivity(p[P_ZCB], p_B, Pc, w[W_KB], w[W_DPTB], -1.0, dqb, dpb)
+    gA = _open_above(p_A)
+    gB = _open_above(p_B)
+    As = p[P_AS]
+    r = p[P_XR]
+    inv_R = 1.0 / p[P_RI]
+    pA = cavitation_clamp(p_A)
+    pB = cavitation_clamp(p_B)
+    for i in range(Z):
+        P = Pc[i]
+        Pcl = cavitation_clamp(P)
+        gi = _open_above(P)
+        q_in = 0.0
+        if w[W_KA, i] > 0.0:
+            q_in = _orifice(w[W_KA, i], pA - Pcl, w[W_DPTA, i])[0]
+        q_dr = 0.0
+        if w[W_KB, i] > 0.0:
+            q_dr = _orifice(w[W_KB, i], Pcl - pB, w[W_DPTB, i])[0]
+        sin_t = w[W_SIN, i]
+        net = q_in - q_dr - As * r * sin_t * x[S_OMEGA] - Pcl * inv_R
+        d_p, d_q = volume_pressure_rate_partials(p[P_B], p[P_VC] + As * r * (1.0 - w[W_COS, i]), P, net)
+        # d net_i / d P_cj = dqa_i (gA dpa_j - d_ij gi) - dqb_i (d_ij gi - gB dpb_j) - d_ij gi / R
+        for j in range(Z):
+            dnet = dqa[i] * gA * dpa[j] + dqb[i] * gB * dpb[j]
+            jac[i, j] = d_q * dnet
+            jac[S_VA, j] += dqa[i] * gA * dpa[j]
+            jac[S_VB, j] -= dqb[i] * gB * dpb[j]
+        jac[i, i] += d_p - d_q * gi * (dqa[i] + dqb[i] + inv_R)
+        jac[S_VA, i] -= dqa[i] * gi
+        jac[S_VB, i] += dqb[i] * gi
+        jac[i, S_OMEGA] = -d_q * As * r * sin_t
+        jac[S_OMEGA, i] = r * As * sin_t / p[P_J]
+    jac[S_THETA, S_OMEGA] = 1.0
+    jac[S_OMEGA, S_OMEGA] = -p[P_F] / p[P_J]
+    # the angle column: forward difference, the perturbation of integrator._fd_jacobian
+    for j in range(n):
+        xp[j] = x[j]
+    scale = abs(x[S_THETA])
+    floor = atol[S_THETA] * 1e3
+    if scale < floor:
+        scale = floor
+    d = 1.5e-8 * scale
+    xp[S_THETA] = x[S_THETA] + d
+    d = xp[S_THETA] - x[S_THETA]
+    motor_tlm_rhs(t, xp, u, p, fp)
+    for i in range(n):
+        jac[i, S_THETA] = (fp[i] - f0[i]) / d
+
+
+motor_advance = integrator.sdirk2_stepper(motor_tlm_rhs, motor_tlm_jacobian)
+"""SDIRK2 specialised on :func:`motor_tlm_rhs` with the structured Jacobian :func:`motor_tlm_jacobian` (the
+subsystem's ``kernel``), cached like every kernel."""
 
 
 @njit(cache=True)

@@ -9,7 +9,7 @@ from ehsm_physics import integrator
 from ehsm_physics.component import InputError
 from ehsm_physics.fluid import P_ATM, orifice_flow, round_hydraulic_diameter, tlm_orifice_flow, transition_pressure_dh
 from ehsm_physics.motor import (C_QDR, C_QIN, C_TORQUE, N_CORE, P_AS, P_CT, P_F, P_J, P_VC, P_XR, Z, BentAxisMotor,
-                                _orifice, kidney_areas, motor_core, piston_stroke)
+                                _orifice, kidney_areas, motor_core, motor_tlm_jacobian, piston_stroke)
 from ehsm_physics.params import ParameterError
 
 Q10 = 10.0 / 60000.0          # 10 L/min in m3/s
@@ -270,6 +270,14 @@ def _plain_rhs(t, x, u, p, dxdt):
     dxdt[Z + 3] = out[C_QDR]
 
 
+@njit
+def _plain_jacobian(t, x, u, p, f0, atol, jac, xp, fp):
+    """The motor's Jacobian for the inputs of _plain_rhs (p_A, p_B, T_load) as the C-type motor's inputs with
+    zero flows."""
+    u5 = np.array([0.0, u[0], 0.0, u[1], u[2]])
+    motor_tlm_jacobian(t, x, u5, p, f0, atol, jac, xp, fp)
+
+
 def test_zero_impedance_is_a_plain_pressure_drive():
     m = BentAxisMotor(T_line=0.0)
     assert m.output("A_Zc") == 0.0 and m.output("B_Zc") == 0.0
@@ -281,11 +289,12 @@ def test_zero_impedance_is_a_plain_pressure_drive():
         m.set_inputs([1e-4, 150e5, -1e-4, 5e5, 1.0])     # flows are ignored when Zc = 0
         m.step(t, H)
         x[Z + 2] = x[Z + 3] = 0.0
-        code = integrator.advance_sdirk2(_plain_rhs, x, t, H, u_plain, m.p, m.atol, m.rtol, hwork, stats)
+        code = integrator.advance_sdirk2(_plain_rhs, x, t, H, u_plain, m.p, m.atol, m.rtol, hwork, stats,
+                                         jacobian=_plain_jacobian)
         assert code == integrator.OK
         t += H
-    # Same arithmetic (node pressure = A_p exactly, same kernels, same integrator, the same two step-volume
-    # accumulators): identical to the last bit.
+    # Same arithmetic (node pressure = A_p exactly, same kernels, same integrator and Jacobian, the same two
+    # step-volume accumulators): identical to the last bit.
     assert np.array_equal(m.x, x)
     assert m.output("p_A") == 150e5 and m.output("A_c") == 150e5 and m.output("omega") > 0
 
