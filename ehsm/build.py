@@ -19,7 +19,8 @@ Each FMU is then checked:
 The smoke run also fills the persistent kernel cache (``ehsm_physics._numba_cache``: ``$EHSM_CACHE_DIR`` or
 ``~/.cache/ehsm``) with every kernel the FMUs run, so that no later run, test or host on this machine compiles
 them; the command says how many it compiled and where they are (or that they were all there already). The
-master's own compiled helper (the adaptive step's change measure) is compiled into numba's cache too.
+master's own compiled helpers (the adaptive step's change measure, the bond monitor's step) are compiled into
+numba's cache too.
 
 Any failure is printed naming the FMU and the problem, and the command exits with status 1.
 """
