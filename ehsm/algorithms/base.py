@@ -120,8 +120,38 @@ class Exchange:
                     self.source_of[str(c.dst)] = str(c.src)
             self._push.append(tuple(groups))
 
+        self.pushers = [_pusher(groups) for groups in self._push]
+        """Per slave ``push(t)``: what :meth:`push` does, as one closure (the hot path of a schedule)."""
+        self.pullers = [gets[0] if len(gets) == 1 else _puller(gets) for gets in self._pull]
+        """Per slave ``pull()``: what :meth:`pull` does (the slave's bound ``get`` when it has one type)."""
+
     def push(self, i: int, t: float) -> None:
-        for Y, idx, uc, fac, off, conv, drv, u, setter in self._push[i]:
+        self.pushers[i](t)
+
+    def pull(self, i: int) -> None:
+        self.pullers[i]()
+
+    def real_index(self, refs) -> np.ndarray:
+        return np.array([self.index[str(r)][1] for r in refs if self.index[str(r)][0] == "Real"], dtype=np.intp)
+
+
+def _pusher(groups):
+    """``push(t)`` for one slave's input groups: gather the connected inputs from ``Y`` (with the unit conversion),
+    evaluate the driving signals at t, set each group in one call. A single group of connected inputs without
+    conversion or signals (most slaves) gets a closure without the loops."""
+    if len(groups) == 1:
+        Y, idx, uc, fac, off, conv, drv, u, setter = groups[0]
+        if idx is not None and not conv and not drv:
+            take = Y.take
+
+            def push_connected(t):
+                take(idx, out=uc, mode="clip")
+                setter()
+
+            return push_connected
+
+    def push(t):
+        for Y, idx, uc, fac, off, conv, drv, u, setter in groups:
             if idx is not None:
                 Y.take(idx, out=uc, mode="clip")
                 if conv:
@@ -131,12 +161,15 @@ class Exchange:
                 u[slot] = sig(t)
             setter()
 
-    def pull(self, i: int) -> None:
-        for get in self._pull[i]:
+    return push
+
+
+def _puller(gets):
+    def pull():
+        for get in gets:
             get()
 
-    def real_index(self, refs) -> np.ndarray:
-        return np.array([self.index[str(r)][1] for r in refs if self.index[str(r)][0] == "Real"], dtype=np.intp)
+    return pull
 
 
 @dataclass

@@ -29,16 +29,19 @@ class GaussSeidel(FixedStep):
         super().setup(exchange, slaves, timebase, plan)
         self.schedule = [tuple((i, i in self.starts[ph], i in self.ends[ph]) for i in plan.order
                                if i in self.starts[ph] or i in self.ends[ph]) for ph in range(self.period)]
+        # the same schedule as bound calls: (push or None, do_step or None, h, pull or None) per slave and phase
+        ex, sl = exchange, slaves
+        self.calls = [tuple((ex.pushers[i] if start else None, sl[i].do_step if start else None, self.h[i],
+                             ex.pullers[i] if end else None) for i, start, end in phase) for phase in self.schedule]
 
     def do_step(self, tick, limit):
-        ph = (tick // self.macro) % self.period
+        ph = (tick // self.macro) % self.period if self.period > 1 else 0
         t = self.tb.time(tick)
-        ex, sl, h = self.ex, self.slaves, self.h
-        for i, start, end in self.schedule[ph]:
-            if start:
-                ex.push(i, t)
-                sl[i].do_step(t, h[i])
-            if end:
-                ex.pull(i)
+        for push, step, h, pull in self.calls[ph]:
+            if step is not None:
+                push(t)
+                step(t, h)
+            if pull is not None:
+                pull()
         self.stats["steps"] += 1
         return self.macro
