@@ -60,13 +60,14 @@ def test_default_scenario_resume_bit_identical(fmus, tmp_path):
 
 def test_adaptive_scenario_resume_mid_step_sequence(fmus, tmp_path):
     """scenarios/launcher_two_planes.toml (adaptive step, Gauss-Seidel, lines following the step), with a
-    tolerance that lets the step grow while the supply charges: the checkpoint asked for at 0.04 s falls after it,
-    inside the step sequence (the adaptive step is then 2 ticks), and the resumed run takes the same steps."""
+    tolerance that lets the step grow while the supply charges: the checkpoint asked for at 0.0401 s falls after it,
+    inside the step sequence (the adaptive step is then 2 ticks), and the resumed run takes the same steps. (The
+    time is not a tick the sequence must hit: at 0.04 s the motor's Jacobian decided whether it lands on one.)"""
     ov = {**_fmu_overrides(fmus, "launcher_two_planes"), "experiment.stop": 0.05, "experiment.options.rtol": 0.2}
     whole = run_scenario(SCENARIOS / "launcher_two_planes.toml", tmp_path / "whole", overrides=ov,
-                         checkpoints={"at": [0.04]})
+                         checkpoints={"at": [0.0401]})
     ck = read(whole.files["checkpoint0"])
-    assert unpack(ck.meta["master"]["algorithm"]["state"], ck.arrays)["h"] > 1 and ck.time > 0.04
+    assert unpack(ck.meta["master"]["algorithm"]["state"], ck.arrays)["h"] > 1 and ck.time > 0.0401
     resumed = run_scenario(None, tmp_path / "resumed", resume=whole.files["checkpoint0"])
     _same_results(whole.out_dir, resumed.out_dir)
 
