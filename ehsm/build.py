@@ -24,7 +24,8 @@ Each FMU is then checked:
 The smoke run also fills the persistent kernel cache (``ehsm_physics._numba_cache``: ``$EHSM_CACHE_DIR`` or
 ``~/.cache/ehsm``) with every kernel the FMUs run, so that no later run, test or host on this machine compiles
 them; the command says how many it compiled and where they are (or that they were all there already). The
-master's own compiled helper (the adaptive step's change measure) is compiled into numba's cache too.
+master's own compiled helpers (the adaptive step's change measure, the bond monitor's step) are compiled into
+numba's cache too.
 
 Any failure is printed naming the FMU and the problem, and the command exits with status 1.
 """
@@ -144,12 +145,16 @@ def binary_summary(binary: dict) -> str:
 
 
 def warm_master() -> None:
-    """Compile the master's own numba helper once (numba's cache), so that an adaptive run does not."""
+    """Compile the master's own numba helpers once (numba's cache): the adaptive step's change measure and the bond
+    monitor's step, so that a run does not."""
     import numpy as np
 
     from .algorithms.adaptive import relative_change
+    from .observers.quality import BondMonitor, bond_accounts
 
     relative_change(np.zeros(1), np.zeros(1, dtype=np.intp), np.zeros(1), np.zeros(1), 1e-6, 1e-4)
+    bond_accounts(np.zeros(1), np.zeros((5, 1), dtype=np.intp), np.ones((2, 1)), np.ones(1, dtype=bool), 1e-4,
+                  np.zeros((len(BondMonitor.ACCOUNTS), 1)))
 
 
 def build_all(out: Path, names, extra_files: dict[str, list[Path]] | None = None, smoke: bool = True,

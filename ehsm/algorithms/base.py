@@ -130,15 +130,49 @@ class Exchange:
                     self.real_inputs[k] = (cs, u[:nc])
             self._push.append(tuple(groups))
 
+        self.pushers = [_pusher(groups) for groups in self._push]
+        """Per slave ``push(t)``: what :meth:`push` does, as one closure (the hot path of a schedule)."""
+        self.pullers = [gets[0] if len(gets) == 1 else _puller(gets) for gets in self._pull]
+        """Per slave ``pull()``: what :meth:`pull` does (the slave's bound ``get`` when it has one type)."""
+
     def push(self, i: int, t: float, h: float | None = None) -> None:
         """Set slave i's inputs for the step from t; with the step h and an input scheme, the connected Real
         inputs are the scheme's values over the step instead of the latest outputs."""
-        scheme = self.scheme if h is not None else None
-        for Y, idx, uc, fac, off, conv, drv, u, setter in self._push[i]:
+        if h is None or self.scheme is None:
+            self.pushers[i](t)
+        else:
+            _push_adjusted(self._push[i], self.scheme.adjust, i, self.Y["Real"], t, h)
+
+    def pull(self, i: int, t: float | None = None) -> None:
+        """Read slave i's outputs; with the time t of the communication point and an input scheme, the scheme
+        first keeps the values they replace."""
+        if t is not None and self.scheme is not None:
+            self.scheme.publishing(i, t)
+        self.pullers[i]()
+
+    def real_index(self, refs) -> np.ndarray:
+        return np.array([self.index[str(r)][1] for r in refs if self.index[str(r)][0] == "Real"], dtype=np.intp)
+
+
+def _pusher(groups):
+    """``push(t)`` for one slave's input groups: gather the connected inputs from ``Y`` (with the unit conversion),
+    evaluate the driving signals at t, set each group in one call. A single group of connected inputs without
+    conversion or signals (most slaves) gets a closure without the loops."""
+    if len(groups) == 1:
+        Y, idx, uc, fac, off, conv, drv, u, setter = groups[0]
+        if idx is not None and not conv and not drv:
+            take = Y.take
+
+            def push_connected(t):
+                take(idx, out=uc, mode="clip")
+                setter()
+
+            return push_connected
+
+    def push(t):
+        for Y, idx, uc, fac, off, conv, drv, u, setter in groups:
             if idx is not None:
                 Y.take(idx, out=uc, mode="clip")
-                if scheme is not None and Y is self.Y["Real"]:
-                    scheme.adjust(i, uc, t, h)
                 if conv:
                     uc *= fac
                     uc += off
@@ -146,16 +180,31 @@ class Exchange:
                 u[slot] = sig(t)
             setter()
 
-    def pull(self, i: int, t: float | None = None) -> None:
-        """Read slave i's outputs; with the time t of the communication point and an input scheme, the scheme
-        first keeps the values they replace."""
-        if t is not None and self.scheme is not None:
-            self.scheme.publishing(i, t)
-        for get in self._pull[i]:
+    return push
+
+
+def _push_adjusted(groups, adjust, i: int, real, t: float, h: float) -> None:
+    """What a pusher does, with the connected Real inputs (gathered from ``real``) replaced by an input scheme's
+    values over the step (``adjust(i, u, t, h)``) before the unit conversion."""
+    for Y, idx, uc, fac, off, conv, drv, u, setter in groups:
+        if idx is not None:
+            Y.take(idx, out=uc, mode="clip")
+            if Y is real:
+                adjust(i, uc, t, h)
+            if conv:
+                uc *= fac
+                uc += off
+        for slot, sig in drv:
+            u[slot] = sig(t)
+        setter()
+
+
+def _puller(gets):
+    def pull():
+        for get in gets:
             get()
 
-    def real_index(self, refs) -> np.ndarray:
-        return np.array([self.index[str(r)][1] for r in refs if self.index[str(r)][0] == "Real"], dtype=np.intp)
+    return pull
 
 
 @dataclass
