@@ -21,7 +21,9 @@ ROOT = HERE.parent.parent
 CHILD = HERE / "kernel_cache_child.py"
 ALL = ["HPS", "HPS2", "HPS4", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI"]
 STEPPERS = [f"ehsm_physics.integrator._sdirk2_work[ehsm_physics.{rhs}]" for rhs in
-            ("supply.hps_rhs", "supply.shared_hps_rhs", "servo_valve.ehsv_rhs", "motor.motor_tlm_rhs")]
+            ("supply.hps_rhs", "supply.shared_hps_rhs", "servo_valve.ehsv_rhs",
+             "motor.motor_tlm_rhs,ehsm_physics.motor.motor_tlm_jacobian")]
+"""The steppers the FMUs run, by qualified name: the rhs, and the subsystem's own Jacobian where it has one."""
 
 
 def _without_root_override() -> list[str]:
