@@ -9,7 +9,11 @@ cost = wall time of the window / its steps (the stepper called through the subsy
 over ``--repeats`` interleaved repetitions with (min-max). Also: Jacobians and rhs-equivalents per step, and the
 largest difference in speed and port pressure between the two over the window (Newton-tolerance level).
 
-    .venv/bin/python bench/motor_jacobian.py [--repeats 5]
+``--axis`` adds the same comparison on the benchmark axis (bench/cosim.py's (c) and (c0) runs of
+scenarios/bench_axis.toml, 1 s): the FMUs run in this process, so the motor class's kernel is swapped between
+runs; time inside the motor's FMU calls per macro step and the stepper's counters per step.
+
+    .venv/bin/python bench/motor_jacobian.py [--repeats 5] [--axis]
 """
 from __future__ import annotations
 
@@ -64,9 +68,50 @@ def window(m: BentAxisMotor, start, kernel, H: float):
     return wall / n * 1e6, m.stats[3] / n, m.stats[0] / n, rec
 
 
+def axis(repeats: int, old, new) -> None:
+    """Old against new kernel on bench/cosim.py's (c) and (c0), interleaved."""
+    import cosim
+
+    from ehsm_physics import motor
+
+    made = []
+    init = motor.BentAxisMotor.__init__
+
+    def recording_init(self, *a, **k):
+        init(self, *a, **k)
+        made.append(self)
+
+    motor.BentAxisMotor.__init__ = recording_init
+    try:
+        print(f"\nbench axis, 1 s, {repeats} interleaved repetitions: time in the motor's FMU calls per macro step, us; "
+              "stepper counters per macro step [substeps, rejected, Newton iterations, Jacobians]")
+        for name, ov in (("(c) scenario schedule", cosim.best_schedule({})),
+                         ("(c0) fixed 1e-4 s", cosim.plain_schedule(cosim.SCENARIO))):
+            res = {"old": [], "new": []}
+            for rep in range(repeats + 1):
+                for key, kernel in (("old", old), ("new", new)):
+                    motor.BentAxisMotor.kernel = staticmethod(kernel)
+                    r = cosim.master(cosim.SCENARIO, ov, 1.0 if rep else 0.002, [cosim.ANGLE], timed=True)
+                    if rep:                                  # repetition 0: warm-up
+                        res[key].append((r["fmu_s_by_component"]["motor1"] / r["steps"] * 1e6,
+                                         made[-1].stats / r["steps"], r["series"][cosim.ANGLE]))
+            ratio = [a[0] / b[0] for a, b in zip(res["old"], res["new"])]
+            dtheta = float(np.max(np.abs(res["old"][-1][2] - res["new"][-1][2])))
+            for key in res:
+                us = [x[0] for x in res[key]]
+                print(f"  {name:22} {key}: {statistics.median(us):7.1f} ({min(us):.1f}-{max(us):.1f}) us  "
+                      f"{np.round(res[key][-1][1], 2).tolist()}")
+            print(f"  {name:22} old/new {statistics.median(ratio):.2f} ({min(ratio):.2f}-{max(ratio):.2f}); "
+                  f"max angle difference {dtheta:.2e} rad")
+    finally:
+        motor.BentAxisMotor.__init__ = init
+        motor.BentAxisMotor.kernel = staticmethod(new)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--axis", action="store_true", help="also on the benchmark axis (bench/cosim.py's c and c0)")
     args = ap.parse_args(argv)
     new = BentAxisMotor.kernel
     old = integrator.sdirk2_stepper(motor_tlm_rhs)
@@ -93,8 +138,15 @@ def main(argv=None) -> int:
         print(f"{H:8.1e} {f(costs['old']):>22} {f(costs['new']):>22} "
               f"{statistics.median(ratio):.2f} ({min(ratio):.2f}-{max(ratio):.2f}) {jac_o:12.2f} {jac_n:6.2f} "
               f"{sub_n:8.2f} {diff[0]:12.2e} {diff[1]:12.2e}")
+    if args.axis:
+        axis(args.repeats, old, new)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # as bench/cosim.py: leave without interpreter teardown (pythonfmu 0.7.0 and the FMUs run in this process)
+    import os
+
+    status = main()
+    sys.stdout.flush()
+    os._exit(status)
