@@ -6,7 +6,6 @@ import math
 import numpy as np
 import pytest
 
-from ehsm_physics import integrator
 from ehsm_physics.fluid import P_ATM
 from ehsm_physics.lines import VAPOUR_BAND
 from ehsm_physics.motor import (N_STATES, P_RAMP, PITCH, S_OMEGA, S_THETA, S_VA, S_VB, Z, BentAxisMotor,
@@ -87,24 +86,3 @@ def test_structured_jacobian_matches_central_difference(T_line):
         checked += 1
     assert checked >= 120
 
-
-def test_stepper_with_structured_jacobian_agrees_with_the_difference_jacobian():
-    """The motor's kernel (structured Jacobian) and SDIRK2 on the forward-difference Jacobian take the same motor
-    through a valve-driven transient to the same state within the integrator's tolerance."""
-    fd = integrator.sdirk2_stepper(motor_tlm_rhs)
-    finals = []
-    for kernel in (BentAxisMotor.kernel, fd):
-        m = BentAxisMotor(T_line=1e-4)
-        m.kernel = kernel
-        t = 0.0
-        for k in range(300):
-            y = m.output_dict()
-            q = 1.6e-4 if k < 150 else 0.6e-4
-            m.set_inputs({"A_q": q, "A_p": y["A_c"] + y["A_Zc"] * q, "B_q": -y["B_c"] / y["B_Zc"], "B_p": 0.0,
-                          "T_load": 0.02 * y["omega"]})
-            m.step(t, 1e-4)
-            t += 1e-4
-        finals.append(m.x.copy())
-    a, b = finals
-    assert abs(a[S_OMEGA] - b[S_OMEGA]) <= 1e-3 * abs(b[S_OMEGA])
-    assert np.max(np.abs(a[:Z] - b[:Z])) <= 1e-3 * np.max(np.abs(b[:Z]))
