@@ -25,7 +25,9 @@ SPECS = {e.name: f"{e.module}:{e.cls}" for e in catalogue().values()}
 """FMU name -> its physics class, as the child imports it (the child imports nothing but the physics)."""
 ALL = list(SPECS)
 STEPPERS = [f"ehsm_physics.integrator._sdirk2_work[ehsm_physics.{rhs}]" for rhs in
-            ("supply.hps_rhs", "supply.shared_hps_rhs", "servo_valve.ehsv_rhs", "motor.motor_tlm_rhs")]
+            ("supply.hps_rhs", "supply.shared_hps_rhs", "servo_valve.ehsv_rhs",
+             "motor.motor_tlm_rhs,ehsm_physics.motor.motor_tlm_jacobian")]
+"""The steppers the FMUs run, by qualified name: the rhs, and the subsystem's own Jacobian where it has one."""
 
 
 def _without_root_override() -> list[str]:
