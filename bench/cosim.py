@@ -10,7 +10,9 @@ One closed-loop axis (``scenarios/bench_axis.toml``: HPS, EHSV, BentAxisMotor, P
     Radau on this stiff model can take minutes), then timed in every repetition.
 (b) ``plain``: the fixed-step loop a careful fmpy user writes: ``fmpy.fmi2.FMU2Slave`` objects, value references
     cached, per FMU and step one ``setReal`` of all its inputs (lists), ``doStep``, one ``getReal`` of its connected
-    outputs; Gauss-Seidel in the scenario's order (motor, controller, valve, supply) at the scenario's smallest step;
+    outputs; Gauss-Seidel in the scenario's order (motor, controller, valve, supply) at ``--plain-step`` (default
+    1e-4 s: held inputs make the error first order in the step, and 1e-4 s is the largest step that keeps such a
+    loop near the 0.4 % target; the table states the error it reaches);
     wiring, parameters and set-point signal from the same scenario (loaded with ehsm, untimed), initialised as the
     master initialises.
 (c0) ``master_plain_schedule``: the master (``ehsm.execution.Execution`` with the observers ``ehsm run`` attaches:
@@ -171,12 +173,12 @@ def best_schedule(options: dict) -> dict:
     return {f"experiment.options.{k}": v for k, v in options.items()}
 
 
-def plain_schedule(scenario: Path) -> dict:
-    """Overrides of (c0): Gauss-Seidel at the scenario's smallest step in the scenario's order, every component
-    every step (the lines follow the step as the scenario says: T_line = H / 2 under Gauss-Seidel)."""
+def plain_schedule(scenario: Path, step: float) -> dict:
+    """Overrides of (c0): Gauss-Seidel at ``step`` in the scenario's order, inputs held, every component every step
+    (the lines follow the step as the scenario says: T_line = H / 2 under Gauss-Seidel)."""
     data = tomllib.loads(scenario.read_text())
     exp = data["experiment"]
-    ov = {"experiment.algorithm": "gauss-seidel", "experiment.step": exp["step"],
+    ov = {"experiment.algorithm": "gauss-seidel", "experiment.step": step,
           "experiment.options": {"order": list(exp.get("options", {}).get("order") or data["components"])}}
     for n in data["components"]:
         ov[f"components.{n}.step_multiple"] = 1
@@ -249,12 +251,12 @@ class _null:
 
 
 # --- (b) plain fmpy loop ------------------------------------------------------------------------------------------
-def plain_loop(scenario: Path, stop: float) -> dict:
+def plain_loop(scenario: Path, stop: float, step: float) -> dict:
     """(b): see the module docstring. Wiring, parameters and order are read from the scenario on (c0)'s schedule."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    system = load(scenario, plain_schedule(scenario), stop, [ANGLE])
+    system = load(scenario, plain_schedule(scenario, step), stop, [ANGLE])
     exp = system.experiment
     h = exp.step
     names = list(system.components)
@@ -428,7 +430,7 @@ def parse_option(text: str):
 def measure(args, log) -> dict:
     stop, repeats = args.stop, args.repeats
     best = best_schedule(dict(args.option))
-    plain = plain_schedule(SCENARIO)
+    plain = plain_schedule(SCENARIO, args.plain_step)
     angle = [ANGLE]
     load_start = os.getloadavg()
     t_all = time.perf_counter()
@@ -436,7 +438,7 @@ def measure(args, log) -> dict:
     log("warming up (kernels loaded from the cache, FMUs extracted) ...")
     for ov in (best, plain):
         master(SCENARIO, ov, 2e-3, angle)
-    plain_loop(SCENARIO, 2e-3)
+    plain_loop(SCENARIO, 2e-3, args.plain_step)
     reference(1e-3, 1e-6)
 
     log(f"ground truth: Radau rtol {TRUTH_RTOL:g} ...")
@@ -452,7 +454,7 @@ def measure(args, log) -> dict:
             "(c) master, (c0) with FMU calls timed ...")
         wall, th, nfev = reference(stop, rtol)
         runs["a"].append({"loop_s": wall, "series": {ANGLE: th}, "rhs_calls": nfev})
-        runs["b"].append(plain_loop(SCENARIO, stop))
+        runs["b"].append(plain_loop(SCENARIO, stop, args.plain_step))
         runs["c0"].append(master(SCENARIO, plain, stop, angle))
         runs["c"].append(master(SCENARIO, best, stop, angle))
         runs["c0_timed"].append(master(SCENARIO, plain, stop, angle, timed=True))
@@ -604,6 +606,8 @@ def update_doc(out: dict) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--stop", type=float, default=1.0, help="simulated time, s (default 1)")
+    ap.add_argument("--plain-step", type=float, default=1e-4,
+                    help="fixed step of (b) and (c0), s (default 1e-4)")
     ap.add_argument("--repeats", type=int, default=3, help="interleaved repetitions (default 3, at least 1)")
     ap.add_argument("--option", type=parse_option, action="append", default=[], metavar="KEY=VALUE",
                     help="override experiment.options.KEY of (c) (a TOML value), e.g. max_step=3.2e-3; repeatable")
