@@ -16,6 +16,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
+
 import ehsm
 
 FORBIDDEN = ("ehsm_physics", "ehsm_report")
@@ -157,32 +161,14 @@ def test_no_import_cycle_through_function_level_imports_but_the_known_ones():
                 yield from (a.name for a in node.names)
 
     graph = {m: {d for d in deps(m, *v) if d in modules and d != m} for m, v in modules.items()}
-    index, low, stack, on_stack, found = {}, {}, [], set(), set()
-
-    def strongconnect(v):
-        index[v] = low[v] = len(index)
-        stack.append(v)
-        on_stack.add(v)
-        for w in sorted(graph[v]):
-            if w not in index:
-                strongconnect(w)
-                low[v] = min(low[v], low[w])
-            elif w in on_stack:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            component = set()
-            while True:
-                w = stack.pop()
-                on_stack.discard(w)
-                component.add(w)
-                if w == v:
-                    break
-            if len(component) > 1:
-                found.add(frozenset(component))
-
-    for m in sorted(graph):
-        if m not in index:
-            strongconnect(m)
+    names = sorted(graph)
+    at = {m: k for k, m in enumerate(names)}
+    edges = [(at[m], at[d]) for m in names for d in graph[m]]
+    adjacency = csr_matrix((np.ones(len(edges)), ([e[0] for e in edges], [e[1] for e in edges])),
+                           shape=(len(names), len(names)))
+    _, label = connected_components(adjacency, directed=True, connection="strong")
+    found = {frozenset(m for m, lab in zip(names, label) if lab == c) for c in set(label)}
+    found = {c for c in found if len(c) > 1}
     assert found <= set(LAZY_CYCLES), f"new import cycles: {[sorted(c) for c in found - set(LAZY_CYCLES)]}"
     assert found == set(LAZY_CYCLES), f"cycles gone, remove them from LAZY_CYCLES: " \
                                       f"{[sorted(c) for c in set(LAZY_CYCLES) - found]}"
