@@ -151,8 +151,11 @@ def run(args) -> int:
             write_atomic(out, lambda tmp: tmp.write_text(doc))
             failed += getattr(build_document, "failures", [])
     except Interrupted as exc:
+        # the command is ending: SIGINT and SIGTERM stay ignored until the process exits, so an impatient second
+        # Ctrl-C cannot turn the clean exit 130 into a KeyboardInterrupt while the interpreter shuts down
         for s in old:
             signal.signal(s, signal.SIG_IGN)
+        old = {}
         log(f"ehsm report: interrupted ({exc}) after {time.perf_counter() - t0:.0f} s; queued runs cancelled, "
             f"workers ended; {'no document written' if out is None else f'{out} left as it was'}")
         return 128 + exc.signum if exc.signum != signal.SIGINT else 130

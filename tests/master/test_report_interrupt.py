@@ -72,12 +72,13 @@ def _start(tmp_path):
     pytest.fail("the report's workers did not start within 240 s")
 
 
-def _finish(proc, tmp_path, doc, code):
+def _finish(proc, tmp_path, doc, code, seen=""):
     try:
         out, err = proc.communicate(timeout=60)
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)
         pytest.fail("the report did not stop within 60 s of the signal")
+    err = seen + err
     assert proc.returncode == code, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert "queued runs cancelled, workers ended" in err, err
@@ -98,7 +99,16 @@ def test_ctrl_c_cancels_queued_runs_ends_workers_and_exits_130(tmp_path):
     time.sleep(0.1)
     if proc.poll() is None:
         os.killpg(proc.pid, signal.SIGINT)   # an impatient second Ctrl-C during the clean-up
-    _finish(proc, tmp_path, doc, 130)
+    seen = []
+    for line in proc.stderr:                 # and a third once the clean-up is over, while the process exits
+        seen.append(line)
+        if "ehsm report: interrupted" in line:
+            try:
+                os.killpg(proc.pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+            break
+    _finish(proc, tmp_path, doc, 130, "".join(seen))
 
 
 def test_sigterm_leaves_no_worker_behind(tmp_path):
