@@ -8,7 +8,7 @@ from pathlib import Path
 
 from .analysis import angle_errors, col, figure_style, fmt, save_figure, table
 from .paper import (FIG17_I, FIG17_LAG, FIG17_PS, FIG17_SETTLED, FIG17_WINDOW, H_DEFAULT, HALVING_STEPS, KFB_GRID,
-                    RESULT_SOURCES, T_STEP_CL, T_STEP_OL, fig17_stop, pdpi_gains, steady_speed)
+                    P_C0, RESULT_SOURCES, SCEN, T_STEP_CL, T_STEP_OL, fig17_stop, pdpi_gains, steady_speed)
 
 
 
@@ -68,22 +68,29 @@ class Report:
         p1f, p2f, qf = p1[-1], p2[-1], q[-1]
         cd_needed = (10e-3 / 60) / (A * math.sqrt(2 * p2f / rho))
         drop = (p1f - p2f) / p1f
+        paper_drop = (91.4 - 90.5) / 91.4     # the paper's own pressures give this, not its "1.2 %"
+        a_needed = A * cd_needed / cd         # the throttle area that passes 10 L/min with Cd 0.61
+        charged = [float(t[np.nonzero(np.abs(p - p[-1]) > 0.01 * p[-1])[0][-1] + 1]) for p in (p1, p2)]
         rows = [["exit pressure, A_th = 0", "91.4 bar", f"{p1f / 1e5:.2f} bar", "agrees (calibrated)"],
                 ["exit pressure, A_th = 1e-6 m2", "90.5 bar", f"{p2f / 1e5:.2f} bar", "agrees (calibrated)"],
                 ["throttle flow at A_th = 1e-6 m2", "10 L/min", f"{qf * 6e4:.2f} L/min",
                  f"disagrees: 10 L/min needs Cd = {cd_needed:.2f} > 1 (Cd 0.61 used)"],
-                ["maximum pressure variation", "1.2 %", f"{drop:.2%}", "disagrees: (91.4 - 90.5) / 91.4 = 0.98 %"]]
+                ["maximum pressure variation", "1.2 %", f"{drop:.2%}",
+                 f"disagrees: (91.4 - 90.5) / 91.4 = {paper_drop * 100:.2f} %"]]
         self.add(table(["quantity", "paper", "project", "agreement"], rows))
         self.add(f"""
 The relief valve is calibrated so that the two pressures of the figure are reproduced (physics notes, HPS table:
 K_rv and p_cr derived from 91.4 and 90.5 bar with a Cd = 0.61 throttle), so the agreement of the pressures is by
 construction; what the co-simulation checks is that the coupled HPS and throttle FMUs reach the calibrated
 static points ({abs(p1f - 91.4e5) / 1e5:.3f} and {abs(p2f - 90.5e5) / 1e5:.3f} bar off) after a charging
-transient of about 25 ms. The paper's statement that 1e-6 m2 passes 10 L/min cannot hold for a sharp-edged
-orifice: at 90.5 bar it needs a discharge coefficient of {cd_needed:.2f}, above 1 (defect 12); with Cd = 0.61 the
-throttle passes {qf * 6e4:.2f} L/min, and 10 L/min would need about 1.9e-6 m2. The paper's "1.2 %" is 0.98 %.""")
+transient (within 1 % of the final pressure from {charged[0] * 1e3:.0f} ms and {charged[1] * 1e3:.0f} ms on). The
+paper's statement that 1e-6 m2 passes 10 L/min cannot hold for a sharp-edged orifice: at 90.5 bar it needs a
+discharge coefficient of {cd_needed:.2f}, above 1 (defect 12); with Cd = 0.61 the throttle passes
+{qf * 6e4:.2f} L/min, and 10 L/min would need {a_needed * 1e6:.1f}e-6 m2. The paper's "1.2 %" is
+{paper_drop * 100:.2f} %.""")
         self.summary.append(["Fig. 2 HPS pressures", "91.4 / 90.5 bar", f"{p1f / 1e5:.2f} / {p2f / 1e5:.2f} bar",
-                             "agrees (calibrated); the 10 L/min claim needs Cd 1.15 > 1; 0.98 % not 1.2 %"])
+                             f"agrees (calibrated); the 10 L/min claim needs Cd {cd_needed:.2f} > 1; "
+                             f"{paper_drop * 100:.2f} % not 1.2 %"])
         self.fig02_values = (p1f, p2f)
         del np
 
@@ -280,11 +287,13 @@ Fig. 17 runs below):
         self.add(table(["K_fb", "loop gain [1/s]", "rise time [ms]", "overshoot [%]", "settling 2 % [ms]",
                         "error at 0.3 s [rad]", "min line pressure [bar]", "peak current [mA]"], rows))
         m10, m08, m12 = metrics[0.1], metrics[0.08], metrics[0.12]
+        w_h = hydraulic_natural_frequency()
         ln_mp = math.log(max(m10.overshoot, 1e-12))
         zeta = -ln_mp / math.sqrt(math.pi ** 2 + ln_mp ** 2)
         self.add(f"""
 **Chosen: K_fb = 0.1.** Read literally (K_fb = 1: error in rad, current in mA) the loop gain is {21 * k_v:.0f} 1/s,
-more than twice the hydraulic natural frequency of the motor (about 500 rad/s, lightly damped): the loop falls into
+{21 * k_v / w_h:.1f} times the hydraulic natural frequency of the motor (omega_h = sqrt(4 B D^2 / (V_t J)) =
+{w_h:.0f} rad/s, D per rad, V_t the lines' and chambers' dead volumes; lightly damped): the loop falls into
 a +-10 mA limit cycle with the lines at vapour pressure (`fig14_pid_literal.toml`, below). The rule of thumb for a
 valve-controlled motor, loop gain below 2 zeta_h omega_h, puts a well-damped loop near 100 1/s, i.e.
 K_fb ~ 0.1. Physically K_fb = 0.1 is the loop closed on the angle of the launcher the motor drives through a 10:1
@@ -535,14 +544,25 @@ carry only half its volume V = B T_line / Zc, an error of order one. The master 
 single-axis loop of `fig14_pid_literal.toml` with K_fb = 0.1, 80 ms after the step) under Gauss-Seidel:
 {'; '.join(f'H = {H:g} s: max angle error {e[0]:.2%} of the step' for H, e in gs)}, against
 {fmt(jac.get(H_DEFAULT, math.nan), '{:.3%}')} for the same PID loop under Jacobi at 1e-5 s (Fig. 15, above).""")
-        self.add("""
+        self.add(f"""
 In closed loop the error falls with the step at first order (the TLM line adds a parasitic delay T_line = H and
-inertance B T^2 / V, and the controller is sampled and held over H): at the default step 1e-5 s the angle is
-within the 1 % acceptance by a wide margin, and halving the step halves the error. In open loop the angle error
-is a few thousandths of the final angle and falls more slowly than first order: it is dominated by the start of
-the run, where the co-simulation does not begin in equilibrium (the motor's lines publish 58 bar at t = 0 against
-the chambers' 67.54 bar and ring down over about 20 ms before the current step) while the reference does; the
-offset in angle it leaves is carried along as the motor turns.""")
+inertance B T^2 / V, and the controller is sampled and held over H): at the default step {H_DEFAULT:g} s the angle
+is within the 1 % acceptance by a wide margin, and halving the step halves the error.""")
+        open_errs, open_scale = series.get("Fig. 13 open loop", ([], 1.0))
+        at_default = [e for e in open_errs if e[0] == H_DEFAULT]
+        key = f"fig13_H{H_DEFAULT:g}"
+        if at_default and self.ok(key):
+            _, emax, efin = at_default[0]
+            orders = [math.log(a[1] / b[1], 2) for a, b in zip(open_errs, open_errs[1:])]
+            r = self.R[key]
+            t, lines = col(r, "time"), np.maximum(col(r, "motor.p_A"), col(r, "motor.p_B"))
+            before = lines[t < T_STEP_OL]
+            self.add(f"""
+In open loop the largest angle error at {H_DEFAULT:g} s is {emax / open_scale * 100:.2g} % of the final angle; it falls
+with the step at order {' and '.join(f'{o:.2f}' for o in orders)} (successive halvings); most of it is left at the
+end of the run ({efin / emax:.0%} of the largest), an offset in angle carried along as the motor turns. Before the
+current step at {T_STEP_OL * 1e3:g} ms the co-simulation's lines start at {lines[0] / 1e5:.2f} bar, the chambers'
+{P_C0 / 1e5:g} bar, and stay within {np.abs(before - P_C0).max() / 1e5:.3f} bar of it.""")
 
     # Fig. 17 ------------------------------------------------------------------------------------------------
     def fig17(self):
@@ -602,6 +622,8 @@ Dask sweep over the HPS relief setting is `ehsm sweep scenarios/fig17_sweep.toml
 
     # default -------------------------------------------------------------------------------------------------
     def default(self):
+        import tomllib
+
         from ehsm.metrics import step_metrics
         self.add("## The default scenario (`scenarios/default.toml`): HPS-fed axes, PD-PI and PID side by side")
         if not self.need("default"):
@@ -629,9 +651,28 @@ Dask sweep over the HPS relief setting is `ehsm sweep scenarios/fig17_sweep.toml
                          f"{m.steady_state_error:+.5f}", f"{m.itae:.3e}"])
         self.add(table(["controller", "rise time [ms]", "overshoot", "settling [ms]", "error at end [rad]",
                         "ITAE [rad.s2]"], rows))
-        self.add("""
-The HPS (15 cm3/rev pump, relief about 195 bar) charges from rest in the first 50 ms; the supply then sags while
-the valve draws and the relief closes, so the responses differ slightly from the constant-supply Fig. 15.""")
+        scen = tomllib.loads((SCEN / "default.toml").read_text())
+        hps = scen["components"]["hps1"]["parameters"]
+        (t_ref,) = [i["time"] for i in scen["inputs"] if i["to"] == "pid.theta_ref"]
+        p_s = col(r, "hps1.p")
+        p_at_step = p_s[t <= t_ref][-1]
+        sag = p_at_step - p_s[t > t_ref].min()
+        self.add(f"""
+The HPS ({hps['D_p'] * 1e6:g} cm3/rev pump, relief set at {hps['p_cr'] / 1e5:g} bar) starts at {p_s[0] / 1e5:.1f} bar
+and holds {p_at_step / 1e5:.1f} bar at the set-point step ({t_ref * 1e3:g} ms); the supply then sags by up to
+{sag / 1e5:.2f} bar while the valve draws and the relief closes, so the responses differ slightly from the
+constant-supply Fig. 15.""")
+
+
+def hydraulic_natural_frequency() -> float:
+    """omega_h = sqrt(4 B D^2 / (V_t J)) of the motor's parameters (the valve-controlled motor's textbook hydraulic
+    mode, Merritt): D the displacement per radian, V_t both lines and every chamber's dead volume, J the inertia."""
+    from ehsm_physics import motor as mot
+
+    m = mot.BentAxisMotor()
+    v = m.values
+    volume = v["V_A"] + v["V_B"] + mot.Z * m.p[mot.P_VC]
+    return math.sqrt(4.0 * v["B"] * (m.displacement / (2.0 * math.pi)) ** 2 / (volume * v["J_m"]))
 
 
 def _runtime_table(R: dict) -> str:
@@ -654,6 +695,12 @@ def build_document(R: dict, figdir: Path, hashes: dict, tune: dict | None, tune_
     fmus = {}
     for r in R.values():
         fmus.update({k: v for k, v in r.get("fmus", {}).items() if v})
+    import tomllib
+
+    from ehsm_physics.supply import HydraulicPowerSupply
+
+    d_p_paper = HydraulicPowerSupply().values["D_p"] * 1e6
+    d_p_default = tomllib.loads((SCEN / "default.toml").read_text())["components"]["hps1"]["parameters"]["D_p"] * 1e6
     head = f"""# Validation against the paper
 
 Generated by `ehsm report` ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {wall / 60:.1f} min on this
@@ -669,11 +716,11 @@ motor*, IOP Conf. Ser.: Mater. Sci. Eng. 1172 (2021) 012038. Its figures are cur
 where it states a number it is quoted beside the project's. Defect numbers refer to the physics notes.
 
 Setup common to the runs: SI units, gauge pressures, tank 0. Figs 2 and 9 use the HPS at the paper's 91 bar
-calibration (5.33 cm3/rev pump). The EHSM runs of Figs 13-17 hold the supply at 200 bar, the paper's own
+calibration ({d_p_paper:g} cm3/rev pump). The EHSM runs of Figs 13-17 hold the supply at 200 bar, the paper's own
 assumption ("in this study, the HPS pressure is assumed to be constant", section 2.1.3), with the servo valve's P
-port as a plain pressure port; the 5.33 cm3/rev pump could not feed the valve at 200 bar anyway (physics notes,
-section 1). The default scenario feeds both axes from an HPS with a 15 cm3/rev pump. Motor chambers and lines
-start at the settled null pressure 67.54 bar (a run from uncharged lines costs a long, expensive start-up).
+port as a plain pressure port; the {d_p_paper:g} cm3/rev pump could not feed the valve at 200 bar anyway (physics notes,
+section 1). The default scenario feeds both axes from an HPS with a {d_p_default:g} cm3/rev pump. Motor chambers and lines
+start at the settled null pressure {P_C0 / 1e5:g} bar (a run from uncharged lines costs a long, expensive start-up).
 Hydraulic bonds between FMUs are TLM lines of delay T_line = the communication step H, run with the Jacobi
 algorithm (see the step-halving section for why not Gauss-Seidel).
 
