@@ -35,9 +35,9 @@ THRESHOLDS = (
     Threshold("relative_abs_coupling_residual", 0.01, 0.10,
               "energy the coupling creates and destroys step by step (|in - out - stored| summed over the steps), "
               "relative to the energy the bond carries; it grows with the step (first order in H). On the default "
-              "scenario it is 0.04 % at H = 1e-5 s and 2.5 % at 1e-4 s, where the angle is about 0.1 % and 1 % "
-              "off the monolithic reference: 1 % keeps the coupling error well inside the 1 % acceptance of "
-              "docs/validation.md, above 10 % the exchange is too coarse for the dynamics it carries"),
+              "scenario it is ok at H = 1e-5 s and warns at 1e-4 s (figures in scenarios/README.md): 1 % keeps "
+              "the coupling error well inside the 1 % acceptance of docs/validation.md, above 10 % the exchange "
+              "is too coarse for the dynamics it carries"),
     Threshold("relative_coupling_residual", 1e-3, 1e-2,
               "net energy the coupling created over the run (energy in at one end minus energy out at the other "
               "minus what the line stores), relative to the energy exchanged; a TLM bond conserves energy by "

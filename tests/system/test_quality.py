@@ -3,19 +3,35 @@ from ok to warn when the coupling is made deliberately coarse."""
 from __future__ import annotations
 
 import json
+import re
 
 from conftest import SCENARIOS, fmu_overrides
 from ehsm.cli import main
 
 
+STOP = 0.1
+
+
 def _quality(fmus, tmp_path, capsys, step: float) -> tuple[dict, str]:
     out = tmp_path / f"H{step:g}"
     args = ["run", str(SCENARIOS / "default.toml"), "--out", str(out), "--step", repr(step),
-            "--set", "experiment.stop=0.1"]
+            "--set", f"experiment.stop={STOP!r}"]
     for k, v in fmu_overrides(SCENARIOS / "default.toml", fmus).items():
         args += ["--set", f'{k}="{v}"']
     assert main(args) == 0
     return json.loads((out / "quality.json").read_text()), capsys.readouterr().out
+
+
+def _check_guide_quotes(q: dict, step: float) -> None:
+    """scenarios/README.md quotes the largest relative_abs_coupling_residual of these runs (to its last digit)."""
+    row = re.search(r"the first ([\d.]+) s of the default scenario, largest bond: ([\d.]+) % at 1e-5 s, "
+                    r"([\d.]+) % at 1e-4 s", (SCENARIOS / "README.md").read_text())
+    assert row and float(row[1]) == STOP, "scenarios/README.md: the quality threshold row's figures not found"
+    quoted = row[2] if step == 1e-5 else row[3]
+    value = 100 * max(b["relative_abs_coupling_residual"] for b in q["bonds"])
+    half_unit = 0.5 * 10.0 ** -len(quoted.partition(".")[2])
+    assert abs(value - float(quoted)) <= half_unit, f"scenarios/README.md quotes {quoted} % at H = {step:g} s: " \
+                                                   f"the run gives {value:.4g} %"
 
 
 def test_stored_energy_is_not_counted_as_coupling_error(fmus, tmp_path, capsys):
@@ -29,6 +45,7 @@ def test_stored_energy_is_not_counted_as_coupling_error(fmus, tmp_path, capsys):
     assert q["verdict"] == "ok" and all(b["verdict"] == "ok" for b in q["bonds"])
     assert "coupling quality: ok (4 bond(s)" in printed
     assert {th["figure"] for th in q["thresholds"]} == {"relative_abs_coupling_residual", "relative_coupling_residual"}
+    _check_guide_quotes(q, 1e-5)
 
 
 def test_a_coarse_coupling_is_flagged(fmus, tmp_path, capsys):
@@ -37,3 +54,4 @@ def test_a_coarse_coupling_is_flagged(fmus, tmp_path, capsys):
     warned = [b for b in q["bonds"] if b["verdict"] == "warn"]
     assert warned and all("relative_abs_coupling_residual" in b["verdict_reasons"][0] for b in warned)
     assert "coupling quality: warn" in printed
+    _check_guide_quotes(q, 1e-4)
