@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -154,3 +155,23 @@ def test_the_ecos_command_applies_the_package_parameters_only_when_their_set_is_
         assert system.components[comp].parameters[var] == value != start  # the package sets it, off the default
         assert theirs[ref][0] == pytest.approx(value, rel=1e-6, abs=5e-7), f"--parameterSet: {ref}"
         assert defaults[ref][0] == pytest.approx(start, rel=1e-6, abs=5e-7), f"no --parameterSet: {ref}"
+
+
+
+def test_docs_ssp_quotes_the_masters_own_start_against_each_tool(third_party, loop_package, tmp_path):
+    """docs/ssp.md's "Measured agreement" row for the master's own initialisation (``ehsm run``): the angle at the
+    end of the run against each tool's, recomputed here from one master run and the tools' runs above."""
+    from ehsm.execution import Execution
+    from ehsm.ssp.read import load_ssp
+
+    text = " ".join((HERE.parents[1] / "docs" / "ssp.md").read_text().split())
+    row = re.search(r"\| the master's own initialisation \(`ehsm run`\) \| angle at (\d+) ms ([\d.]+) rad against "
+                    r"([\d.]+) \((\d+) %\) \| ([\d.]+) rad against ([\d.]+) \((\d+) %\) \|", text)
+    assert row, "docs/ssp.md: no row for the master's own initialisation in the agreement table"
+    assert float(row[1]) * 1e-3 == pytest.approx(STOP)
+    own = run_recorded(load_ssp(loop_package, tmp_path / "own"), Execution, VARIABLES)[-1, 0]
+    for tool, (theirs_q, own_q, pct_q) in (("fmpy", row.groups()[1:4]), ("libcosim", row.groups()[4:7])):
+        theirs = third_party[tool].values()[-1, 0]
+        printed = (f"{theirs:.3f}", f"{own:.3f}", f"{100 * abs(own - theirs) / own:.0f}")
+        assert (theirs_q, own_q, pct_q) == printed, f"docs/ssp.md quotes {tool} {theirs_q} against {own_q} " \
+                                                    f"({pct_q} %); the runs give {printed}"
