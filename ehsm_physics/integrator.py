@@ -30,8 +30,9 @@ square-root orifice makes plain Newton overshoot) on the subsystem's Jacobian (i
 has one, :func:`specialise`; else a forward difference of n rhs calls) and an LU factorisation reused over the
 iterations. The Jacobian is computed at the first substep of a communication step and kept for the
 next substeps while Newton converges in at most ``JAC_REUSE_MAX_ITER`` iterations per substep; a Newton failure on
-a kept Jacobian recomputes it before the substep is shortened (simplified Newton, Hairer & Wanner IV.8). On the
-motor at H = 1e-4 s this halves the Jacobians (4.8 -> 2.1 per step, 14 rhs calls each) and the stepper's cost.
+a kept Jacobian recomputes it before the substep is shortened (simplified Newton, Hairer & Wanner IV.8): fewer
+refreshes per communication step. The motor's own structured Jacobian makes each refresh cheaper than the forward
+difference's n rhs calls; bench/motor_jacobian.py prints the refreshes per step and the cost of both.
 :func:`advance_euler` (backward Euler, same machinery, error estimated by comparing one step with two half steps)
 is kept for the integrator comparison in ``bench/``.
 
