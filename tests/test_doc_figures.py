@@ -3,7 +3,8 @@ that a change to the physics or to a scenario cannot leave a stale figure behind
 (``ehsm report``, checked by tests/scenarios/test_validation_doc.py), docs/performance.md by bench/cosim.py,
 docs/model.md's tables by tools/model_doc.py (tests/physics/test_docs.py) and its prose figures by
 tests/physics/test_servo_valve.py. Each check recomputes the figure cheaply (declarations, closed forms) or reads it
-from the file that is its source; the text is compared as printed, line breaks ignored."""
+from the file that is its source; the text is compared as printed, line breaks ignored. Also the defaults quoted by
+docs/architecture.md (ehsm.simulate, Algorithm) and docs/validate.md (ehsm validate), and the FMU counts."""
 from __future__ import annotations
 
 import re
@@ -156,3 +157,68 @@ def test_scenario_guide_quotes_the_quality_thresholds_of_the_code():
         row = re.search(rf"^\| `{t.figure}` \| ([\d.]+) % \| ([\d.]+) % \|", text, flags=re.M)
         assert row, f"scenarios/README.md has no threshold row for {t.figure}"
         assert (float(row[1]) / 100, float(row[2]) / 100) == pytest.approx((t.ok_below, t.warn_below), rel=1e-12), t.figure
+
+
+def _table(text: str, header: str) -> list[list[str]]:
+    """The rows of the markdown table whose header line starts with ``header``, cells stripped."""
+    lines = text.split("\n")
+    start = next(k for k, line in enumerate(lines) if line.startswith(header))
+    rows = []
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip("|").split(" | ")])
+    return rows
+
+
+def test_architecture_doc_quotes_the_defaults_of_simulate_and_of_algorithm():
+    import inspect
+
+    import ehsm
+    from ehsm.algorithms import Jacobi
+    from ehsm.algorithms.base import Algorithm
+    from ehsm.runner import LIMITS
+
+    text = (DOCS / "architecture.md").read_text()
+    params = inspect.signature(ehsm.simulate).parameters
+    documented = {}
+    for names, default, _ in _table(text, "| argument | default | description |"):
+        for name in re.findall(r"`(\w+)`", names):
+            documented[name] = default
+    expected = {n: "(required)" if p.default is inspect.Parameter.empty else repr(p.default)
+                for n, p in params.items()}
+    assert documented == expected, "docs/architecture.md's simulate() table against the signature"
+    assert f"estimate is above {LIMITS['wall_s'] / 3600:g} h or {LIMITS['result_bytes'] / 2 ** 30:g} GB" in flat(text)
+    rows = {r[0]: r[1] for r in _table(text, "| attribute | default | read by |")}
+    for attr in ("variable_step", "solves_loops", "supports_step_multiples"):
+        assert rows[f"`{attr}`"] == f"`{getattr(Algorithm, attr)!r}`", attr
+    assert rows["`libcosim_fixed_step`"] == (f"`{Algorithm.libcosim_fixed_step!r}` "
+                                             f"(`{Jacobi.libcosim_fixed_step!r}` for Jacobi)")
+    assert rows["`round_trip_steps(options)`"] == f"{Jacobi.round_trip_steps(Jacobi.Options())} (Jacobi)"
+
+
+def test_validate_doc_quotes_the_defaults_of_the_command_and_the_function():
+    import argparse
+    import inspect
+
+    from ehsm.validate import validate_fmu
+    from ehsm.validate.command import add_arguments
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    cli = parser.parse_args(["x.fmu"])
+    sig = inspect.signature(validate_fmu).parameters
+    assert sig["timeout"].default == cli.timeout and sig["steps"].default == cli.steps
+    text = flat((DOCS / "validate.md").read_text())
+    assert f"`--timeout` (default {cli.timeout:g} s)" in text
+    assert f"`--steps` (default {cli.steps})" in text
+    assert f'validate_fmu("dist/EHSV.fmu", steps={cli.steps}, timeout={cli.timeout!r})' in text
+
+
+def test_docs_count_the_fmus_of_the_catalogue():
+    from ehsm_fmi.catalog import fmu_names
+
+    n = len(fmu_names())
+    words = {6: "six", 7: "seven", 8: "eight", 9: "nine", 10: "ten"}
+    assert f"{n} FMUs, one per script in `fmu_src/`" in (DOCS / "fmus.md").read_text()
+    assert f"builds the {words[n]} project FMUs" in flat((DOCS / "validate.md").read_text())
