@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import re
 import shutil
 import textwrap
 import tomllib
@@ -57,6 +58,11 @@ def test_default_scenario_resume_bit_identical(fmus, tmp_path):
     resumed = run_scenario(None, tmp_path / "resumed", resume=whole.files["checkpoint0"])
     assert resumed.status == "completed"
     _same_results(whole.out_dir, resumed.out_dir)
+    sizes = [len(b) / 1e3 for b in read(whole.files["checkpoint0"]).fmu_states.values()]
+    quoted = re.search(r"the FMU states \(from ([\d.]+) to ([\d.]+) kB each for the FMUs of the default scenario",
+                       " ".join((SCENARIOS.parent / "docs" / "checkpoints.md").read_text().split()))
+    assert quoted and (quoted[1], quoted[2]) == (f"{min(sizes):.1f}", f"{max(sizes):.1f}"), \
+        f"docs/checkpoints.md quotes {quoted and quoted.groups()} kB, the states are {sizes} kB"
 
 
 def test_adaptive_scenario_resume_mid_step_sequence(fmus, tmp_path):
