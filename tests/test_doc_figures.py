@@ -222,3 +222,18 @@ def test_docs_count_the_fmus_of_the_catalogue():
     words = {6: "six", 7: "seven", 8: "eight", 9: "nine", 10: "ten"}
     assert f"{n} FMUs, one per script in `fmu_src/`" in (DOCS / "fmus.md").read_text()
     assert f"builds the {words[n]} project FMUs" in flat((DOCS / "validate.md").read_text())
+
+
+def test_scenario_guide_quotes_the_linear_inputs_gain_of_the_generated_block():
+    # scenarios/README.md: hold / linear error ratio at 1e-4 s, one significant figure, from the table
+    # bench/coupling_order.py writes into docs/performance.md
+    text = (DOCS / "performance.md").read_text()
+    begin, end = "<!-- bench/coupling_order.py: begin -->", "<!-- bench/coupling_order.py: end -->"
+    block = text[text.index(begin):text.index(end)]
+    header = re.search(r"^\| H, s \| (.*) \| fitted order", block, flags=re.M)[1].split(" | ")
+    col = [float(h) for h in header].index(1e-4)
+    err = {m[1]: float(m[2].split(" | ")[col]) for m in
+           re.finditer(r'^\| error, % \(`inputs = "(\w+)"`\) \| (.*) \|$', block, flags=re.M)}
+    quoted = re.search(r"about (\d+) times smaller at the same step of 1e-4 s", flat((SCENARIOS / "README.md").read_text()))
+    assert quoted, "scenarios/README.md: the linear-inputs gain at 1e-4 s not found"
+    assert int(quoted[1]) == float(f"{err['hold'] / err['linear']:.1g}"), (quoted[1], err)
