@@ -8,8 +8,10 @@ from pathlib import Path
 
 from .analysis import angle_errors, col, figure_style, fmt, save_figure, table
 from .paper import (FIG17_I, FIG17_LAG, FIG17_PS, FIG17_SETTLED, FIG17_WINDOW, H_DEFAULT, HALVING_STEPS, KFB_GRID,
-                    P_C0, RESULT_SOURCES, SCEN, T_STEP_CL, T_STEP_OL, fig17_stop, pdpi_gains, steady_speed)
+                    P_C0, PID_GAINS, RESULT_SOURCES, SCEN, T_STEP_CL, T_STEP_OL, fig17_stop, pdpi_gains, steady_speed)
 
+T_INTEGRAL = PID_GAINS["Kp"] / PID_GAINS["Ki"]
+"""The paper's PID's integral time, s."""
 
 
 class Report:
@@ -269,8 +271,8 @@ current is a constant speed). Against the monolithic reference: largest angle er
             k2 = col(r2, "time") > 0.2
             ax[1].semilogy(col(r2, "time")[k2], np.maximum(np.abs(1.0 - col(r2, "theta")[k2]), 1e-9),
                            label="PD-PI (tuned)")
-        ax[1].semilogy(t[keep], e[keep][0] * np.exp(-(t[keep] - t[keep][0]) / 4.2), "k:",
-                       label="exp(-t / 4.2 s), Kp / Ki = 4.2 s")
+        ax[1].semilogy(t[keep], e[keep][0] * np.exp(-(t[keep] - t[keep][0]) / T_INTEGRAL), "k:",
+                       label=f"exp(-t / {T_INTEGRAL:g} s), Kp / Ki = {T_INTEGRAL:g} s")
         ax[1].set_xlabel("time [s]")
         ax[1].set_ylabel("angle error [rad]")
         ax[1].set_title("slow residual error, K_fb = 0.1")
@@ -307,8 +309,8 @@ oscillation; K_fb = 0.08 overshoots by {m08.overshoot:.0%} and is slower, 0.12 a
 **The residual error.** The motor integrates, so the P action alone removes most of the error; what is left
 ({abs(m10.steady_state_error):.1%} of the step after 0.3 s) is held by the leakage asymmetry of the chambers (at standstill a different number of
 chambers leaks from line A than from line B, and the valve must pass that difference, which takes a current,
-i.e. an error) and it is removed by the integral action at the integral time Kp / Ki = 4.2 s: the right panel
-shows the error decaying as exp(-t / 4.2 s) to {e_long:.1e} rad at 12 s. "Zero steady-state error" therefore
+i.e. an error) and it is removed by the integral action at the integral time Kp / Ki = {T_INTEGRAL:g} s: the right
+panel shows the error decaying as exp(-t / {T_INTEGRAL:g} s) to {e_long:.1e} rad at {t[-1]:g} s. "Zero steady-state error" therefore
 holds on a horizon of seconds for the paper's PID; the co-simulation horizons (0.3 s) show the error shrinking,
 not gone.""")
 
@@ -345,7 +347,7 @@ not gone.""")
 The open-loop EHSM (axis 1) keeps turning while the 10 mA is held; the PID loop (axis 2) stops at the set point:
 rise time {m.rise_time * 1e3:.1f} ms, overshoot {m.overshoot:.1%}, settling into the 2 % band after
 {fmt(m.settling_time * 1e3, '{:.0f}')} ms, error {m.steady_state_error:.4f} rad {m.horizon:.2f} s after the step (shrinking at the
-integral time 4.2 s, see the scaling study). Against the reference: PID angle error at most {e_pid[0]:.2g} rad,
+integral time {T_INTEGRAL:g} s, see the scaling study). Against the reference: PID angle error at most {e_pid[0]:.2g} rad,
 final {e_pid[1]:.2g} rad; open-loop axis at most {e_ol[0]:.2g} rad ({e_ol[0] / abs(col(ro, 'theta')[-1]):.3%} of
 its final angle).""")
         self.summary.append(["Fig. 14 PID", "well damped, precise (gains 21 / 5 / 0, no units)",
