@@ -175,3 +175,33 @@ def test_docs_ssp_quotes_the_masters_own_start_against_each_tool(third_party, lo
         printed = (f"{theirs:.3f}", f"{own:.3f}", f"{100 * abs(own - theirs) / own:.0f}")
         assert (theirs_q, own_q, pct_q) == printed, f"docs/ssp.md quotes {tool} {theirs_q} against {own_q} " \
                                                     f"({pct_q} %); the runs give {printed}"
+
+
+def _with_master_stamps(execution_class):
+    """``execution_class`` (a tool's initialisation and call sequence) with the master's time stamps start + k H."""
+    class WithMasterStamps(execution_class):
+        def __init__(self, system, observers=()):
+            super().__init__(system, observers)
+            start, h = system.experiment.start, system.experiment.step
+            self.algorithm.stamps = lambda tick: (start + tick * h, h)
+
+    return WithMasterStamps
+
+
+def test_docs_ssp_quotes_what_the_time_stamps_change(third_party, loop_package, tmp_path):
+    """docs/ssp.md's time-stamp row: each tool's initialisation and call sequence with the master's time stamps,
+    against the tool's run: the largest difference of the seven variables relative to each one's peak is below
+    the bound quoted, and not zero (the time stamps do reach the results)."""
+    from ehsm.ssp.read import load_ssp
+
+    text = " ".join((HERE.parents[1] / "docs" / "ssp.md").read_text().split())
+    row = re.search(r"\| same initialisation, the master's time stamps `start \+ k H` \| largest difference below "
+                    r"(\S+) of the variable's peak \| below (\S+) \|", text)
+    assert row, "docs/ssp.md: no time-stamp row in the agreement table"
+    for tool, schedule, bound in (("fmpy", FmpyScheduleExecution, row[1]),
+                                  ("libcosim", LibcosimScheduleExecution, row[2])):
+        stamped = run_recorded(load_ssp(loop_package, tmp_path / tool), _with_master_stamps(schedule), VARIABLES)
+        theirs = third_party[tool].values()
+        rel = float((np.abs(stamped - theirs).max(axis=0) / np.abs(theirs).max(axis=0)).max())
+        assert 0.0 < rel < float(bound), f"{tool}: the time stamps change the run by {rel:.2g} of a peak " \
+                                         f"(docs/ssp.md: below {bound})"
