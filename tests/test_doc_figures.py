@@ -213,6 +213,21 @@ def test_validate_doc_quotes_the_defaults_of_the_command_and_the_function():
     assert f"`--timeout` (default {cli.timeout:g} s)" in text
     assert f"`--steps` (default {cli.steps})" in text
     assert f'validate_fmu("dist/EHSV.fmu", steps={cli.steps}, timeout={cli.timeout!r})' in text
+    # the dynamic runs' step without a DefaultExperiment step size: (stop - start) / N, else 1 ms
+    from types import SimpleNamespace
+
+    from ehsm.validate.dynamic import _config
+
+    n = int(re.search(r"`DefaultExperiment` step size \(else `\(stop - start\) / (\d+)`, else 1 ms\)", text)[1])
+
+    def step(exp):
+        model = SimpleNamespace(default_experiment=exp, library="x", root="x", guid="x", model_identifier="x",
+                                flags={}, variables=[])
+        return _config(model, cli.steps, [])["step"]
+
+    assert step({"startTime": 1.0, "stopTime": 3.0}) == pytest.approx(2.0 / n)
+    assert step({"startTime": 1.0, "stopTime": 1.0}) == 1e-3
+    assert step({"stepSize": 0.25, "startTime": 1.0, "stopTime": 3.0}) == 0.25
 
 
 def test_docs_count_the_fmus_of_the_catalogue():
