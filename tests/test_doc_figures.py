@@ -252,3 +252,14 @@ def test_scenario_guide_quotes_the_linear_inputs_gain_of_the_generated_block():
     quoted = re.search(r"about (\d+) times smaller at the same step of 1e-4 s", flat((SCENARIOS / "README.md").read_text()))
     assert quoted, "scenarios/README.md: the linear-inputs gain at 1e-4 s not found"
     assert int(quoted[1]) == float(f"{err['hold'] / err['linear']:.1g}"), (quoted[1], err)
+
+
+def test_robustness_doc_quotes_the_archive_limits():
+    from ehsm.archive import Limits
+
+    lim = Limits()   # the defaults (EHSM_MAX_FMU_BYTES may raise the instance's total)
+    text = flat((DOCS / "robustness.md").read_text())
+    quoted = (f"more than {lim.max_members:,} members, a member over {lim.max_member_bytes // 2 ** 20} MiB, more than "
+              f"{lim.max_total_bytes // 2 ** 30} GiB in total (`EHSM_MAX_FMU_BYTES` raises the limit), a member over "
+              f"{lim.ratio_floor_bytes // 2 ** 20} MiB expanding more than {lim.max_ratio:g} times (zip bomb)")
+    assert quoted in text, quoted
