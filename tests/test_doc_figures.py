@@ -263,3 +263,10 @@ def test_robustness_doc_quotes_the_archive_limits():
               f"{lim.max_total_bytes // 2 ** 30} GiB in total (`EHSM_MAX_FMU_BYTES` raises the limit), a member over "
               f"{lim.ratio_floor_bytes // 2 ** 20} MiB expanding more than {lim.max_ratio:g} times (zip bomb)")
     assert quoted in text, quoted
+
+
+def test_fmus_doc_quotes_the_default_experiment():
+    from ehsm_fmi.core import SubsystemCore
+
+    assert f"`DefaultExperiment` startTime 0, stepSize {_num(SubsystemCore.step_size)} s" in \
+        flat((DOCS / "fmus.md").read_text())
