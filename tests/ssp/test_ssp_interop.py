@@ -205,3 +205,19 @@ def test_docs_ssp_quotes_what_the_time_stamps_change(third_party, loop_package, 
         rel = float((np.abs(stamped - theirs).max(axis=0) / np.abs(theirs).max(axis=0)).max())
         assert 0.0 < rel < float(bound), f"{tool}: the time stamps change the run by {rel:.2g} of a peak " \
                                          f"(docs/ssp.md: below {bound})"
+
+
+def test_docs_ssp_describes_the_package_compared(loop_scenario):
+    """docs/ssp.md's description of the compared package against the scenario it is exported from."""
+    import tomllib
+
+    d = tomllib.loads(loop_scenario.read_text())
+    hps, exp = d["components"]["hps"]["parameters"], d["experiment"]
+    (ref,) = d["inputs"]
+    text = " ".join((HERE.parents[1] / "docs" / "ssp.md").read_text().split())
+    quoted = (f"constant set point of {ref['value']:g} rad (`K_fb = {d['components']['pid']['parameters']['K_fb']:g}`, "
+              f"{hps['D_p'] * 1e6:g} cm3/rev pump, relief at {hps['p_cr'] / 1e5:g} bar), Jacobi, H = T_line = "
+              f"{exp['step']:.0e} s, {exp['stop'] * 1e3:g} ms ({round(exp['stop'] / exp['step'])} steps), "
+              f"{ {6: 'six', 7: 'seven', 8: 'eight'}[len(VARIABLES)]} variables compared").replace("e-05", "e-5")
+    assert exp["algorithm"] == "jacobi" and (exp["step"], exp["stop"]) == (STEP, STOP)
+    assert quoted in text, quoted
