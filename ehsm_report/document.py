@@ -561,7 +561,7 @@ is within the 1 % acceptance by a wide margin, and halving the step halves the e
             before = lines[t < T_STEP_OL]
             self.add(f"""
 In open loop the largest angle error at {H_DEFAULT:g} s is {emax / open_scale * 100:.2g} % of the final angle; it falls
-with the step at order {' and '.join(f'{o:.2f}' for o in orders)} (successive halvings); most of it is left at the
+with the step at order {' and '.join(f'{o:.2f}' for o in orders) or 'n/a'} (successive halvings); most of it is left at the
 end of the run ({efin / emax:.0%} of the largest), an offset in angle carried along as the motor turns. Before the
 current step at {T_STEP_OL * 1e3:g} ms the co-simulation's lines start at {lines[0] / 1e5:.2f} bar, the chambers'
 {P_C0 / 1e5:g} bar, and stay within {np.abs(before - P_C0).max() / 1e5:.3f} bar of it.""")
