@@ -3,7 +3,8 @@ that a change to the physics or to a scenario cannot leave a stale figure behind
 (``ehsm report``, checked by tests/scenarios/test_validation_doc.py), docs/performance.md by bench/cosim.py,
 docs/model.md's tables by tools/model_doc.py (tests/physics/test_docs.py) and its prose figures by
 tests/physics/test_servo_valve.py. Each check recomputes the figure cheaply (declarations, closed forms) or reads it
-from the file that is its source; the text is compared as printed, line breaks ignored."""
+from the file that is its source; the text is compared as printed, line breaks ignored. Also the defaults quoted by
+docs/architecture.md (ehsm.simulate, Algorithm) and docs/validate.md (ehsm validate), and the FMU counts."""
 from __future__ import annotations
 
 import re
@@ -156,3 +157,116 @@ def test_scenario_guide_quotes_the_quality_thresholds_of_the_code():
         row = re.search(rf"^\| `{t.figure}` \| ([\d.]+) % \| ([\d.]+) % \|", text, flags=re.M)
         assert row, f"scenarios/README.md has no threshold row for {t.figure}"
         assert (float(row[1]) / 100, float(row[2]) / 100) == pytest.approx((t.ok_below, t.warn_below), rel=1e-12), t.figure
+
+
+def _table(text: str, header: str) -> list[list[str]]:
+    """The rows of the markdown table whose header line starts with ``header``, cells stripped."""
+    lines = text.split("\n")
+    start = next(k for k, line in enumerate(lines) if line.startswith(header))
+    rows = []
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip("|").split(" | ")])
+    return rows
+
+
+def test_architecture_doc_quotes_the_defaults_of_simulate_and_of_algorithm():
+    import inspect
+
+    import ehsm
+    from ehsm.algorithms import Jacobi
+    from ehsm.algorithms.base import Algorithm
+    from ehsm.runner import LIMITS
+
+    text = (DOCS / "architecture.md").read_text()
+    params = inspect.signature(ehsm.simulate).parameters
+    documented = {}
+    for names, default, _ in _table(text, "| argument | default | description |"):
+        for name in re.findall(r"`(\w+)`", names):
+            documented[name] = default
+    expected = {n: "(required)" if p.default is inspect.Parameter.empty else repr(p.default)
+                for n, p in params.items()}
+    assert documented == expected, "docs/architecture.md's simulate() table against the signature"
+    assert f"estimate is above {LIMITS['wall_s'] / 3600:g} h or {LIMITS['result_bytes'] / 2 ** 30:g} GB" in flat(text)
+    rows = {r[0]: r[1] for r in _table(text, "| attribute | default | read by |")}
+    for attr in ("variable_step", "solves_loops", "supports_step_multiples"):
+        assert rows[f"`{attr}`"] == f"`{getattr(Algorithm, attr)!r}`", attr
+    assert rows["`libcosim_fixed_step`"] == (f"`{Algorithm.libcosim_fixed_step!r}` "
+                                             f"(`{Jacobi.libcosim_fixed_step!r}` for Jacobi)")
+    assert rows["`round_trip_steps(options)`"] == f"{Jacobi.round_trip_steps(Jacobi.Options())} (Jacobi)"
+
+
+def test_validate_doc_quotes_the_defaults_of_the_command_and_the_function():
+    import argparse
+    import inspect
+
+    from ehsm.validate import validate_fmu
+    from ehsm.validate.command import add_arguments
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    cli = parser.parse_args(["x.fmu"])
+    sig = inspect.signature(validate_fmu).parameters
+    assert sig["timeout"].default == cli.timeout and sig["steps"].default == cli.steps
+    text = flat((DOCS / "validate.md").read_text())
+    assert f"`--timeout` (default {cli.timeout:g} s)" in text
+    assert f"`--steps` (default {cli.steps})" in text
+    assert f'validate_fmu("dist/EHSV.fmu", steps={cli.steps}, timeout={cli.timeout!r})' in text
+    # the dynamic runs' step without a DefaultExperiment step size: (stop - start) / N, else 1 ms
+    from types import SimpleNamespace
+
+    from ehsm.validate.dynamic import _config
+
+    n = int(re.search(r"`DefaultExperiment` step size \(else `\(stop - start\) / (\d+)`, else 1 ms\)", text)[1])
+
+    def step(exp):
+        model = SimpleNamespace(default_experiment=exp, library="x", root="x", guid="x", model_identifier="x",
+                                flags={}, variables=[])
+        return _config(model, cli.steps, [])["step"]
+
+    assert step({"startTime": 1.0, "stopTime": 3.0}) == pytest.approx(2.0 / n)
+    assert step({"startTime": 1.0, "stopTime": 1.0}) == 1e-3
+    assert step({"stepSize": 0.25, "startTime": 1.0, "stopTime": 3.0}) == 0.25
+
+
+def test_docs_count_the_fmus_of_the_catalogue():
+    from ehsm_fmi.catalog import fmu_names
+
+    n = len(fmu_names())
+    words = {6: "six", 7: "seven", 8: "eight", 9: "nine", 10: "ten"}
+    assert f"{n} FMUs, one per script in `fmu_src/`" in (DOCS / "fmus.md").read_text()
+    assert f"builds the {words[n]} project FMUs" in flat((DOCS / "validate.md").read_text())
+
+
+def test_scenario_guide_quotes_the_linear_inputs_gain_of_the_generated_block():
+    # scenarios/README.md: hold / linear error ratio at 1e-4 s, one significant figure, from the table
+    # bench/coupling_order.py writes into docs/performance.md
+    text = (DOCS / "performance.md").read_text()
+    begin, end = "<!-- bench/coupling_order.py: begin -->", "<!-- bench/coupling_order.py: end -->"
+    block = text[text.index(begin):text.index(end)]
+    header = re.search(r"^\| H, s \| (.*) \| fitted order", block, flags=re.M)[1].split(" | ")
+    col = [float(h) for h in header].index(1e-4)
+    err = {m[1]: float(m[2].split(" | ")[col]) for m in
+           re.finditer(r'^\| error, % \(`inputs = "(\w+)"`\) \| (.*) \|$', block, flags=re.M)}
+    quoted = re.search(r"about (\d+) times smaller at the same step of 1e-4 s", flat((SCENARIOS / "README.md").read_text()))
+    assert quoted, "scenarios/README.md: the linear-inputs gain at 1e-4 s not found"
+    assert int(quoted[1]) == float(f"{err['hold'] / err['linear']:.1g}"), (quoted[1], err)
+
+
+def test_robustness_doc_quotes_the_archive_limits():
+    from ehsm.archive import Limits
+
+    lim = Limits()   # the defaults (EHSM_MAX_FMU_BYTES may raise the instance's total)
+    text = flat((DOCS / "robustness.md").read_text())
+    quoted = (f"more than {lim.max_members:,} members, a member over {lim.max_member_bytes // 2 ** 20} MiB, more than "
+              f"{lim.max_total_bytes // 2 ** 30} GiB in total (`EHSM_MAX_FMU_BYTES` raises the limit), a member over "
+              f"{lim.ratio_floor_bytes // 2 ** 20} MiB expanding more than {lim.max_ratio:g} times (zip bomb)")
+    assert quoted in text, quoted
+
+
+def test_fmus_doc_quotes_the_default_experiment():
+    from ehsm_fmi.core import SubsystemCore
+
+    assert f"`DefaultExperiment` startTime 0, stepSize {_num(SubsystemCore.step_size)} s" in \
+        flat((DOCS / "fmus.md").read_text())

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -154,3 +155,69 @@ def test_the_ecos_command_applies_the_package_parameters_only_when_their_set_is_
         assert system.components[comp].parameters[var] == value != start  # the package sets it, off the default
         assert theirs[ref][0] == pytest.approx(value, rel=1e-6, abs=5e-7), f"--parameterSet: {ref}"
         assert defaults[ref][0] == pytest.approx(start, rel=1e-6, abs=5e-7), f"no --parameterSet: {ref}"
+
+
+
+def test_docs_ssp_quotes_the_masters_own_start_against_each_tool(third_party, loop_package, tmp_path):
+    """docs/ssp.md's "Measured agreement" row for the master's own initialisation (``ehsm run``): the angle at the
+    end of the run against each tool's, recomputed here from one master run and the tools' runs above."""
+    from ehsm.execution import Execution
+    from ehsm.ssp.read import load_ssp
+
+    text = " ".join((HERE.parents[1] / "docs" / "ssp.md").read_text().split())
+    row = re.search(r"\| the master's own initialisation \(`ehsm run`\) \| angle at (\d+) ms ([\d.]+) rad against "
+                    r"([\d.]+) \((\d+) %\) \| ([\d.]+) rad against ([\d.]+) \((\d+) %\) \|", text)
+    assert row, "docs/ssp.md: no row for the master's own initialisation in the agreement table"
+    assert float(row[1]) * 1e-3 == pytest.approx(STOP)
+    own = run_recorded(load_ssp(loop_package, tmp_path / "own"), Execution, VARIABLES)[-1, 0]
+    for tool, (theirs_q, own_q, pct_q) in (("fmpy", row.groups()[1:4]), ("libcosim", row.groups()[4:7])):
+        theirs = third_party[tool].values()[-1, 0]
+        printed = (f"{theirs:.3f}", f"{own:.3f}", f"{100 * abs(own - theirs) / own:.0f}")
+        assert (theirs_q, own_q, pct_q) == printed, f"docs/ssp.md quotes {tool} {theirs_q} against {own_q} " \
+                                                    f"({pct_q} %); the runs give {printed}"
+
+
+def _with_master_stamps(execution_class):
+    """``execution_class`` (a tool's initialisation and call sequence) with the master's time stamps start + k H."""
+    class WithMasterStamps(execution_class):
+        def __init__(self, system, observers=()):
+            super().__init__(system, observers)
+            start, h = system.experiment.start, system.experiment.step
+            self.algorithm.stamps = lambda tick: (start + tick * h, h)
+
+    return WithMasterStamps
+
+
+def test_docs_ssp_quotes_what_the_time_stamps_change(third_party, loop_package, tmp_path):
+    """docs/ssp.md's time-stamp row: each tool's initialisation and call sequence with the master's time stamps,
+    against the tool's run: the largest difference of the seven variables relative to each one's peak is below
+    the bound quoted, and not zero (the time stamps do reach the results)."""
+    from ehsm.ssp.read import load_ssp
+
+    text = " ".join((HERE.parents[1] / "docs" / "ssp.md").read_text().split())
+    row = re.search(r"\| same initialisation, the master's time stamps `start \+ k H` \| largest difference below "
+                    r"(\S+) of the variable's peak \| below (\S+) \|", text)
+    assert row, "docs/ssp.md: no time-stamp row in the agreement table"
+    for tool, schedule, bound in (("fmpy", FmpyScheduleExecution, row[1]),
+                                  ("libcosim", LibcosimScheduleExecution, row[2])):
+        stamped = run_recorded(load_ssp(loop_package, tmp_path / tool), _with_master_stamps(schedule), VARIABLES)
+        theirs = third_party[tool].values()
+        rel = float((np.abs(stamped - theirs).max(axis=0) / np.abs(theirs).max(axis=0)).max())
+        assert 0.0 < rel < float(bound), f"{tool}: the time stamps change the run by {rel:.2g} of a peak " \
+                                         f"(docs/ssp.md: below {bound})"
+
+
+def test_docs_ssp_describes_the_package_compared(loop_scenario):
+    """docs/ssp.md's description of the compared package against the scenario it is exported from."""
+    import tomllib
+
+    d = tomllib.loads(loop_scenario.read_text())
+    hps, exp = d["components"]["hps"]["parameters"], d["experiment"]
+    (ref,) = d["inputs"]
+    text = " ".join((HERE.parents[1] / "docs" / "ssp.md").read_text().split())
+    quoted = (f"constant set point of {ref['value']:g} rad (`K_fb = {d['components']['pid']['parameters']['K_fb']:g}`, "
+              f"{hps['D_p'] * 1e6:g} cm3/rev pump, relief at {hps['p_cr'] / 1e5:g} bar), Jacobi, H = T_line = "
+              f"{exp['step']:.0e} s, {exp['stop'] * 1e3:g} ms ({round(exp['stop'] / exp['step'])} steps), "
+              f"{ {6: 'six', 7: 'seven', 8: 'eight'}[len(VARIABLES)]} variables compared").replace("e-05", "e-5")
+    assert exp["algorithm"] == "jacobi" and (exp["step"], exp["stop"]) == (STEP, STOP)
+    assert quoted in text, quoted
