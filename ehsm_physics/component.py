@@ -96,7 +96,7 @@ class Subsystem:
         self.t = 0.0
         self.x = np.ascontiguousarray(self.initial_state(), dtype=np.float64)
         self.atol = np.array([v.atol for v in self.states], dtype=np.float64)
-        self.hwork = np.zeros(1)
+        self.hwork = np.zeros(2)
         self.stats = np.zeros(4, dtype=np.int64)
         self.work, self.iwork = integrator.workspace(self.x.size)
         self._saved_x = self.x.copy()
@@ -192,7 +192,7 @@ class Subsystem:
         if not (math.isfinite(t) and math.isfinite(H)) or H < 0.0:
             raise StepError(f"{self.name}: illegal step from t = {t!r} with H = {H!r}")
         # what a step may change (t, hwork, x, y, extra state; never u), saved without allocating for x and y
-        t_old, h_old, extra = self.t, self.hwork[0], self.extra_state()
+        t_old, h_old, h_first, extra = self.t, self.hwork[0], self.hwork[1], self.extra_state()
         self._saved_x[:] = self.x
         self._saved_y[:] = self.y
         try:
@@ -200,7 +200,7 @@ class Subsystem:
             self.t = t + H
             self.update_outputs()
         except StepError:
-            self.t, self.hwork[0] = t_old, h_old
+            self.t, self.hwork[0], self.hwork[1] = t_old, h_old, h_first
             self.x[:] = self._saved_x
             self.y[:] = self._saved_y
             self.set_extra_state(extra)
@@ -231,20 +231,22 @@ class Subsystem:
         return dx
 
     def get_state(self) -> list[float]:
-        """The complete state as a flat list of floats: t, hwork, x, u, y, extra state."""
-        return [self.t, float(self.hwork[0]), *self.x.tolist(), *self.u.tolist(), *self.y.tolist(),
-                *self.extra_state()]
+        """The complete state as a flat list of floats: t, hwork (the integrator's next and first substeps), x, u, y,
+        extra state."""
+        return [self.t, float(self.hwork[0]), float(self.hwork[1]), *self.x.tolist(), *self.u.tolist(),
+                *self.y.tolist(), *self.extra_state()]
 
     def set_state(self, state: Sequence[float]) -> None:
         nx, nu, ny = self.x.size, self.u.size, self.y.size
-        base = 2 + nx + nu + ny
+        base = 3 + nx + nu + ny
         if len(state) < base:
             raise PhysicsError(f"{self.name}: state of length {len(state)} is too short (need >= {base})")
         self.t = float(state[0])
         self.hwork[0] = float(state[1])
-        self.x[:] = state[2:2 + nx]
-        self.u[:] = state[2 + nx:2 + nx + nu]
-        self.y[:] = state[2 + nx + nu:base]
+        self.hwork[1] = float(state[2])
+        self.x[:] = state[3:3 + nx]
+        self.u[:] = state[3 + nx:3 + nx + nu]
+        self.y[:] = state[3 + nx + nu:base]
         self.set_extra_state(list(state[base:]))
 
     def extra_state(self) -> list[float]:

@@ -36,7 +36,13 @@ motor at H = 1e-4 s this halves the Jacobians (4.8 -> 2.1 per step, 14 rhs calls
 is kept for the integrator comparison in ``bench/``.
 
 The suggested next substep is kept in ``hwork[0]``: it is part of the subsystem state so that a restored state
-continues bit for bit. ``stats`` accumulates [substeps, rejected substeps, Newton iterations, Jacobians].
+continues bit for bit. With a second entry, ``hwork[1]`` keeps the first accepted substep of the last communication
+step, and a communication step starts with the smaller of the two: a step starts on new inputs (a TLM wave jumps
+at every communication point), so its first substeps resolve a transient that the last substep of the previous
+step, taken once that transient had decayed, overshoots; starting there cost two or three rejected substeps
+(Newton failures) per communication step on the motor (``bench/cosim.py``'s axis: 700 rejections in 263 steps
+before, 125 after). A subsystem keeps both (:class:`~ehsm_physics.component.Subsystem`); a caller passing one
+entry gets the plain controller. ``stats`` accumulates [substeps, rejected substeps, Newton iterations, Jacobians].
 
 Return codes: OK, or a failure code; on failure ``x`` is left unchanged.
 """
@@ -256,6 +262,8 @@ def _sdirk2_work(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork):
     h = hwork[0]
     if not (h > 0.0) or h > H:
         h = H
+    if hwork.shape[0] > 1 and hwork[1] > 0.0 and hwork[1] < h:
+        h = hwork[1]
     h_min = H * H_MIN_FRACTION
     have_jac = False
     fresh_jac = False
@@ -301,6 +309,8 @@ def _sdirk2_work(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork):
             t = t_end if last else t + h_step
             stats[0] += 1
             substeps += 1
+            if substeps == 1 and hwork.shape[0] > 1:
+                hwork[1] = h_step
             if stats[2] - newton_before > JAC_REUSE_MAX_ITER:
                 have_jac = False
             fresh_jac = False

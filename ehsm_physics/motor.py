@@ -481,6 +481,14 @@ def motor_tlm_outputs(x, u, p, h, y):
 
 
 # --- the subsystem -------------------------------------------------------------------------------------------------
+Q_ATOL = 1e-8
+"""Absolute tolerance of the mean port flows Q_A = V_A_step / H and Q_B, m3/s (about 2.5e-4 of the largest flow of
+the axis of scenarios/bench_axis.toml, 4e-5 m3/s). The step volumes restart at zero at every communication step, so
+their own relative tolerance gives nothing at the start of a step: their absolute tolerance is this flow tolerance
+times the step, Q_ATOL H (set for every step; 1e-13 m3 at H = 1e-5 s, the value the volumes had for every step
+before). A fixed 1e-13 m3 asked for a mean flow accurate to 1e-13 m3 / H (6e-12 m3/s at H = 16 ms) and made the
+volumes, not the chambers, choose the substeps at long steps (docs/performance.md, "The motor's substeps")."""
+
 _P_RANGE = dict(lo=-1e7, hi=1e10)
 _Q_RANGE = dict(lo=-1.0, hi=1.0)
 
@@ -519,8 +527,8 @@ class BentAxisMotor(LinesFollowingTheStep, Subsystem):
     ) + (
         Variable("theta_m", "rad", "shaft angle", atol=1e-6),
         Variable("omega_m", "rad/s", "shaft speed", atol=1e-4),
-        Variable("V_A_step", "m3", "volume taken from line A since the start of the step", atol=1e-13),
-        Variable("V_B_step", "m3", "volume returned to line B since the start of the step", atol=1e-13),
+        Variable("V_A_step", "m3", "volume taken from line A since the start of the step", atol=Q_ATOL * 1e-5),
+        Variable("V_B_step", "m3", "volume returned to line B since the start of the step", atol=Q_ATOL * 1e-5),
     )
     ports = (
         Port("A", "C", "line A (V_A) from the servo valve's port A to the A-kidney", "p_A", "Q_A", 1.0, "E_A"),
@@ -571,6 +579,7 @@ class BentAxisMotor(LinesFollowingTheStep, Subsystem):
 
     def _advance(self, t: float, H: float) -> None:
         self.x[S_VA] = self.x[S_VB] = 0.0       # the step-volume accumulators start each step at zero
+        self.atol[S_VA] = self.atol[S_VB] = Q_ATOL * H
         self._set_line_delay(H)
         super()._advance(t, H)
         self._h_last = H

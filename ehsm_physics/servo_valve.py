@@ -624,7 +624,7 @@ class ServoValve(Subsystem):
         """Return to the null state at the present inputs (t unchanged), for example after the start values of
         the port inputs were changed: pilot pressures at their steady values for the present port pressures."""
         self.x[:] = self.initial_state()
-        self.hwork[0] = 0.0
+        self.hwork[:] = 0.0
         self.update_outputs()
         P_n, P_3 = pilot_null_pressures(self.y[Y_P_P], self.y[Y_T_P], self.p)
         self.x[S_P1] = P_n

@@ -283,7 +283,7 @@ def test_zero_impedance_is_a_plain_pressure_drive():
     assert m.output("A_Zc") == 0.0 and m.output("B_Zc") == 0.0
     x = m.x.copy()
     u_plain = np.array([150e5, 5e5, 1.0])
-    hwork, stats = np.zeros(1), np.zeros(4, dtype=np.int64)
+    hwork, stats = np.zeros(2), np.zeros(4, dtype=np.int64)     # next and first substeps, as a subsystem keeps them
     t = 0.0
     for _ in range(300):
         m.set_inputs([1e-4, 150e5, -1e-4, 5e5, 1.0])     # flows are ignored when Zc = 0
@@ -317,6 +317,47 @@ def test_state_round_trip_bit_identical():
     m.set_state(saved)
     second = run(m, 200, drive, record=("omega", "p_A", "A_c", "theta"))
     assert np.array_equal(first, second)
+
+
+def test_first_substep_is_saved_state():
+    # The integrator starts a communication step at the first substep of the previous one (hwork[1]): that is
+    # state, so get_state carries it and a restore gives the same steps; a restore without it would not.
+    m = BentAxisMotor(J_m=5e-5, line_delay_steps=0.5)
+    drive = flow_source("A", "B", Q10, 0.025)
+    run(m, 20, drive, H=5e-4)
+    saved = m.get_state()
+    assert saved[1] == m.hwork[0] and saved[2] == m.hwork[1] and 0.0 < m.hwork[1] < 5e-4
+    first = run(m, 10, drive, record=("omega", "p_A", "A_c"), H=5e-4)
+    m.set_state(saved)
+    assert m.get_state() == saved
+    assert np.array_equal(run(m, 10, drive, record=("omega", "p_A", "A_c"), H=5e-4), first)
+    m.set_state(saved)
+    m.hwork[1] = 0.0
+    assert not np.array_equal(run(m, 10, drive, record=("omega", "p_A", "A_c"), H=5e-4), first)
+
+
+def test_long_steps_not_chosen_by_the_step_volumes():
+    # Each communication step starts on new inputs: the first substep of the previous step spares the Newton
+    # failures of starting at its last substep, and the step volumes' tolerance (Q_ATOL H) leaves the substeps to the
+    # chambers. Counted on the same drive (1 L/min, steps of 5e-4 s): far fewer rejected substeps, fewer substeps and
+    # Newton iterations than the previous controller (no first-substep memory, volumes at a fixed 1e-13 m3); the
+    # same motion to the motor's rtol.
+    from ehsm_physics.motor import S_VA, S_VB
+
+    class Plain(BentAxisMotor):
+        def _integrate(self, t, H, u):
+            self.hwork[1] = 0.0
+            self.atol[S_VA] = self.atol[S_VB] = 1e-13
+            super()._integrate(t, H, u)
+
+    def motion(cls):
+        m = cls(line_delay_steps=0.5)
+        out = run(m, 60, flow_source("A", "B", Q10 / 10, 0.025), record=("omega", "theta"), H=5e-4)
+        return out, m.stats.copy()
+
+    (new, s_new), (old, s_old) = motion(BentAxisMotor), motion(Plain)
+    assert s_new[1] < 0.5 * s_old[1] and s_new[0] < s_old[0] and s_new[2] < s_old[2]
+    assert np.allclose(new, old, rtol=BentAxisMotor.rtol, atol=0.0)
 
 
 @pytest.mark.parametrize("override, words", [
