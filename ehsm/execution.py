@@ -13,12 +13,24 @@ import signal
 import threading
 import time
 from dataclasses import dataclass
-from math import isfinite
 
 import numpy as np
+from numba import njit
 
 from . import algorithms as algs
 from .errors import AlgorithmError, SlaveError, SlaveFailure
+from .observers.base import Observer
+
+
+@njit(cache=True)
+def all_finite(Y) -> bool:
+    """True when every entry of Y is finite: the check of the published outputs after every step. A compiled loop
+    costs a fifth of ``isfinite(Y.sum())`` (the numpy reduction of a few dozen values is the dearer call) and has
+    no false alarm when a sum of finite values overflows."""
+    for k in range(Y.shape[0]):
+        if not math.isfinite(Y[k]):
+            return False
+    return True
 
 
 class CallTimeout(BaseException):
@@ -398,14 +410,16 @@ class Execution:
             if self.fork:
                 self._set(self.fork)
                 self.algorithm.values_changed()
-            step_obs = tuple(ob.step_complete for ob in self.observers)
+            # an observer that does nothing per step (the Observer base's step_complete) is not called per step
+            step_obs = tuple(ob.step_complete for ob in self.observers
+                             if getattr(type(ob), "step_complete", None) is not Observer.step_complete)
             Yr = self.exchange.Y["Real"]
             self._check_finite(Yr)
             next_event = events[0][0] if events else n + 1
             bi = bisect.bisect_right(breaks, tick)
             next_break = breaks[bi]
             next_ckpt = self._start_checkpoints(tick)
-            do_step, time_of = alg.do_step, tb.time
+            do_step, time_of, finite = alg.do_step, tb.time, all_finite
             while tick < n:
                 if tick >= next_event:
                     while events and events[0][0] <= tick:
@@ -418,7 +432,7 @@ class Execution:
                 self.tick = tick
                 t = time_of(tick)
                 self.time = t
-                if not isfinite(Yr.sum()):
+                if not finite(Yr):
                     self._check_finite(Yr)
                 for f in step_obs:
                     f(tick, t)

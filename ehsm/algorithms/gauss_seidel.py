@@ -44,7 +44,8 @@ class GaussSeidel(InputSchemeOption, FixedStep):
 
     def do_step(self, tick, limit):
         ph = (tick // self.macro) % self.period if self.period > 1 else 0
-        t = self.tb.time(tick)
+        tb = self.tb
+        t = tb.start + tick * tb.dt                 # TimeBase.time, without the call
         if self.input_scheme is None:
             for push, step, h, pull in self.calls[ph]:
                 if step is not None:

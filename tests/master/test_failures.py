@@ -52,3 +52,18 @@ def test_sigint_writes_what_there_is(scenario, tmp_path):
     t = np.loadtxt(tmp_path / "o" / "results.csv", delimiter=",", skiprows=1)[:, 0]
     assert t[-1] == np.float64(0.4) or abs(t[-1] - 0.4) < 1e-12
     assert json.loads((tmp_path / "o" / "manifest.json").read_text())["status"] == "interrupted"
+
+
+def test_finite_check_of_the_outputs():
+    # The per-step check (ehsm.execution.all_finite): any NaN or inf, anywhere; finite values whose sum overflows are
+    # fine (the check a sum made called the element-wise check for them).
+    import numpy as np
+
+    from ehsm.execution import all_finite
+
+    assert all_finite(np.zeros(0)) and all_finite(np.array([1.0, -2.0])) and all_finite(np.array([1e308, 1e308]))
+    for bad in (np.nan, np.inf, -np.inf):
+        for k in range(3):
+            y = np.ones(3)
+            y[k] = bad
+            assert not all_finite(y)
