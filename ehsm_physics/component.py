@@ -76,6 +76,11 @@ class Subsystem:
     ports: ClassVar[tuple] = ()
     """Hydraulic TLM ports (:class:`ehsm_physics.tlm.Port`), each naming four of the inputs and outputs above."""
     rtol: ClassVar[float] = 1e-6
+    restart_at_first_substep: ClassVar[bool] = False
+    """Start a communication step at the first substep of the previous one (``hwork[1]``, see
+    :mod:`ehsm_physics.integrator`) rather than at its last: for a subsystem whose inputs bring a stiff transient at
+    every communication point (the motor's TLM waves). Elsewhere it costs substeps: on the HPS at H = 1e-4 s it
+    doubled them (measured on bench/cosim.py's axis), so it is off by default. The entry is state either way."""
     dependencies: ClassVar[dict[str, tuple[str, ...]]] = {}
     """Direct feedthrough: output name -> the input names it depends on at the same instant. An output not
     listed depends on the state only. A subsystem with any feedthrough recomputes its outputs on every input set."""
@@ -97,6 +102,8 @@ class Subsystem:
         self.x = np.ascontiguousarray(self.initial_state(), dtype=np.float64)
         self.atol = np.array([v.atol for v in self.states], dtype=np.float64)
         self.hwork = np.zeros(2)
+        self._hwork = self.hwork if self.restart_at_first_substep else self.hwork[:1]
+        """What the integrator is given: both entries, or a view of the first (the plain controller)."""
         self.stats = np.zeros(4, dtype=np.int64)
         self.work, self.iwork = integrator.workspace(self.x.size)
         self._saved_x = self.x.copy()
@@ -216,10 +223,10 @@ class Subsystem:
         (x unchanged). The specialised ``kernel`` when there is one and ``stepper`` is the default."""
         kernel = self.kernel
         if kernel is not None and self.stepper is integrator.advance_sdirk2:
-            code = kernel(self.x, t, H, u, self.p, self.atol, self.rtol, self.hwork, self.stats, self.work,
+            code = kernel(self.x, t, H, u, self.p, self.atol, self.rtol, self._hwork, self.stats, self.work,
                           self.iwork)
         else:
-            code = self.stepper(self.rhs, self.x, t, H, u, self.p, self.atol, self.rtol, self.hwork, self.stats)
+            code = self.stepper(self.rhs, self.x, t, H, u, self.p, self.atol, self.rtol, self._hwork, self.stats)
         if code != integrator.OK:
             raise StepError(f"{self.name}: step from t = {t:.9g} s over H = {H:g} s failed: "
                             f"{integrator.FAILURE_TEXT.get(code, code)}")

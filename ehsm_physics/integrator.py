@@ -41,8 +41,9 @@ step, and a communication step starts with the smaller of the two: a step starts
 at every communication point), so its first substeps resolve a transient that the last substep of the previous
 step, taken once that transient had decayed, overshoots; starting there cost two or three rejected substeps
 (Newton failures) per communication step on the motor (``bench/cosim.py``'s axis: 700 rejections in 263 steps
-before, 125 after). A subsystem keeps both (:class:`~ehsm_physics.component.Subsystem`); a caller passing one
-entry gets the plain controller. ``stats`` accumulates [substeps, rejected substeps, Newton iterations, Jacobians].
+before, 125 after). A subsystem keeps both entries and passes both where it asks for this
+(``Subsystem.restart_at_first_substep``: the motor; on the HPS it doubled the substeps at H = 1e-4 s); a caller
+passing one entry gets the plain controller. ``stats`` accumulates [substeps, rejected substeps, Newton iterations, Jacobians].
 
 Return codes: OK, or a failure code; on failure ``x`` is left unchanged.
 """

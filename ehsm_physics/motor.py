@@ -536,6 +536,8 @@ class BentAxisMotor(LinesFollowingTheStep, Subsystem):
     )
     rhs = staticmethod(motor_tlm_rhs)
     kernel = staticmethod(motor_advance)
+    restart_at_first_substep = True
+    """Every communication step brings new waves, hence a transient in the chambers (docs/performance.md)."""
     rtol = 1e-4
     """With chamber-pressure atol 1e3 Pa: at 3000 rpm, H = 1e-5 s, speed error about 1e-5 relative and line pressure
     error about 2e-4 relative against rtol 1e-9, at a third of the cost of rtol 1e-6 (bench/integrators_motor.py)."""
