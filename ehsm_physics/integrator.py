@@ -36,8 +36,9 @@ motor at H = 1e-4 s this halves the Jacobians (4.8 -> 2.1 per step, 14 rhs calls
 is kept for the integrator comparison in ``bench/``.
 
 The suggested next substep is kept in ``hwork[0]``: it is part of the subsystem state so that a restored state
-continues bit for bit. With a second entry, ``hwork[1]`` keeps the first accepted substep of the last communication
-step, and a communication step starts with the smaller of the two: a step starts on new inputs (a TLM wave jumps
+continues bit for bit. With a second entry, ``hwork[1]`` keeps the substep the error control proposed after the
+first accepted substep of the last communication step (the first substep times its growth factor, so that it grows
+back when the start of a step is smooth), and a communication step starts with the smaller of the two: a step starts on new inputs (a TLM wave jumps
 at every communication point), so its first substeps resolve a transient that the last substep of the previous
 step, taken once that transient had decayed, overshoots; starting there cost two or three rejected substeps
 (Newton failures) per communication step on the motor (``bench/cosim.py``'s axis: 700 rejections in 263 steps
@@ -310,8 +311,6 @@ def _sdirk2_work(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork):
             t = t_end if last else t + h_step
             stats[0] += 1
             substeps += 1
-            if substeps == 1 and hwork.shape[0] > 1:
-                hwork[1] = h_step
             if stats[2] - newton_before > JAC_REUSE_MAX_ITER:
                 have_jac = False
             fresh_jac = False
@@ -320,6 +319,8 @@ def _sdirk2_work(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork):
                 fac = 4.0
             if fac < 0.2:
                 fac = 0.2
+            if substeps == 1 and hwork.shape[0] > 1:
+                hwork[1] = h_step * fac
             if not last or h_step >= h:
                 h = h_step * fac
         elif not ok and not fresh_jac:
