@@ -79,8 +79,8 @@ class Subsystem:
     restart_at_first_substep: ClassVar[bool] = False
     """Start a communication step at the first substep of the previous one (``hwork[1]``, see
     :mod:`ehsm_physics.integrator`) rather than at its last: for a subsystem whose inputs bring a stiff transient at
-    every communication point (the motor's TLM waves). Elsewhere it costs substeps: on the HPS at H = 1e-4 s it
-    doubled them (measured on bench/cosim.py's axis), so it is off by default. The entry is state either way."""
+    every communication point (the motor's TLM waves). Elsewhere it can cost substeps (on the HPS it cost more than
+    it saved, counted on bench/cosim.py's axis), so it is off by default. The entry is state either way."""
     dependencies: ClassVar[dict[str, tuple[str, ...]]] = {}
     """Direct feedthrough: output name -> the input names it depends on at the same instant. An output not
     listed depends on the state only. A subsystem with any feedthrough recomputes its outputs on every input set."""

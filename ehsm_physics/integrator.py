@@ -41,9 +41,8 @@ first accepted substep of the last communication step (the first substep times i
 back when the start of a step is smooth), and a communication step starts with the smaller of the two: a step starts on new inputs (a TLM wave jumps
 at every communication point), so its first substeps resolve a transient that the last substep of the previous
 step, taken once that transient had decayed, overshoots; starting there cost two or three rejected substeps
-(Newton failures) per communication step on the motor (``bench/cosim.py``'s axis: 700 rejections in 263 steps
-before, 125 after). A subsystem keeps both entries and passes both where it asks for this
-(``Subsystem.restart_at_first_substep``: the motor; on the HPS it doubled the substeps at H = 1e-4 s); a caller
+(Newton failures) per communication step on the motor (counted by ``bench/motor_substeps.py``). A subsystem keeps both entries and passes both where it asks for this
+(``Subsystem.restart_at_first_substep``: the motor; on the HPS it cost more substeps than it saved); a caller
 passing one entry gets the plain controller. ``stats`` accumulates [substeps, rejected substeps, Newton iterations, Jacobians].
 
 Return codes: OK, or a failure code; on failure ``x`` is left unchanged.

@@ -156,3 +156,16 @@ def test_scenario_guide_quotes_the_quality_thresholds_of_the_code():
         row = re.search(rf"^\| `{t.figure}` \| ([\d.]+) % \| ([\d.]+) % \|", text, flags=re.M)
         assert row, f"scenarios/README.md has no threshold row for {t.figure}"
         assert (float(row[1]) / 100, float(row[2]) / 100) == pytest.approx((t.ok_below, t.warn_below), rel=1e-12), t.figure
+
+
+def test_performance_doc_quotes_the_motor_tolerances():
+    # docs/performance.md, "The motor's substeps": the motor's rtol, the chambers' atol and the step volumes'
+    # tolerance Q_ATOL H at H = 1e-5 s, as declared.
+    from ehsm_physics.motor import Q_ATOL, BentAxisMotor
+
+    text = flat((DOCS / "performance.md").read_text())
+    section = text[text.index("## The motor's substeps"):text.index("## What limits it now")]
+    chamber_atol = BentAxisMotor.states[0].atol
+    assert f"(rtol {_num(BentAxisMotor.rtol)}, chamber atol {_num(chamber_atol)} Pa)" in section
+    assert f"(ehsm_physics/motor.py; the same {_num(Q_ATOL * 1e-5)} m3 at H = 1e-5 s)" in section
+    assert f"fixed absolute tolerance of {_num(Q_ATOL * 1e-5)} m3" in section
