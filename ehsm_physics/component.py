@@ -76,6 +76,11 @@ class Subsystem:
     ports: ClassVar[tuple] = ()
     """Hydraulic TLM ports (:class:`ehsm_physics.tlm.Port`), each naming four of the inputs and outputs above."""
     rtol: ClassVar[float] = 1e-6
+    restart_at_first_substep: ClassVar[bool] = False
+    """Start a communication step at the first substep of the previous one (``hwork[1]``, see
+    :mod:`ehsm_physics.integrator`) rather than at its last: for a subsystem whose inputs bring a stiff transient at
+    every communication point (the motor's TLM waves). Elsewhere it can cost substeps (on the HPS it cost more than
+    it saved, counted on bench/cosim.py's axis), so it is off by default. The entry is state either way."""
     dependencies: ClassVar[dict[str, tuple[str, ...]]] = {}
     """Direct feedthrough: output name -> the input names it depends on at the same instant. An output not
     listed depends on the state only. A subsystem with any feedthrough recomputes its outputs on every input set."""
@@ -96,7 +101,9 @@ class Subsystem:
         self.t = 0.0
         self.x = np.ascontiguousarray(self.initial_state(), dtype=np.float64)
         self.atol = np.array([v.atol for v in self.states], dtype=np.float64)
-        self.hwork = np.zeros(1)
+        self.hwork = np.zeros(2)
+        self._hwork = self.hwork if self.restart_at_first_substep else self.hwork[:1]
+        """What the integrator is given: both entries, or a view of the first (the plain controller)."""
         self.stats = np.zeros(4, dtype=np.int64)
         self.work, self.iwork = integrator.workspace(self.x.size)
         self._saved_x = self.x.copy()
@@ -192,7 +199,7 @@ class Subsystem:
         if not (math.isfinite(t) and math.isfinite(H)) or H < 0.0:
             raise StepError(f"{self.name}: illegal step from t = {t!r} with H = {H!r}")
         # what a step may change (t, hwork, x, y, extra state; never u), saved without allocating for x and y
-        t_old, h_old, extra = self.t, self.hwork[0], self.extra_state()
+        t_old, h_old, h_first, extra = self.t, self.hwork[0], self.hwork[1], self.extra_state()
         self._saved_x[:] = self.x
         self._saved_y[:] = self.y
         try:
@@ -200,7 +207,7 @@ class Subsystem:
             self.t = t + H
             self.update_outputs()
         except StepError:
-            self.t, self.hwork[0] = t_old, h_old
+            self.t, self.hwork[0], self.hwork[1] = t_old, h_old, h_first
             self.x[:] = self._saved_x
             self.y[:] = self._saved_y
             self.set_extra_state(extra)
@@ -216,10 +223,10 @@ class Subsystem:
         (x unchanged). The specialised ``kernel`` when there is one and ``stepper`` is the default."""
         kernel = self.kernel
         if kernel is not None and self.stepper is integrator.advance_sdirk2:
-            code = kernel(self.x, t, H, u, self.p, self.atol, self.rtol, self.hwork, self.stats, self.work,
+            code = kernel(self.x, t, H, u, self.p, self.atol, self.rtol, self._hwork, self.stats, self.work,
                           self.iwork)
         else:
-            code = self.stepper(self.rhs, self.x, t, H, u, self.p, self.atol, self.rtol, self.hwork, self.stats)
+            code = self.stepper(self.rhs, self.x, t, H, u, self.p, self.atol, self.rtol, self._hwork, self.stats)
         if code != integrator.OK:
             raise StepError(f"{self.name}: step from t = {t:.9g} s over H = {H:g} s failed: "
                             f"{integrator.FAILURE_TEXT.get(code, code)}")
@@ -231,20 +238,22 @@ class Subsystem:
         return dx
 
     def get_state(self) -> list[float]:
-        """The complete state as a flat list of floats: t, hwork, x, u, y, extra state."""
-        return [self.t, float(self.hwork[0]), *self.x.tolist(), *self.u.tolist(), *self.y.tolist(),
-                *self.extra_state()]
+        """The complete state as a flat list of floats: t, hwork (the integrator's next and first substeps), x, u, y,
+        extra state."""
+        return [self.t, float(self.hwork[0]), float(self.hwork[1]), *self.x.tolist(), *self.u.tolist(),
+                *self.y.tolist(), *self.extra_state()]
 
     def set_state(self, state: Sequence[float]) -> None:
         nx, nu, ny = self.x.size, self.u.size, self.y.size
-        base = 2 + nx + nu + ny
+        base = 3 + nx + nu + ny
         if len(state) < base:
             raise PhysicsError(f"{self.name}: state of length {len(state)} is too short (need >= {base})")
         self.t = float(state[0])
         self.hwork[0] = float(state[1])
-        self.x[:] = state[2:2 + nx]
-        self.u[:] = state[2 + nx:2 + nx + nu]
-        self.y[:] = state[2 + nx + nu:base]
+        self.hwork[1] = float(state[2])
+        self.x[:] = state[3:3 + nx]
+        self.u[:] = state[3 + nx:3 + nx + nu]
+        self.y[:] = state[3 + nx + nu:base]
         self.set_extra_state(list(state[base:]))
 
     def extra_state(self) -> list[float]:

@@ -270,3 +270,16 @@ def test_fmus_doc_quotes_the_default_experiment():
 
     assert f"`DefaultExperiment` startTime 0, stepSize {_num(SubsystemCore.step_size)} s" in \
         flat((DOCS / "fmus.md").read_text())
+
+
+def test_performance_doc_quotes_the_motor_tolerances():
+    # docs/performance.md, "The motor's substeps": the motor's rtol, the chambers' atol and the step volumes'
+    # tolerance Q_ATOL H at H = 1e-5 s, as declared.
+    from ehsm_physics.motor import Q_ATOL, BentAxisMotor
+
+    text = flat((DOCS / "performance.md").read_text())
+    section = text[text.index("## The motor's substeps"):text.index("## What limits it now")]
+    chamber_atol = BentAxisMotor.states[0].atol
+    assert f"(rtol {_num(BentAxisMotor.rtol)}, chamber atol {_num(chamber_atol)} Pa)" in section
+    assert f"(ehsm_physics/motor.py; the same {_num(Q_ATOL * 1e-5)} m3 at H = 1e-5 s)" in section
+    assert f"fixed absolute tolerance of {_num(Q_ATOL * 1e-5)} m3" in section
