@@ -6,7 +6,8 @@ that is the folder the shipped scenarios name (``fmu = "../dist/HPS.fmu"``); an 
 scripts and the bundled packages from its own installation (package data) and writes only to the output folder.
 
 ``--fmi 3`` builds their FMI 3.0 variants with pythonfmu3 into ``dist/fmi3/`` instead (:mod:`ehsm.build3`: same
-scripts, same physics; the checks below in their FMI 3.0 form). The default stays FMI 2.0.
+scripts, same physics; the checks below in their FMI 3.0 form). The default stays FMI 2.0. What both builds share (the
+capability flags, staging the bundled packages, the checks of both versions) is :mod:`ehsm.staging`.
 
 Every FMU is built with pythonfmu's ``FmuBuilder.build_FMU`` from its script, with the packages ``ehsm_physics``,
 ``ehsm_fmi`` and ``ehsm_format`` bundled as top-level packages in ``resources/`` (caches left out) and a ``documentation/index.html``
@@ -40,26 +41,11 @@ from pathlib import Path
 
 from ehsm_fmi.catalog import fmu_names, source_dir
 
+from .staging import BUILD_OPTIONS, BuildError, common_problems, make_importable, package_dir, stage_bundle
+
 FMU_SRC = source_dir()
-BUNDLED_PACKAGES = ("ehsm_physics", "ehsm_fmi", "ehsm_format")
-BUNDLE_IGNORE = ("__pycache__", "*.pyc", "*.nbi", "*.nbc", "fmu_src")
-"""Left out of the bundled packages: caches, and the FMU scripts (package data of ehsm_fmi, not run in an FMU)."""
 FMU_NAMES = fmu_names()
-BUILD_OPTIONS = dict(
-    canGetAndSetFMUstate=True,
-    canSerializeFMUstate=True,
-    needsExecutionTool=False,
-    canHandleVariableCommunicationStepSize=True,
-    canInterpolateInputs=False,
-    canBeInstantiatedOnlyOncePerProcess=False,
-)
 SMOKE_STEPS = 5
-
-
-class BuildError(RuntimeError):
-    """An FMU could not be built or failed its validation."""
-
-
 DEFAULT_OUT = {2: Path("dist"), 3: Path("dist") / "fmi3"}
 
 
@@ -244,57 +230,6 @@ def vendored_packages() -> dict[str, Path]:
         if libs.is_dir():
             folders[libs.name] = libs
     return folders
-
-
-def make_importable(script: Path, extra_files=()) -> None:
-    """Put the folders of the script and of its extra Python files on sys.path (the declaration imports them)."""
-    for folder in [str(Path(e).parent) for e in extra_files if Path(e).suffix == ".py"] + [str(Path(script).parent)]:
-        if folder not in sys.path:
-            sys.path.insert(0, folder)
-
-
-def stage_bundle(tmp: Path) -> list[Path]:
-    """Copy the packages every FMU bundles (BUNDLED_PACKAGES, without caches) into tmp/bundle; the copies."""
-    import shutil
-
-    staged = []
-    for pkg in BUNDLED_PACKAGES:
-        dest = tmp / "bundle" / pkg
-        shutil.copytree(package_dir(pkg), dest, ignore=shutil.ignore_patterns(*BUNDLE_IGNORE))
-        staged.append(dest)
-    return staged
-
-
-def package_dir(name: str) -> Path:
-    """The folder of an importable package (a checkout's or the installation's, whichever this ehsm imports)."""
-    import importlib.util
-
-    spec = importlib.util.find_spec(name)
-    if spec is None or not spec.submodule_search_locations:
-        raise BuildError(f"package {name} is not importable from {sys.executable}")
-    return Path(list(spec.submodule_search_locations)[0])
-
-
-def common_problems(path: Path):
-    """fmpy's validator, then the checks of both FMI versions fmpy does not make: ``(problems, model
-    description)``; the description is None when fmpy's validator already found problems."""
-    from fmpy import read_model_description
-    from fmpy.validation import validate_fmu
-
-    problems = [f"fmpy validate: {p}" for p in validate_fmu(str(path))]
-    if problems:
-        return problems, None
-    md = read_model_description(str(path))
-    state = "FMUState" if md.fmiVersion.startswith("3") else "FMUstate"
-    for v in md.modelVariables:
-        if v.causality == "output" and v.initial not in ("calculated", None):
-            problems.append(f"output {v.name} has initial={v.initial}")
-    if md.coSimulation is None or not md.coSimulation.canGetAndSetFMUstate or \
-            not md.coSimulation.canSerializeFMUstate:
-        problems.append(f"canGetAndSet{state} / canSerialize{state} not set")
-    if md.defaultExperiment is None or md.defaultExperiment.stepSize is None:
-        problems.append("no DefaultExperiment stepSize")
-    return problems, md
 
 
 def check_model_description(path: Path) -> list[str]:

@@ -23,6 +23,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from .staging import BUILD_OPTIONS, BuildError, common_problems, make_importable, stage_bundle
+
 FMI3_FLAG_NAMES = {"canGetAndSetFMUstate": "canGetAndSetFMUState", "canSerializeFMUstate": "canSerializeFMUState"}
 NO_FMI3_FLAG = ("canInterpolateInputs",)
 """FMI 2.0 capability flags without an FMI 3.0 attribute of the same meaning (FMI 3.0 describes input
@@ -30,9 +32,7 @@ interpolation with recommendedIntermediateInputSmoothness instead)."""
 
 
 def build_options3() -> dict[str, bool]:
-    """The FMI 2.0 build's capability flags (:data:`ehsm.build.BUILD_OPTIONS`) under their FMI 3.0 names."""
-    from .build import BUILD_OPTIONS
-
+    """The FMI 2.0 build's capability flags (:data:`ehsm.staging.BUILD_OPTIONS`) under their FMI 3.0 names."""
     return {FMI3_FLAG_NAMES.get(k, k): v for k, v in BUILD_OPTIONS.items() if k not in NO_FMI3_FLAG}
 
 ENTRY_SUFFIX = "_fmi3"
@@ -91,8 +91,6 @@ def build_fmu3(script: Path, out: Path, extra_files=()) -> Path:
     from ehsm_fmi.docs import index_html
     from ehsm_fmi.ports import terminals_and_icons
 
-    from .build import BuildError, make_importable, stage_bundle
-
     script = Path(script)
     if not script.exists():
         raise BuildError(f"no script {script}")
@@ -118,8 +116,6 @@ def build_fmu3(script: Path, out: Path, extra_files=()) -> Path:
 
 def check_model_description3(path: Path) -> list[str]:
     """Problems found by fmpy's validator plus the checks it does not make (units on every Float64, ...)."""
-    from .build import common_problems
-
     problems, md = common_problems(path)
     if md is None:
         return problems

@@ -134,8 +134,6 @@ LAZY_CYCLES = {
                "ehsm.observers.recorder", "ehsm.runner"}):
         "the package facade loads ehsm.api on first use; ehsm.runner holds both run_scenario (which ehsm.api wraps) "
         "and the `ehsm run` command (which calls ehsm.simulate); checkpoint reads ehsm.__version__",
-    frozenset({"ehsm.build", "ehsm.build3"}):
-        "`ehsm build --fmi 3` dispatches to build3, which reuses build's staging and checks",
 }
 """Cycles through imports inside functions (they cannot meet a half-initialised module, but they are couplings a
 maintainer should know about), each with the reason it stays. A new one fails the test, and so does one that is
