@@ -20,6 +20,7 @@ from numba import njit
 from . import algorithms as algs
 from .errors import AlgorithmError, SlaveError, SlaveFailure
 from .observers.base import Observer
+from .varref import VarRef
 
 
 @njit(cache=True)
@@ -148,7 +149,6 @@ class Execution:
             refs += [b.a.effort, b.a.flow, b.b.effort, b.b.flow]
             if getattr(b, "stored", None) is not None:
                 refs.append(b.stored)
-        from .system import VarRef
         refs += [VarRef(*c.variable.split(".", 1)) for c in s.experiment.stop_when]
         refs += [VarRef(*v.split(".", 1)) for v in self.algorithm.reads()]
         return refs

@@ -451,7 +451,7 @@ def _fork_changes(ckpt, source: str, system, new_overrides: dict, path, models, 
     for the manifest. Only :data:`FORKABLE` may differ from the run the checkpoint was taken from; an input signal
     that differs before the checkpoint's time is noted (the checkpoint run's values stand up to it)."""
     from .errors import Problem, ScenarioError
-    from .system import VarRef
+    from .varref import VarRef
 
     problems = []
     for key in new_overrides:

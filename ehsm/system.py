@@ -26,18 +26,10 @@ from .parameters import constraint_problems, range_problem
 from .scenario import Constant, Event, Ramp, Signal, Sine, Step, StopCondition, Table
 from .shipped import BUILD_HINT
 from .slave import ModelInfo, Slave, fmu_slave, read_model_info
+from .varref import VarRef
 
 TOP_KEYS = ("title", "description", "experiment", "components", "connections", "inputs", "events", "recording",
             "plots", "bonds", "quality", "sweep")  # [sweep] is read by ehsm.sweep; a single run ignores it
-
-
-@dataclass(frozen=True)
-class VarRef:
-    component: str
-    variable: str
-
-    def __str__(self) -> str:
-        return f"{self.component}.{self.variable}"
 
 
 @dataclass

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from ..varref import VarRef
 from .extrapolation import InputSchemeOption, validate_scheme
 from .base import Algorithm, Options, coupling_groups, step_groups
 
@@ -132,8 +133,6 @@ class Adaptive(InputSchemeOption, Algorithm):
 
     def setup(self, exchange, slaves, timebase, plan):
         super().setup(exchange, slaves, timebase, plan)
-        from ..system import VarRef
-
         dt = timebase.dt
         self.hmax = max(1, int(round(self.max_step / dt))) if self.max_step is not None else 64
         if self.monitor is not None:

@@ -127,9 +127,6 @@ def test_no_import_cycle_when_the_master_is_loaded():
 
 
 LAZY_CYCLES = {
-    frozenset({"ehsm.algorithms", "ehsm.algorithms.adaptive", "ehsm.system"}):
-        "system validation asks the algorithm registry; the adaptive algorithm parses its monitored names with "
-        "ehsm.system.VarRef (inside setup)",
     frozenset({"ehsm", "ehsm.api", "ehsm.checkpoint", "ehsm.execution", "ehsm.observers", "ehsm.observers.quality",
                "ehsm.observers.recorder", "ehsm.runner"}):
         "the package facade loads ehsm.api on first use; ehsm.runner holds both run_scenario (which ehsm.api wraps) "
