@@ -3,7 +3,7 @@
 This layer knows FMI and nothing about hydraulics. The Python API: :func:`ehsm.simulate` (:mod:`ehsm.api`), imported
 on first use so that ``import ehsm`` stays cheap for the command line.
 """
-__version__ = "0.1.0"
+from .version import __version__
 
 _API = ("simulate", "Result", "DEFAULT_OUT")
 

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import EhsmError
+from .version import __version__
 
 MAGIC = b"EHSMCKPT"
 FORMAT = 1
@@ -244,8 +245,6 @@ def check_identity(ckpt: Checkpoint, system, source: str, same_overrides: dict |
 
 
 def metadata(system, overrides, tick: int, t: float, reason: str) -> dict:
-    from . import __version__
-
     return {"format": FORMAT, "ehsm_version": __version__, "reason": reason,
             "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
             "tick": int(tick), "time": float(t),

@@ -17,7 +17,7 @@ COMMANDS = {
     "build": ("ehsm.build", "build the FMUs of the catalogue (fmu_src/) into ./dist and validate them"),
     "host-env": ("ehsm.host_env", "print LD_PRELOAD / PYTHONPATH a C or C++ host needs to load the FMUs"),
     "validate": ("ehsm.validate.command", "validate FMUs (FMI 2.0: static and dynamic checks; FMI 3.0: fmpy's checks) and scenario files"),
-    "run": ("ehsm.runner", "run a co-simulation scenario (TOML) or SSP package and write results, manifest and quality report"),
+    "run": ("ehsm.run_command", "run a co-simulation scenario (TOML) or SSP package and write results, manifest and quality report"),
     "export-ssp": ("ehsm.ssp.command", "export a scenario as an SSP 1.0 package (.ssp) that other SSP tools run"),
     "sweep": ("ehsm.sweep.command", "run the [sweep] of a scenario on Dask: one co-simulation per variant, a table, plots"),
     "report": ("ehsm_report.report", "rerun every result of the paper and regenerate docs/validation.md with its figures"),
@@ -26,7 +26,7 @@ COMMANDS = {
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    from . import __version__
+    from .version import __version__
 
     parser = argparse.ArgumentParser(prog="ehsm", description=DESCRIPTION, epilog=EPILOG)
     parser.add_argument("--version", action="version", version=f"ehsm {__version__}")

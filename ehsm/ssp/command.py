@@ -18,7 +18,7 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     from ..errors import EhsmError, ScenarioError
-    from ..runner import _parse_overrides
+    from ..run_command import _parse_overrides
     from .export import export_ssp
 
     try:

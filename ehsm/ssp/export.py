@@ -253,7 +253,7 @@ class _Plan:
         """An ssv:ParameterSet of (component, variable) entries; ``bare`` names them without the component."""
         from lxml import etree
 
-        from .. import __version__
+        from ..version import __version__
 
         root = etree.Element(_tag("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]},
                              version="1.0", name=set_name, generationTool=f"ehsm {__version__}")
@@ -275,7 +275,7 @@ class _Plan:
     def ssd(self):
         from lxml import etree
 
-        from .. import __version__
+        from ..version import __version__
 
         system, name = self.system, self.name
         root = etree.Element(_tag("ssd", "SystemStructureDescription"),

@@ -126,15 +126,10 @@ def test_no_import_cycle_when_the_master_is_loaded():
     assert not cycles, "import cycles at load time:\n" + "\n".join(cycles)
 
 
-LAZY_CYCLES = {
-    frozenset({"ehsm", "ehsm.api", "ehsm.checkpoint", "ehsm.execution", "ehsm.observers", "ehsm.observers.quality",
-               "ehsm.observers.recorder", "ehsm.runner"}):
-        "the package facade loads ehsm.api on first use; ehsm.runner holds both run_scenario (which ehsm.api wraps) "
-        "and the `ehsm run` command (which calls ehsm.simulate); checkpoint reads ehsm.__version__",
-}
-"""Cycles through imports inside functions (they cannot meet a half-initialised module, but they are couplings a
-maintainer should know about), each with the reason it stays. A new one fails the test, and so does one that is
-gone (shrink the list)."""
+LAZY_CYCLES: dict[frozenset[str], str] = {}
+"""Cycles through imports inside functions allowed to stay, each with its reason: none (issue 19 item 6). They cannot
+meet a half-initialised module, but they are couplings a maintainer should know about: a new one fails the test
+unless listed here with its reason, and so does a listed one that is gone (shrink the list)."""
 
 
 def test_no_import_cycle_through_function_level_imports_but_the_known_ones():

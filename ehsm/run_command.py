@@ -1,0 +1,128 @@
+"""``ehsm run SCENARIO [--out DIR] [--plot] [--set KEY=VALUE ...]``: the command line of :func:`ehsm.simulate`.
+
+Reads the arguments, runs the scenario through the Python API (:mod:`ehsm.api`, which wraps
+:func:`ehsm.runner.run_scenario`) and prints the outcome: status, FMU warnings, coupling quality, input schemes,
+checkpoints written and the output folder. The output files and exit statuses are those of
+:mod:`ehsm.runner`. Its own module so that the runner, which the API wraps, does not import the API back.
+"""
+from __future__ import annotations
+
+import sys
+
+
+def _times(text: str) -> list[float]:
+    import argparse
+
+    try:
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected times in s separated by commas, e.g. 0.05,0.1; got {text!r}")
+
+
+def add_arguments(parser) -> None:
+    from .shipped import shipped_names
+
+    parser.add_argument("scenario", nargs="?", help="scenario file (TOML, scenarios/README.md) or SSP package "
+                        "(.ssp, docs/ssp.md), or the name of a shipped scenario (its FMUs from --fmu-dir, "
+                        f"$EHSM_FMU_DIR or ./dist): {', '.join(shipped_names())}; with --resume, the checkpoint's")
+    parser.add_argument("--out", metavar="DIR", help="output folder (default results/<scenario name>)")
+    parser.add_argument("--plot", action="store_true", help="write PNG plots of the [[plots]] of the scenario")
+    parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                        help="override a scenario key, e.g. --set experiment.stop=0.5 (VALUE is TOML)")
+    parser.add_argument("--step", type=float, metavar="H", help="communication step in s (same as --set "
+                                                                  "experiment.step=H)")
+    parser.add_argument("--step-halving", action="store_true", help="add the step-halving error estimate")
+    parser.add_argument("--progress", action="store_true", help="show progress even when not a terminal (a full "
+                        "line every 30 s into a file or pipe)")
+    parser.add_argument("--yes", action="store_true", help="run even when the estimated wall time is above 1 h or the "
+                        "results above 1 GB")
+    parser.add_argument("--fmu-dir", metavar="DIR",
+                        help="take every FMU from DIR (same file names), e.g. dist/fmi3 for the FMI 3.0 build "
+                             "(default: $EHSM_FMU_DIR; for a shipped scenario named by its name, ./dist)")
+    ck = parser.add_argument_group("checkpoints (docs/checkpoints.md)")
+    ck.add_argument("--checkpoint-at", metavar="T[,T...]", type=_times, action="extend", default=[],
+                    help="write a checkpoint at the first communication point at or after each simulated time T "
+                         "(s) into <out>/checkpoints/t<T>.ckpt")
+    ck.add_argument("--checkpoint-every", metavar="S", type=float,
+                    help="write a checkpoint every S seconds of simulated time (each replaces the previous one)")
+    ck.add_argument("--checkpoint-every-wall", metavar="S", type=float,
+                    help="write a checkpoint every S seconds of wall time (each replaces the previous one)")
+    ck.add_argument("--checkpoint-on-interrupt", action="store_true",
+                    help="on SIGINT (Ctrl-C), write a checkpoint at the last complete step before exiting")
+    ck.add_argument("--resume", metavar="CHECKPOINT",
+                    help="continue the run a checkpoint was taken from; the results are those of the run never "
+                         "stopped, bit for bit (no --set: use --from)")
+    ck.add_argument("--from", dest="start_from", metavar="CHECKPOINT",
+                    help="run a branch from a checkpoint of SCENARIO, with the --set changes (tunable parameters, "
+                         "input signals) applied at its time")
+
+
+def _parse_overrides(items) -> dict:
+    import tomllib
+
+    from .errors import Problem, ScenarioError
+    out, problems = {}, []
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            problems.append(Problem("--set", item, "expected KEY=VALUE"))
+            continue
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.strip()] = value
+    if problems:
+        raise ScenarioError(problems)
+    return out
+
+
+def run(args) -> int:
+    from .checkpoint import CheckpointError
+    from .errors import EhsmError, ScenarioError
+
+    try:
+        overrides = _parse_overrides(args.set)
+        if not args.progress and not sys.stderr.isatty():
+            what = args.scenario or f"the scenario of {args.resume}"
+            print(f"ehsm run: running {what} (no terminal: add --progress for progress lines)",
+                  file=sys.stderr, flush=True)
+        checkpoints = {"at": args.checkpoint_at, "every": args.checkpoint_every,
+                       "every_wall": args.checkpoint_every_wall, "on_interrupt": args.checkpoint_on_interrupt}
+        from .api import DEFAULT_OUT, simulate
+
+        res = simulate(args.scenario, overrides=overrides, step=args.step, out=args.out or DEFAULT_OUT,
+                       fmu_dir=getattr(args, "fmu_dir", None) or None, plot=args.plot,
+                       progress=True if args.progress else None,
+                       step_halving=True if args.step_halving else None, handle_sigint=True,
+                       yes=args.yes, checkpoints=checkpoints, resume=args.resume, start_from=args.start_from)
+    except ScenarioError as exc:
+        print(f"ehsm run: invalid scenario\n{exc}", file=sys.stderr)
+        return 2
+    except CheckpointError as exc:
+        print(f"ehsm run: {exc}", file=sys.stderr)
+        return 2
+    except EhsmError as exc:
+        print(f"ehsm run: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"ehsm run: {exc}", file=sys.stderr)
+        return 1
+    stream = sys.stdout if res.exit_code == 0 else sys.stderr
+    print(f"{res.status}: {res.reason}", file=stream)
+    if res.fmu_warnings:
+        print(res.warning_summary(), file=sys.stderr)
+    from .observers.quality import quality_summary
+    line = quality_summary(res.quality.get("bonds", []))
+    if line:
+        print(line, file=stream)
+    from .algorithms.extrapolation import summary
+    line = summary((res.manifest.get("master") or {}).get("coupling") or {})
+    if line:
+        print(line, file=stream)
+    if res.message and res.status in ("failed", "interrupted"):
+        print(res.message, file=sys.stderr)
+    written = [f for k, f in res.files.items() if k.startswith("checkpoint")]
+    for f in written:
+        print(f"checkpoint {f}", file=stream)
+    print(f"results in {res.out_dir}", file=stream)
+    return res.exit_code
