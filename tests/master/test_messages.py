@@ -4,7 +4,7 @@ folder, ``ehsm --version`` and ``ehsm --help`` as plain text."""
 from __future__ import annotations
 
 import json
-import tomllib
+import importlib.metadata
 from pathlib import Path
 
 import pytest
@@ -134,7 +134,9 @@ def test_validate_a_folder_without_fmus_or_scenarios_says_so(tmp_path, capsys):
 def test_version_is_the_package_version(capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["--version"])
-    version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    # pyproject.toml takes the version from ehsm.version (dynamic): the installed distribution's metadata says it
+    assert 'dynamic = ["version"]' in (ROOT / "pyproject.toml").read_text()
+    version = importlib.metadata.version("ehsm")
     assert exit_.value.code == 0 and capsys.readouterr().out.strip() == f"ehsm {version}"
 
 
