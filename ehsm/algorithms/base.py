@@ -22,6 +22,8 @@ declared on its class: ``name``, ``Options`` (a frozen dataclass of typed option
 """
 from __future__ import annotations
 
+import functools
+
 import math
 import typing
 from dataclasses import dataclass, fields
@@ -141,7 +143,7 @@ class Exchange:
         if h is None or self.scheme is None:
             self.pushers[i](t)
         else:
-            _push_adjusted(self._push[i], self.scheme.adjust, i, self.Y["Real"], t, h)
+            _push_groups(self._push[i], t, self.scheme.adjust, i, self.Y["Real"], h)
 
     def pull(self, i: int, t: float | None = None) -> None:
         """Read slave i's outputs; with the time t of the communication point and an input scheme, the scheme
@@ -169,27 +171,17 @@ def _pusher(groups):
 
             return push_connected
 
-    def push(t):
-        for Y, idx, uc, fac, off, conv, drv, u, setter in groups:
-            if idx is not None:
-                Y.take(idx, out=uc, mode="clip")
-                if conv:
-                    uc *= fac
-                    uc += off
-            for slot, sig in drv:
-                u[slot] = sig(t)
-            setter()
-
-    return push
+    return functools.partial(_push_groups, groups)
 
 
-def _push_adjusted(groups, adjust, i: int, real, t: float, h: float) -> None:
-    """What a pusher does, with the connected Real inputs (gathered from ``real``) replaced by an input scheme's
-    values over the step (``adjust(i, u, t, h)``) before the unit conversion."""
+def _push_groups(groups, t: float, adjust=None, i: int = -1, real=None, h: float = 0.0) -> None:
+    """Set every input group of one slave for the step from t; with an input scheme's ``adjust(i, u, t, h)``, the
+    connected Real inputs (gathered from ``real``) are replaced by its values over the step before the unit
+    conversion."""
     for Y, idx, uc, fac, off, conv, drv, u, setter in groups:
         if idx is not None:
             Y.take(idx, out=uc, mode="clip")
-            if Y is real:
+            if adjust is not None and Y is real:
                 adjust(i, uc, t, h)
             if conv:
                 uc *= fac
