@@ -28,7 +28,9 @@ machine being shared); headline figures are medians over ``--repeats`` repetitio
 
 - ``per_step_ratio_vs_plain_loop`` = loop time per step of (c0) / of (b) (same steps);
 - ``master_overhead_share`` on (c0) = 1 - (time inside FMU calls) / (loop time), from an extra (c0) run per
-  repetition with the FMU calls timed at the slave layer's single call point (:func:`ehsm.slave.timed_calls`);
+  repetition with the FMU calls timed where they are made (:func:`ehsm.slave.timed_calls`): by the compiled call
+  batch around each call (:mod:`ehsm.call_batch`, the path (c0) takes: the JSON's ``calls`` says so), else at the
+  slave layer's single call point;
 - ``speedup_vs_plain_loop`` = loop time of (b) / of (c); valid when (c)'s error is not above (b)'s
   (``speedup_at_equal_or_better_error``);
 - ``ratio_vs_matched_reference`` = loop time of (c) / solve time of (a) at the matched rtol;
@@ -242,7 +244,7 @@ def master(scenario: Path, overrides: dict, stop: float, record: list[str], time
             "fmu_s": timer.total if timed else None,
             "fmu_s_by_component": {k: v[0] for k, v in timer.by_slave.items()} if timed else None,
             "fmu_calls_by_component": {k: v[1] for k, v in timer.by_slave.items()} if timed else None,
-            "fmus": len(system.components), "stats": dict(ex.algorithm.stats)}
+            "fmus": len(system.components), "stats": dict(ex.algorithm.stats), "calls": ex.settings()["calls"]}
 
 
 class _null:
@@ -500,12 +502,13 @@ def measure(args, log) -> dict:
                 "us_per_step": spread([x / c0["steps"] * 1e6 for x in loop["c0"]]),
                 "max_angle_error_pct": errors["c0"],
                 "max_angle_difference_vs_plain_loop_rad": float(np.max(np.abs(c0["series"][ANGLE] - b["series"][ANGLE]))),
-                "timed_loop_s": spread(loop["c0_timed"]),
+                "timed_loop_s": spread(loop["c0_timed"]), "calls": c0["calls"],
                 "fmu_us_per_step_by_component": by_comp},
             "c_master": {"steps": c["steps"], "loop_s": spread(loop["c"]),
                          "setup_s": spread([r["setup_s"] for r in runs["c"]]),
                          "us_per_step": spread([x / c["steps"] * 1e6 for x in loop["c"]]),
                          "max_angle_error_pct": errors["c"], "final_angle_rad": float(c["series"][ANGLE][-1]),
+                         "calls": c["calls"],
                          "step_stats": {k: c["stats"][k] for k in c["stats"] if k in
                                         ("steps", "smallest_step", "largest_step", "step_changes")}},
         },
@@ -557,6 +560,7 @@ def tables(out: dict) -> str:
          f"{c['steps']} | {fmt(c['loop_s'])} | {fmt(c['us_per_step'], '.0f')} | {fmt(c['setup_s'], '.2f')} | "
          f"{c['max_angle_error_pct']:.3g} |", "",
          f"(b) and (c0) differ in angle by at most {c0['max_angle_difference_vs_plain_loop_rad']:.3g} rad. "
+         f"FMU calls of the master: (c0) {c0['calls']}, (c) {c['calls']}. "
          "Time inside FMU calls on (c0), us per macro step: " + ", ".join(
              f"{k} {fmt(v, '.0f')}" for k, v in c0["fmu_us_per_step_by_component"].items()) + ".", "",
          "| figure | median (min-max) | target |", "|---|---|---|"]

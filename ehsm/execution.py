@@ -42,8 +42,8 @@ class CallTimeout(BaseException):
 class Watchdog:
     """Per-call timeout for in-process FMUs (``experiment.call_timeout``).
 
-    Every slave's ``do_step`` is wrapped to count calls. An interval timer (``SIGALRM``, period a quarter of the
-    timeout, at most 1 s) checks the count; when it has not changed for ``timeout`` seconds, the handler raises
+    Every slave's ``do_step`` is wrapped to count calls (a compiled call batch counts into ``batched``). An
+    interval timer (``SIGALRM``, period a quarter of the timeout, at most 1 s) checks the count; when it has not changed for ``timeout`` seconds, the handler raises
     :class:`CallTimeout` in the main thread, which is where a pythonfmu model's Python code runs: a model looping
     in Python is interrupted there (pythonfmu then returns fmi2Fatal, or the model returns fmi2Discard) and the
     master reports the component and the call. A hang in native code that never returns to Python (a C FMU, a
@@ -56,6 +56,8 @@ class Watchdog:
         self.timeout = float(timeout)
         self.period = min(self.timeout / 4.0, 1.0)
         self.count = 0
+        self.batched = np.zeros(1, dtype=np.int64)
+        """The doStep entries and returns a compiled call batch counts (:mod:`ehsm.call_batch`)."""
         self.fired = False
         self.armed = False
         self._seen = -1
@@ -71,12 +73,15 @@ class Watchdog:
             step(t, h)
             self.count += 1
 
+        do_step.batch_aware = True      # a call batch counts into slave.call_counter instead
         slave.do_step = do_step
+        slave.call_counter = self.batched
 
     def _tick(self, signum, frame):
         now = time.monotonic()
-        if self.count != self._seen:
-            self._seen, self._since = self.count, now
+        count = self.count + int(self.batched[0])
+        if count != self._seen:
+            self._seen, self._since = count, now
             return
         if now - self._since >= self.timeout:
             self.fired = True
@@ -85,7 +90,7 @@ class Watchdog:
     def arm(self) -> bool:
         if threading.current_thread() is not threading.main_thread():
             return False
-        self._seen, self._since = self.count, time.monotonic()
+        self._seen, self._since = self.count + int(self.batched[0]), time.monotonic()
         self._old = signal.signal(signal.SIGALRM, self._tick)
         self._old_timer = signal.setitimer(signal.ITIMER_REAL, self.period, self.period)
         self.armed = True
@@ -161,6 +166,7 @@ class Execution:
                 "step_multiples": {n: c.step_multiple for n, c in self.system.components.items()},
                 "order": [list(self.system.components)[i] for i in self.plan.order] if self.exchange else None,
                 "coupling": self.algorithm.describe() if self.exchange else {},
+                "calls": self.algorithm.calls() if self.exchange else None,
                 "notes": list(self.algorithm.notes)}
 
     def _instantiate(self):

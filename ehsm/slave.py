@@ -14,6 +14,7 @@ routes messages by instance name (FMI 3.0: by the instance environment, which na
 """
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import os
 import shutil
@@ -207,6 +208,18 @@ class Binding:
         self.buffer = buffer
 
 
+class Fmi2Calls(NamedTuple):
+    """What a compiled call batch needs of a slave (:meth:`Slave.fmi2_calls`): the addresses of the instance
+    (fmi2Component) and of its fmi2SetReal, fmi2GetReal and fmi2DoStep, and the slave's status check
+    ``check(status, function, detail)`` (records a Warning, raises :class:`~ehsm.errors.SlaveError` for worse)."""
+
+    component: int
+    set_real: int
+    get_real: int
+    do_step: int
+    check: Callable[[int, str, str], None]
+
+
 class Slave:
     """The interface of a slave. Call order (FMI 2.0 co-simulation):
 
@@ -222,6 +235,16 @@ class Slave:
     name: str
     info: ModelInfo
     time: float = 0.0
+    call_timer: "CallTimer | None" = None
+    """The :class:`CallTimer` timing this slave's FMU calls (benchmarks), or None."""
+    call_counter: np.ndarray | None = None
+    """An int64 array of one that a compiled call batch increments at each doStep entry and return (the watchdog's,
+    ``experiment.call_timeout``), or None."""
+
+    def fmi2_calls(self) -> "Fmi2Calls | None":
+        """The FMI 2.0 entry points for a compiled call batch (:mod:`ehsm.call_batch`), or None: this slave's calls
+        go through its Python methods."""
+        return None
 
     def instantiate(self) -> None: raise NotImplementedError
     def setup_experiment(self, start: float, stop: float | None, tolerance: float | None) -> None:
@@ -347,10 +370,22 @@ LOGBOOK = _LogBook()
 class CallTimer:
     """Wall time spent inside FMU calls (``time.perf_counter``), in total and per slave: ``by_slave[name] =
     [seconds, calls]``. Only slaves created while :func:`timed_calls` is active are timed; the others run the
-    untimed call path, so the instrument costs nothing when it is off."""
+    untimed call path, so the instrument costs nothing when it is off. A compiled call batch (:mod:`ehsm.call_batch`)
+    times its calls itself, into :meth:`rows`."""
 
     def __init__(self):
-        self.by_slave: dict[str, list] = {}
+        self._accounts: dict[str, list] = {}
+        self._rows: list[tuple[list[str], np.ndarray]] = []
+
+    @property
+    def by_slave(self) -> dict[str, list]:
+        out = {k: list(v) for k, v in self._accounts.items()}
+        for names, rows in self._rows:
+            for name, (seconds, calls) in zip(names, rows.tolist()):
+                acc = out.setdefault(name, [0.0, 0])
+                acc[0] += seconds
+                acc[1] += int(calls)
+        return out
 
     @property
     def total(self) -> float:
@@ -361,7 +396,13 @@ class CallTimer:
         return sum(v[1] for v in self.by_slave.values())
 
     def account(self, name: str) -> list:
-        return self.by_slave.setdefault(name, [0.0, 0])
+        return self._accounts.setdefault(name, [0.0, 0])
+
+    def rows(self, names: list[str]) -> np.ndarray:
+        """A (slave, [seconds, calls]) array for a call batch on the slaves ``names``, counted in ``by_slave``."""
+        rows = np.zeros((len(names), 2))
+        self._rows.append((list(names), rows))
+        return rows
 
 
 _TIMER: CallTimer | None = None
@@ -386,7 +427,14 @@ def _timed(fn, acc: list):
         finally:
             acc[0] += perf_counter() - t0
             acc[1] += 1
+    call.batch_aware = True     # a call batch times the calls it makes itself (FmuSlave.fmi2_calls)
     return call
+
+
+def _wrapped(slave, methods) -> bool:
+    """True when one of ``methods`` was replaced on the object by a wrapper that is not ``batch_aware``."""
+    own = vars(slave)
+    return any(m in own and not getattr(own[m], "batch_aware", False) for m in methods)
 
 
 class _StateApi(NamedTuple):
@@ -420,6 +468,7 @@ class FmuSlave(Slave):
         self.warnings: list[str] = []
         self._dead = False
         self._acc = _TIMER.account(name) if _TIMER is not None else None
+        self.call_timer = _TIMER
         if self._acc is not None:
             for method in ("instantiate", "setup_experiment", "enter_initialization", "exit_initialization",
                            "do_step", "get_state", "set_state", "free_state", "terminate", "free"):
@@ -494,6 +543,17 @@ class FmuSlave(Slave):
         if self._acc is not None:
             set_, get = _timed(set_, self._acc), _timed(get, self._acc)
         return Binding(set_, get, tuple(names), buffer)
+
+    def fmi2_calls(self) -> Fmi2Calls | None:
+        """The instance, its fmi2SetReal, fmi2GetReal and fmi2DoStep and the choke point :meth:`_check`, for a
+        compiled call batch (:mod:`ehsm.call_batch`), which then makes those calls instead of :meth:`bind`'s
+        closures and :meth:`do_step`. None before instantiation or when a method was replaced on this object by a
+        wrapper that is not ``batch_aware`` (the batch honours the call timer and the watchdog's counter itself)."""
+        if self._c is None or _wrapped(self, ("do_step", "bind")):
+            return None
+        c = self._c if isinstance(self._c, int) else self._c.value
+        return Fmi2Calls(c, *(ctypes.cast(self._fn[f], ctypes.c_void_p).value
+                              for f in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")), self._check)
 
     def do_step(self, t: float, h: float) -> None:
         self.time = t
@@ -582,6 +642,10 @@ class Fmu3Slave(FmuSlave):
                  logging_on: bool = True):
         super().__init__(name, fmu_path, info, logging_on)
         self._experiment = (0.0, None, None)
+
+    def fmi2_calls(self):
+        """None: FMI 3.0's calls differ (:mod:`ehsm.call_batch` makes FMI 2.0 calls only)."""
+        return None
         self._flags = self._flag_refs = None
 
     def instantiate(self) -> None:

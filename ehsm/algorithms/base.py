@@ -93,13 +93,16 @@ class Exchange:
         unit conversion), for an input scheme (:mod:`ehsm.algorithms.extrapolation`)."""
         self.scheme = None
         """An input scheme applied by ``push`` when it is given the step and by ``pull`` when given the time."""
+        self.bindings_out: list[dict] = [{} for _ in names]
+        """Slave k's bound outputs per type (views into ``Y``), for a compiled call batch (:mod:`ehsm.call_batch`)."""
         self._pull = []
         for k, n in enumerate(names):
             gets = []
             for t in VALUE_TYPES:
                 if reads[k][t]:
                     view = self.Y[t][offsets[k][t]:offsets[k][t] + len(reads[k][t])]
-                    gets.append(slaves[k].bind(t, reads[k][t], view).get)
+                    binding = self.bindings_out[k][t] = slaves[k].bind(t, reads[k][t], view)
+                    gets.append(binding.get)
             self._pull.append(tuple(gets))
         conns = {k: [] for k in range(len(names))}
         for c in system.connections:
@@ -107,24 +110,38 @@ class Exchange:
         drives = {k: [] for k in range(len(names))}
         for inp in system.inputs:
             drives[pos[inp.target.component]].append(inp)
-        self._push = []
-        self.source_of: dict[str, str] = {}
-        for k in range(len(names)):
-            groups = []
+        def groups_of(k):
             for t in VALUE_TYPES:
                 cs = [c for c in conns[k] if c.vtype == t]
                 ds = [d for d in drives[k] if system.variable(d.target).type == t]
-                if not cs and not ds:
-                    continue
+                if cs or ds:
+                    yield t, cs, ds
+
+        self.U = np.zeros(sum(len(cs) + len(ds) for k in range(len(names)) for t, cs, ds in groups_of(k)
+                              if t == "Real"))
+        """Every slave's Real inputs, contiguous per slave (connected ones first, then those driven by signals)."""
+        self.bindings_in: list[dict] = [{} for _ in names]
+        """Slave k's bound inputs per type (Real: views into ``U``), for a compiled call batch."""
+        self._push = []
+        self.source_of: dict[str, str] = {}
+        used = 0
+        for k in range(len(names)):
+            groups = []
+            for t, cs, ds in groups_of(k):
                 in_names = [c.dst.variable for c in cs] + [d.target.variable for d in ds]
-                u = np.zeros(len(in_names), dtype=DTYPES[t])
+                if t == "Real":
+                    u = self.U[used:used + len(in_names)]
+                    used += len(in_names)
+                else:
+                    u = np.zeros(len(in_names), dtype=DTYPES[t])
                 nc = len(cs)
                 idx = np.array([self.index[str(c.src)][1] for c in cs], dtype=np.intp)
                 fac = np.array([c.factor for c in cs], dtype=float)
                 off = np.array([c.offset for c in cs], dtype=float)
                 conv = any(c.converts for c in cs)
                 drv = tuple((nc + j, d.signal) for j, d in enumerate(ds))
-                setter = slaves[k].bind(t, in_names, u).set
+                binding = self.bindings_in[k][t] = slaves[k].bind(t, in_names, u)
+                setter = binding.set
                 groups.append((self.Y[t], idx if nc else None, u[:nc], fac, off, conv, drv, u, setter))
                 for c in cs:
                     self.source_of[str(c.dst)] = str(c.src)
@@ -385,6 +402,10 @@ class Algorithm:
         """How the scheme couples this system, for the run's manifest (``settings.coupling``): here nothing beyond
         the name; a scheme with per-connection choices lists them."""
         return {}
+
+    def calls(self) -> str:
+        """How the step's FMU calls are made, for the run's manifest (``settings.calls``)."""
+        return "python per call"
 
     def reads(self) -> list[str]:
         """Outputs ("component.variable") the scheme reads from the exchange besides the connected ones; the

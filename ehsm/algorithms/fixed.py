@@ -13,9 +13,15 @@ from .base import Algorithm, Options
 
 
 class FixedStep(Algorithm):
-    """Shared schedule; ``macro`` is the number of ticks in one base step (1 unless used as a fallback)."""
+    """Shared schedule; ``macro`` is the number of ticks in one base step (1 unless used as a fallback).
+
+    A subclass gives each phase's calls as operations (:data:`~ehsm.call_batch.PUSH`, ``STEP``, ``PULL`` on a
+    slave index) to :meth:`batch_phases`; where every slave allows it, a phase is then made by one compiled call
+    batch (:mod:`ehsm.call_batch`, ``batches[phase]``), else ``batches`` is None and ``calls_in_python`` says why."""
 
     supports_step_multiples = True
+    batches: list | None = None
+    calls_in_python = "not batched"
 
     def __init__(self, options: Options | dict | None = None, macro: int = 1):
         super().__init__(options)
@@ -29,3 +35,19 @@ class FixedStep(Algorithm):
         n = len(slaves)
         self.starts = [tuple(i for i in range(n) if ph % m[i] == 0) for ph in range(self.period)]
         self.ends = [tuple(i for i in range(n) if (ph + 1) % m[i] == 0) for ph in range(self.period)]
+
+    def batch_phases(self, ops_per_phase: list[list[tuple[int, int]]]) -> None:
+        """One call batch per phase of the schedule, or none (``calls_in_python`` then says why)."""
+        from ..call_batch import build
+
+        batches = []
+        for ops in ops_per_phase:
+            batch, why = build(self.ex, ops, self.h)
+            if batch is None:
+                self.batches, self.calls_in_python = None, why
+                return
+            batches.append(batch)
+        self.batches, self.calls_in_python = batches, ""
+
+    def calls(self) -> str:
+        return "compiled batch per step" if self.batches else f"python per call: {self.calls_in_python}"

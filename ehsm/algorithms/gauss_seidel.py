@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..call_batch import PULL, PUSH, STEP
 from .extrapolation import InputSchemeOption, validate_scheme
 from .base import Options
 from .fixed import FixedStep
@@ -39,15 +40,20 @@ class GaussSeidel(InputSchemeOption, FixedStep):
                                if i in self.starts[ph] or i in self.ends[ph]) for ph in range(self.period)]
         # the same schedule as bound calls: (push or None, do_step or None, h, pull or None) per slave and phase
         ex, sl = exchange, slaves
-        self.calls = [tuple((ex.pushers[i] if start else None, sl[i].do_step if start else None, self.h[i],
+        self.bound = [tuple((ex.pushers[i] if start else None, sl[i].do_step if start else None, self.h[i],
                              ex.pullers[i] if end else None) for i, start, end in phase) for phase in self.schedule]
+        self.batch_phases([[op for i, start, end in phase
+                            for op in ([(PUSH, i), (STEP, i)] if start else []) + ([(PULL, i)] if end else [])]
+                           for phase in self.schedule])
 
     def do_step(self, tick, limit):
         ph = (tick // self.macro) % self.period if self.period > 1 else 0
         tb = self.tb
         t = tb.start + tick * tb.dt                 # TimeBase.time, without the call
-        if self.input_scheme is None:
-            for push, step, h, pull in self.calls[ph]:
+        if self.batches is not None:
+            self.batches[ph](t)
+        elif self.input_scheme is None:
+            for push, step, h, pull in self.bound[ph]:
                 if step is not None:
                     push(t)
                     step(t, h)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..call_batch import PULL, PUSH, STEP
 from .base import Options
 from .extrapolation import InputSchemeOption, validate_scheme
 from .fixed import FixedStep
@@ -26,9 +27,18 @@ class Jacobi(InputSchemeOption, FixedStep):
     Options = JacobiOptions
     libcosim_fixed_step = True
 
+    def setup(self, exchange, slaves, timebase, plan):
+        super().setup(exchange, slaves, timebase, plan)
+        self.batch_phases([[(PUSH, i) for i in self.starts[ph]] + [(STEP, i) for i in self.starts[ph]]
+                           + [(PULL, i) for i in self.ends[ph]] for ph in range(self.period)])
+
     def do_step(self, tick, limit):
         ph = (tick // self.macro) % self.period
         t = self.tb.time(tick)
+        if self.batches is not None:
+            self.batches[ph](t)
+            self.stats["steps"] += 1
+            return self.macro
         ex, sl, h = self.ex, self.slaves, self.h
         starts = self.starts[ph]
         for i in starts:

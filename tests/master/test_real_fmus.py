@@ -113,3 +113,62 @@ def test_fmu_failure_mid_run(fmus, scenario, tmp_path):
     assert err["time"] == pytest.approx(0.5) and any("cannot go on at t = 0.500" in m for m in err["log"])
     t = np.loadtxt(tmp_path / "f" / "results.csv", delimiter=",", skiprows=1)[:, 0]
     assert t[-1] == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_fmu_calls_in_a_compiled_batch_match_the_python_calls(fmus, scenario, monkeypatch, algorithm):
+    """The integrator oscillator with nothing but Real exchanged: its FMI calls made by a compiled call batch
+    (ehsm/call_batch.py) give the Python path's values bit for bit, and the benchmarks' call timer counts the same
+    calls per FMU on both paths."""
+    import ehsm.call_batch as call_batch
+    from ehsm.execution import Execution
+    from ehsm.observers import Recorder
+    from ehsm.slave import timed_calls
+    from ehsm.system import load_system
+
+    system = load_system(scenario(f"""
+    connections = ["a.x -> b.u", "b.x -> a.u"]
+    [experiment]
+    stop = 1.0
+    step = 0.01
+    algorithm = "{algorithm}"
+    [components.a]
+    fmu = "{fmus['int1']}"
+    [components.b]
+    fmu = "{fmus['int0']}"
+    parameters = {{ k = -1.0 }}
+    [recording]
+    variables = ["a.x", "b.x"]
+    """))
+    got = []
+    for batched in (True, False):
+        with monkeypatch.context() as m:
+            if not batched:
+                m.setattr(call_batch, "build", lambda *a: (None, "switched off by the test"))
+            rec = Recorder(system.recording.variables)
+            with timed_calls() as timer:
+                ex = Execution(system, [rec])
+                assert ex.run().status == "completed"
+            got.append((ex.settings()["calls"], rec.data.copy(), {k: v[1] for k, v in timer.by_slave.items()}))
+    (calls_b, data_b, counts_b), (calls_p, data_p, counts_p) = got
+    assert calls_b == "compiled batch per step" and calls_p.startswith("python per call")
+    assert np.array_equal(data_b, data_p)
+    assert counts_b == counts_p and counts_b["a"] > 300
+    assert data_b[-1, 1] == pytest.approx(np.cos(1.0), abs=0.01)
+
+
+def test_an_integer_output_keeps_the_fmu_calls_in_python(fmus, scenario):
+    from ehsm.execution import Execution
+    from ehsm.system import load_system
+
+    ex = Execution(load_system(scenario(f"""
+    [experiment]
+    stop = 0.1
+    step = 0.01
+    [components.a]
+    fmu = "{fmus['int1']}"
+    [recording]
+    variables = ["a.x", "a.steps"]
+    """)))
+    assert ex.run().status == "completed"
+    assert ex.settings()["calls"] == "python per call: 'a' exchanges Integer or Boolean values"

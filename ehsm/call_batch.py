@@ -1,0 +1,254 @@
+"""Compiled call batches: one communication step's FMI 2.0 calls, made by one compiled function.
+
+A fixed-step schedule (Jacobi, Gauss-Seidel, inputs held) makes the same calls every step: per slave, gather its
+connected inputs from the exchange (with the unit conversion) and ``fmi2SetReal`` them, ``fmi2DoStep``,
+``fmi2GetReal`` its outputs into the exchange. Made from Python, each call costs a Python call, a ctypes argument
+conversion and a status test, about 1 us, and the gather a numpy call: on the benchmark axis (four FMUs, twelve
+calls per step) that was most of the master's own time per step. A :class:`CallBatch` makes the whole sequence in
+one numba function through the FMUs' function pointers (the ones fmpy loaded), on the value references, buffers
+and unit conversions the exchange already holds: the master's Python work per step is one call.
+
+Nothing else changes. The values, their order and the calls are those of the Python path (results are
+bit-identical: tests/master/test_call_batch.py). Every status still goes through the slave's status check (for an
+FMU its choke point :meth:`ehsm.slave.FmuSlave._check`, given by :meth:`ehsm.slave.Slave.fmi2_calls`): the batch
+stops at the first call that does not return OK and hands its status back; a Warning is recorded there and the
+batch goes on from the next call, anything worse raises the slave's :class:`~ehsm.errors.SlaveError` with its log,
+at the time of the failing call. The benchmarks' call timer (:func:`ehsm.slave.timed_calls`) is kept by the batch
+(the clock read around each call) and the watchdog's call counter (``experiment.call_timeout``) counted by it.
+
+Which slaves: those that give their FMI 2.0 entry points (:meth:`ehsm.slave.Slave.fmi2_calls`: in-process FMI 2.0
+FMUs) and exchange Real values only. Anything else (FMI 3.0, mock or remote slaves, Integer or Boolean
+connections, an input scheme that moves the inputs along the step) keeps the Python path; :func:`build` says why
+and the run's manifest (``settings.calls``) says which path ran.
+"""
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+PUSH, STEP, PULL = 0, 1, 2
+"""Operations of a batch: set a slave's inputs, step it, read its outputs."""
+FUNCTION = {PUSH: "fmi2SetReal", STEP: "fmi2DoStep", PULL: "fmi2GetReal"}
+
+(COMPONENT, SET_REAL, GET_REAL, DO_STEP, IN_VRS, IN_OFFSET, IN_COUNT, GATHER_START, GATHER_END, CONVERT, OUT_VRS,
+ OUT_OFFSET, OUT_COUNT, SLAVE_COLUMNS) = range(14)
+"""Columns of the per-slave table of a batch (integers: addresses, offsets, counts)."""
+
+_I32, _F64 = ir.IntType(32), ir.DoubleType()
+_PTR = ir.IntType(8).as_pointer()
+
+
+@intrinsic
+def _fmi2_values(typingctx, fn, component, vrs, n, values):
+    """``fn(component, vrs, n, values)`` for fmi2SetReal / fmi2GetReal at the address ``fn``."""
+    sig = types.int32(types.intp, types.intp, types.intp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        f, c, vr, count, val = args
+        fnty = ir.FunctionType(_I32, [_PTR, _PTR, ir.IntType(64), _PTR])
+        return builder.call(builder.inttoptr(f, fnty.as_pointer()),
+                            [builder.inttoptr(c, _PTR), builder.inttoptr(vr, _PTR), count, builder.inttoptr(val, _PTR)])
+
+    return sig, codegen
+
+
+@intrinsic
+def _fmi2_do_step(typingctx, fn, component, t, h):
+    """``fn(component, t, h, fmi2True)`` for fmi2DoStep at the address ``fn`` (no rollback before t, as the Python
+    path: :meth:`ehsm.slave.FmuSlave.do_step`)."""
+    sig = types.int32(types.intp, types.intp, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        f, c, t_, h_ = args
+        fnty = ir.FunctionType(_I32, [_PTR, _F64, _F64, _I32])
+        return builder.call(builder.inttoptr(f, fnty.as_pointer()),
+                            [builder.inttoptr(c, _PTR), t_, h_, ir.Constant(_I32, 1)])
+
+    return sig, codegen
+
+
+@intrinsic
+def _clock_gettime(typingctx, fn, timespec):
+    """``fn(CLOCK_MONOTONIC, timespec)`` for libc's clock_gettime at the address ``fn`` (perf_counter's clock)."""
+    sig = types.int32(types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        f, ts = args
+        fnty = ir.FunctionType(_I32, [_I32, _PTR])
+        return builder.call(builder.inttoptr(f, fnty.as_pointer()), [ir.Constant(_I32, 1), builder.inttoptr(ts, _PTR)])
+
+    return sig, codegen
+
+
+@njit(cache=True)
+def _now(clock, io):
+    _clock_gettime(clock, io.ctypes.data + 8)
+    return io[1] + 1e-9 * io[2]
+
+
+@njit(cache=True)
+def run_calls(ops, start, t, Y, U, S, h, G, Gf, clock, acc, counter, io):
+    """Make the calls ``ops[start:]`` (rows: operation, slave) of the step from t. Returns the index of the first
+    call whose status is not OK (its status in ``io[0]``), or -1. ``clock``: the address of clock_gettime to time
+    every call into ``acc`` (slave: seconds, calls), or 0. ``counter[0]`` counts doStep entries and returns."""
+    ybase, ubase = Y.ctypes.data, U.ctypes.data
+    t0 = 0.0
+    for k in range(start, ops.shape[0]):
+        op, s = ops[k, 0], ops[k, 1]
+        if op == PUSH:
+            if S[s, CONVERT]:
+                for j in range(S[s, GATHER_START], S[s, GATHER_END]):
+                    U[G[j, 1]] = Y[G[j, 0]] * Gf[j, 0] + Gf[j, 1]
+            else:
+                for j in range(S[s, GATHER_START], S[s, GATHER_END]):
+                    U[G[j, 1]] = Y[G[j, 0]]
+            if S[s, IN_COUNT] == 0:
+                continue
+            if clock:
+                t0 = _now(clock, io)
+            st = _fmi2_values(S[s, SET_REAL], S[s, COMPONENT], S[s, IN_VRS], S[s, IN_COUNT], ubase + 8 * S[s, IN_OFFSET])
+        elif op == STEP:
+            if clock:
+                t0 = _now(clock, io)
+            counter[0] += 1
+            st = _fmi2_do_step(S[s, DO_STEP], S[s, COMPONENT], t, h[s])
+            counter[0] += 1
+        else:
+            if S[s, OUT_COUNT] == 0:
+                continue
+            if clock:
+                t0 = _now(clock, io)
+            st = _fmi2_values(S[s, GET_REAL], S[s, COMPONENT], S[s, OUT_VRS], S[s, OUT_COUNT],
+                              ybase + 8 * S[s, OUT_OFFSET])
+        if clock:
+            acc[s, 0] += _now(clock, io) - t0
+            acc[s, 1] += 1.0
+        if st != 0:
+            io[0] = st
+            return k
+    return -1
+
+
+_CLOCK: list = []
+
+
+def _clock_address() -> int:
+    if not _CLOCK:
+        fn = ctypes.CDLL(None, use_errno=False).clock_gettime
+        _CLOCK.append(ctypes.cast(fn, ctypes.c_void_p).value)
+    return _CLOCK[0]
+
+
+class CallBatch:
+    """The calls ``ops`` (operation, slave index) of one step, bound to an exchange's buffers (:func:`build`).
+    ``batch(t)`` makes them for the step from t: the driving signals of the inputs set are evaluated at t, the
+    stepped slaves' ``time`` is the end of their step afterwards."""
+
+    def __init__(self, ops, slaves, checks, h, table, gather, factors, driven, Y, U, timer_rows, counter):
+        self.ops = np.asarray(ops, dtype=np.int64).reshape(-1, 2)
+        self.slaves = slaves
+        self.checks = checks
+        self.h = np.asarray(h, dtype=np.float64)
+        self.driven = tuple(driven)
+        self.stepped = tuple((slaves[s], self.h[s]) for op, s in self.ops if op == STEP)
+        self.timed = timer_rows is not None
+        self.acc = timer_rows if self.timed else np.zeros((len(slaves), 2))
+        self.io = np.zeros(3, dtype=np.int64)
+        self.args = (Y, U, table, self.h, gather, factors, _clock_address() if self.timed else 0, self.acc,
+                     counter, self.io)
+
+    def __call__(self, t: float) -> None:
+        for u, slot, signal in self.driven:
+            u[slot] = signal(t)
+        k = run_calls(self.ops, 0, t, *self.args)
+        while k >= 0:
+            self._status(k, t)
+            k = run_calls(self.ops, k + 1, t, *self.args)
+        for slave, h in self.stepped:
+            slave.time = t + h
+
+    def _status(self, k: int, t: float) -> None:
+        """Call ``k`` returned ``io[0]``: through the slave's status check (a Warning is recorded, worse raises)."""
+        op, s = (int(x) for x in self.ops[k])
+        slave = self.slaves[s]
+        detail = ""
+        if op == STEP:
+            slave.time = t
+            detail = f"step size {self.h[s]:.6g} s"
+        self.checks[s](int(self.io[0]), FUNCTION[op], detail)
+
+
+def build(exchange, ops, h) -> tuple[CallBatch | None, str]:
+    """A batch of ``ops`` (operation, slave index) on ``exchange`` with slave i stepping over ``h[i]``, or None and
+    the reason the calls stay in Python."""
+    if exchange.scheme is not None:
+        return None, "an input scheme sets the inputs over the step"
+    slaves = exchange.slaves
+    Y, U = exchange.Y["Real"], exchange.U
+    n = len(slaves)
+    table = np.zeros((n, SLAVE_COLUMNS), dtype=np.int64)
+    gather, factors, driven, keep, checks = [], [], [], [], [None] * n
+    timers, counters = set(), set()
+    for s in sorted({s for _, s in ops}):
+        slave = slaves[s]
+        calls = slave.fmi2_calls()
+        if calls is None:
+            return None, f"'{slave.name}' gives no FMI 2.0 entry points (not an in-process FMI 2.0 FMU)"
+        ins, outs = exchange.bindings_in[s], exchange.bindings_out[s]
+        if set(ins) - {"Real"} or set(outs) - {"Real"}:
+            return None, f"'{slave.name}' exchanges Integer or Boolean values"
+        row = table[s]
+        row[[COMPONENT, SET_REAL, GET_REAL, DO_STEP]] = calls[:4]
+        checks[s] = calls.check
+        row[GATHER_START] = row[GATHER_END] = len(gather)
+        if "Real" in ins:
+            binding = ins["Real"]
+            vrs = np.array([slave.info.variables[x].vr for x in binding.names], dtype=np.uint32)
+            keep.append(vrs)
+            row[IN_VRS], row[IN_COUNT] = vrs.ctypes.data, len(vrs)
+            row[IN_OFFSET] = _offset(binding.buffer, U)
+            (_, idx, uc, fac, off, conv, drv, u, _), = exchange._push[s]
+            if idx is not None:
+                first = _offset(uc, U)
+                gather += [(int(src), first + j) for j, src in enumerate(idx)]
+                factors += [(float(a), float(b)) for a, b in zip(fac, off)]
+            row[GATHER_END], row[CONVERT] = len(gather), bool(conv)
+            driven += [(u, slot, sig) for slot, sig in drv]
+        if "Real" in outs:
+            binding = outs["Real"]
+            vrs = np.array([slave.info.variables[x].vr for x in binding.names], dtype=np.uint32)
+            keep.append(vrs)
+            row[OUT_VRS], row[OUT_COUNT] = vrs.ctypes.data, len(vrs)
+            row[OUT_OFFSET] = _offset(binding.buffer, Y)
+        timers.add(id(slave.call_timer))
+        counters.add(id(slave.call_counter))
+    if len(timers) > 1 or len(counters) > 1:
+        return None, "the slaves have different call timers or watchdogs"
+    first = slaves[ops[0][1]] if len(ops) else None
+    timer = getattr(first, "call_timer", None)
+    rows = timer.rows([s.name for s in slaves]) if timer is not None else None
+    counter = getattr(first, "call_counter", None)
+    batch = CallBatch(ops, slaves, checks, h, table, np.array(gather, dtype=np.int64).reshape(-1, 2),
+                      np.array(factors, dtype=np.float64).reshape(-1, 2), driven, Y, U, rows,
+                      counter if counter is not None else np.zeros(1, dtype=np.int64))
+    batch.keep = keep
+    return batch, ""
+
+
+def _offset(view: np.ndarray, base: np.ndarray) -> int:
+    """Index in ``base`` of the first element of ``view`` (a contiguous view into it)."""
+    k, r = divmod(view.ctypes.data - base.ctypes.data, base.itemsize)
+    if r or not 0 <= k <= len(base) - len(view):
+        raise ValueError("buffer is not a view into the exchange")
+    return k
+
+
+def warm() -> None:
+    """Compile (or load from numba's cache) the batch kernel: an empty batch."""
+    run_calls(np.zeros((0, 2), dtype=np.int64), 0, 0.0, np.zeros(1), np.zeros(1),
+              np.zeros((1, SLAVE_COLUMNS), dtype=np.int64), np.zeros(1), np.zeros((0, 2), dtype=np.int64),
+              np.zeros((0, 2)), 0, np.zeros((1, 2)), np.zeros(1, dtype=np.int64), np.zeros(3, dtype=np.int64))

@@ -1,0 +1,232 @@
+"""Compiled call batches (ehsm/call_batch.py) on slaves behind FMI 2.0 C entry points made here (ctypes callbacks
+around ehsm.mock's linear slave), against the same slaves called from Python: the same values bit for bit, the
+same failure, the warnings recorded, the watchdog's counter counted; and when the calls stay in Python."""
+from __future__ import annotations
+
+import ctypes
+import textwrap
+from ctypes import CFUNCTYPE, POINTER, c_double, c_int, c_size_t, c_uint, c_void_p
+
+import numpy as np
+import pytest
+
+import ehsm.call_batch as call_batch
+from ehsm.errors import SlaveError, SlaveFailure
+from ehsm.execution import Execution
+from ehsm.mock import LinearSlave
+from ehsm.observers import Recorder
+from ehsm.slave import Binding, Fmi2Calls
+from ehsm.system import load_system
+
+SET = CFUNCTYPE(c_int, c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double))
+STEP = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)
+
+
+class CFunctionSlave(LinearSlave):
+    """ehsm.mock's linear slave behind fmi2SetReal / fmi2GetReal / fmi2DoStep C entry points, which its own Python
+    methods call through ctypes as ehsm.slave.FmuSlave calls an FMU's. ``warn_at``: doStep returns Warning from
+    then on; ``fail_at``: Error."""
+
+    def __init__(self, name, warn_at=None, **options):
+        super().__init__(name, **options)
+        self.warn_at = warn_at
+        self.warnings: list[str] = []
+        self.calls = {"set": 0, "get": 0, "step": 0}
+        self._entry = (SET(self._c_set), SET(self._c_get), STEP(self._c_step))
+
+    def _c_set(self, c, vr, n, value):
+        self.calls["set"] += 1
+        for k in range(n):
+            self.values[vr[k]] = value[k]
+        return 0
+
+    def _c_get(self, c, vr, n, value):
+        self.calls["get"] += 1
+        self._refresh()
+        for k in range(n):
+            value[k] = self.values[vr[k]]
+        return 0
+
+    def _c_step(self, c, t, h, no_rollback):
+        self.calls["step"] += 1
+        try:
+            LinearSlave.do_step(self, t, h)
+        except SlaveError:
+            return 3
+        return 1 if self.warn_at is not None and t >= self.warn_at - 1e-12 else 0
+
+    def check(self, status, function, detail=""):
+        if status == 1:
+            self.warnings.append(f"t = {self.time:.9g} s: {function} returned Warning")
+        elif status:
+            raise SlaveError(SlaveFailure(self.name, function, self.time, status, ["[ERROR] injected"]), detail)
+
+    def fmi2_calls(self):
+        own = vars(self).get("do_step")
+        if own is not None and not getattr(own, "batch_aware", False):
+            return None
+        return Fmi2Calls(0, *(ctypes.cast(f, c_void_p).value for f in self._entry), self.check)
+
+    def bind(self, vtype, names, buffer):
+        vrs = (c_uint * len(names))(*[self.info.variables[n].vr for n in names])
+        ptr = buffer.ctypes.data_as(POINTER(c_double))
+        fset, fget = self._entry[0], self._entry[1]
+        return Binding(lambda: self.check(fset(None, vrs, len(names), ptr), "fmi2SetReal"),
+                       lambda: self.check(fget(None, vrs, len(names), ptr), "fmi2GetReal"), tuple(names), buffer)
+
+    def do_step(self, t, h):
+        status = self._entry[2](None, t, h, 1)
+        self.time = t
+        self.check(status, "fmi2DoStep", f"step size {h:.6g} s")
+        self.time = t + h
+
+
+def scenario(tmp_path, algorithm, extra="", warn_at=None, fail_at=None):
+    """Three slaves: a and b an oscillator (x1' = x2, x2' = -x1), b's output in bar converted into c's input in Pa,
+    a also driven by a step signal at 0.25 s, c stepping every second step (multirate)."""
+    text = f"""
+    connections = ["a.y -> b.u", "b.y -> a.u", {{ from = "b.y", to = "c.u", convert = true }}]
+    [experiment]
+    stop = 1.0
+    step = 0.01
+    algorithm = "{algorithm}"
+    {extra}
+    [components.a]
+    model = "cfn"
+    [components.a.options]
+    A = [[0.0]]
+    B = [[1.0, 1.0]]
+    C = [[1.0]]
+    D = [[0.0, 0.0]]
+    x0 = [1.0]
+    inputs = ["u", "v"]
+    outputs = ["y"]
+    {f"warn_at = {warn_at}" if warn_at is not None else ""}
+    [components.b]
+    model = "cfn"
+    [components.b.options]
+    A = [[0.0]]
+    B = [[-1.0]]
+    C = [[1.0]]
+    D = [[0.0]]
+    x0 = [0.0]
+    inputs = ["u"]
+    outputs = ["y"]
+    units = {{ y = "bar" }}
+    {f"fail_at = {fail_at}" if fail_at is not None else ""}
+    [components.c]
+    model = "cfn"
+    step_multiple = 2
+    [components.c.options]
+    A = [[-1.0]]
+    B = [[1e-5]]
+    C = [[1.0]]
+    D = [[0.0]]
+    x0 = [0.0]
+    inputs = ["u"]
+    outputs = ["y"]
+    units = {{ u = "Pa" }}
+    [[inputs]]
+    to = "a.v"
+    signal = "step"
+    time = 0.25
+    after = 0.5
+    [recording]
+    variables = ["a.y", "b.y", "c.y"]
+    """
+    path = tmp_path / f"{algorithm}.toml"
+    path.write_text(textwrap.dedent(text))
+    return load_system(path, models={"cfn": CFunctionSlave})
+
+
+def run(system, batched: bool, monkeypatch):
+    with monkeypatch.context() as m:
+        if not batched:
+            m.setattr(call_batch, "build", lambda *a: (None, "switched off by the test"))
+        rec = Recorder(system.recording.variables)
+        ex = Execution(system, [rec])
+        res = ex.run()
+    return res, ex, rec.data.copy()
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_the_batch_gives_the_python_paths_values_bit_for_bit(tmp_path, monkeypatch, algorithm):
+    """Gather with and without unit conversion, a signal-driven input, a slave stepping every second step: every
+    recorded value equal to the last bit, and the same number of calls of each kind."""
+    system = scenario(tmp_path, algorithm)
+    res_b, ex_b, data_b = run(system, True, monkeypatch)
+    res_p, ex_p, data_p = run(system, False, monkeypatch)
+    assert res_b.status == res_p.status == "completed"
+    assert ex_b.settings()["calls"] == "compiled batch per step"
+    assert ex_p.settings()["calls"] == "python per call: switched off by the test"
+    assert np.array_equal(data_b, data_p)
+    assert [s.calls for s in ex_b.slaves] == [s.calls for s in ex_p.slaves]
+    assert [s.time for s in ex_b.slaves] == [s.time for s in ex_p.slaves]
+    # the data are not trivial: the step drives a, the conversion scales c's input by 1e5, c steps at 0.02 s
+    assert ex_b.slaves[2].calls["step"] == 50 and ex_b.slaves[0].calls["step"] == 100
+    assert np.ptp(data_b[:, 3]) > 0.1 and np.ptp(data_b[:, 1]) > 0.1
+
+
+def test_a_failing_call_stops_the_batch_with_the_slaves_error_at_its_time(tmp_path, monkeypatch):
+    system = scenario(tmp_path, "gauss-seidel", fail_at=0.5)
+    got = [run(system, batched, monkeypatch) for batched in (True, False)]
+    for res, ex, data in got:
+        assert res.status == "failed"
+        assert (res.error["component"], res.error["function"]) == ("b", "fmi2DoStep")
+        assert res.error["time"] == pytest.approx(0.5)
+    (_, ex_b, data_b), (_, ex_p, data_p) = got
+    assert np.array_equal(data_b, data_p) and data_b[-1, 0] == pytest.approx(0.5)
+    assert [s.calls for s in ex_b.slaves] == [s.calls for s in ex_p.slaves]
+
+
+def test_a_warning_is_recorded_and_the_batch_goes_on(tmp_path, monkeypatch):
+    """doStep returns Warning from t = 0.9 on: the run completes, each warning recorded once, at its time."""
+    system = scenario(tmp_path, "jacobi", warn_at=0.9)
+    (res_b, ex_b, data_b), (res_p, ex_p, data_p) = (run(system, b, monkeypatch) for b in (True, False))
+    assert res_b.status == res_p.status == "completed"
+    assert ex_b.slaves[0].warnings == ex_p.slaves[0].warnings and len(ex_b.slaves[0].warnings) == 10
+    assert ex_b.slaves[0].warnings[0] == "t = 0.9 s: fmi2DoStep returned Warning"
+    assert np.array_equal(data_b, data_p)
+
+
+def test_the_watchdog_counts_the_batchs_steps(tmp_path, monkeypatch):
+    system = scenario(tmp_path, "jacobi", extra="call_timeout = 60.0")
+    res, ex, _ = run(system, True, monkeypatch)
+    assert res.status == "completed" and ex.settings()["calls"] == "compiled batch per step"
+    assert ex.watchdog.batched[0] == 2 * (100 + 100 + 50)
+
+
+def test_a_wrapper_the_batch_does_not_know_keeps_the_calls_in_python(tmp_path, monkeypatch):
+    """Someone watching a slave's do_step from Python (here a counter put on the instance) must see every step."""
+    system = scenario(tmp_path, "jacobi")
+    seen = []
+    original = CFunctionSlave.instantiate
+
+    def instantiate(self):
+        original(self)
+        step = self.do_step
+        self.do_step = lambda t, h: (seen.append(t), step(t, h))
+
+    monkeypatch.setattr(CFunctionSlave, "instantiate", instantiate)
+    res, ex, _ = run(system, True, monkeypatch)
+    assert res.status == "completed" and len(seen) == 250
+    assert ex.settings()["calls"] == "python per call: 'a' gives no FMI 2.0 entry points (not an in-process FMI 2.0 FMU)"
+
+
+@pytest.mark.parametrize("extra, why", [
+    ('options = { inputs = "linear" }', "an input scheme sets the inputs over the step"),
+])
+def test_an_input_scheme_keeps_the_calls_in_python(tmp_path, monkeypatch, extra, why):
+    res, ex, _ = run(scenario(tmp_path, "gauss-seidel", extra=extra), True, monkeypatch)
+    assert res.status == "completed" and ex.settings()["calls"] == f"python per call: {why}"
+
+
+def test_mock_slaves_keep_the_calls_in_python(tmp_path, monkeypatch):
+    from master_helpers import oscillator
+
+    path = tmp_path / "mock.toml"
+    path.write_text(oscillator("jacobi", 0.1))
+    ex = Execution(load_system(path), [])
+    assert ex.run().status == "completed"
+    assert ex.settings()["calls"] == ("python per call: 'a' gives no FMI 2.0 entry points (not an in-process FMI "
+                                      "2.0 FMU)")
