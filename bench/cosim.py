@@ -27,8 +27,8 @@ machine being shared); headline figures are medians over ``--repeats`` repetitio
 (min, max). Figures:
 
 - ``per_step_ratio_vs_plain_loop`` = loop time per step of (c0) / of (b) (same steps);
-- ``master_overhead_share`` on (c0) = 1 - (time inside FMU calls) / (loop time), from an extra (c0) run per
-  repetition with the FMU calls timed where they are made (:func:`ehsm.slave.timed_calls`): by the compiled call
+- ``master_overhead_share`` on (c0) = 1 - (time inside FMU calls during the loop) / (loop time), from an extra
+  (c0) run per repetition with the FMU calls timed where they are made (:func:`ehsm.slave.timed_calls`): by the compiled call
   batch around each call (:mod:`ehsm.call_batch`, the path (c0) takes: the JSON's ``calls`` says so), else at the
   slave layer's single call point;
 - ``speedup_vs_plain_loop`` = loop time of (b) / of (c); valid when (c)'s error is not above (b)'s
@@ -188,21 +188,27 @@ def plain_schedule(scenario: Path, step: float) -> dict:
 
 
 # --- (c), (c0): the master ----------------------------------------------------------------------------------------
-class LoopClock:
-    """Observer: wall time between the start of stepping and its end (the master's loop; set-up excluded)."""
+def loop_clock(timer=None):
+    """An observer (no per-step work, so the execution does not call it per step): the wall time between the
+    start of stepping and its end (the master's loop; set-up excluded) and, with the call timer ``timer``, the time
+    inside FMU calls over the same span (the set-up's calls excluded)."""
+    from ehsm.observers.base import Observer
 
-    checkpoint_key = None
+    class LoopClock(Observer):
+        by_slave = None
+        """Per slave: [seconds, calls] inside FMU calls during the loop."""
 
-    def phase(self, text): pass
-    def resume(self, execution, state): self.start(execution)
-    def step_complete(self, tick, t): pass
-    def checkpoint_state(self): return {}
+        def start(self, execution):
+            self.by0 = timer.by_slave if timer is not None else None
+            self.t0 = time.perf_counter()
 
-    def start(self, execution):
-        self.t0 = time.perf_counter()
+        def finish(self, execution):
+            self.loop = time.perf_counter() - self.t0
+            if timer is not None:
+                self.by_slave = {k: [v[0] - self.by0.get(k, (0.0, 0))[0], v[1] - self.by0.get(k, (0.0, 0))[1]]
+                                 for k, v in timer.by_slave.items()}
 
-    def finish(self, execution):
-        self.loop = time.perf_counter() - self.t0
+    return LoopClock()
 
 
 def load(scenario: Path, overrides: dict, stop: float, record: list[str]):
@@ -227,9 +233,9 @@ def master(scenario: Path, overrides: dict, stop: float, record: list[str], time
 
     system = load(scenario, overrides, stop, record)
     rec = Recorder(system.recording.variables, system.recording.decimation)
-    clock = LoopClock()
-    observers = [rec] + ([BondMonitor(system.bonds)] if system.bonds else []) + [clock]
     with timed_calls() if timed else _null() as timer:
+        clock = loop_clock(timer)
+        observers = [rec] + ([BondMonitor(system.bonds)] if system.bonds else []) + [clock]
         ex = Execution(system, observers)
         if profile is not None:
             profile.enable()
@@ -241,9 +247,9 @@ def master(scenario: Path, overrides: dict, stop: float, record: list[str], time
     t = rec.column("time")
     return {"loop_s": clock.loop, "setup_s": result.wall_time - clock.loop, "steps": result.steps,
             "series": {v: np.interp(grid(stop), t, rec.column(v)) for v in record},
-            "fmu_s": timer.total if timed else None,
-            "fmu_s_by_component": {k: v[0] for k, v in timer.by_slave.items()} if timed else None,
-            "fmu_calls_by_component": {k: v[1] for k, v in timer.by_slave.items()} if timed else None,
+            "fmu_s": sum(v[0] for v in clock.by_slave.values()) if timed else None,
+            "fmu_s_by_component": {k: v[0] for k, v in clock.by_slave.items()} if timed else None,
+            "fmu_calls_by_component": {k: v[1] for k, v in clock.by_slave.items()} if timed else None,
             "fmus": len(system.components), "stats": dict(ex.algorithm.stats), "calls": ex.settings()["calls"]}
 
 

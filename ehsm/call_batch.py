@@ -37,6 +37,11 @@ FUNCTION = {PUSH: "fmi2SetReal", STEP: "fmi2DoStep", PULL: "fmi2GetReal"}
 (COMPONENT, SET_REAL, GET_REAL, DO_STEP, IN_VRS, IN_OFFSET, IN_COUNT, GATHER_START, GATHER_END, CONVERT, OUT_VRS,
  OUT_OFFSET, OUT_COUNT, SLAVE_COLUMNS) = range(14)
 """Columns of the per-slave table of a batch (integers: addresses, offsets, counts)."""
+(N_OPS, N_SLAVES, N_GATHER, CLOCK, STATUS, COUNTER, TIMESPEC) = range(7)
+HEADER = TIMESPEC + 2
+"""The header of a batch's integer array: counts, the clock_gettime address (0: untimed), the status of the call
+that stopped the batch, the doStep counter, a timespec (two words). Then the operations (n_ops x 2: operation,
+slave), the slave table (n_slaves x SLAVE_COLUMNS) and the gather (n_gather x 2: index in Y, index in U)."""
 
 _I32, _F64 = ir.IntType(32), ir.DoubleType()
 _PTR = ir.IntType(8).as_pointer()
@@ -86,18 +91,27 @@ def _clock_gettime(typingctx, fn, timespec):
 
 @njit(cache=True)
 def _now(clock, io):
-    _clock_gettime(clock, io.ctypes.data + 8)
-    return io[1] + 1e-9 * io[2]
+    _clock_gettime(clock, io.ctypes.data + 8 * TIMESPEC)
+    return io[TIMESPEC] + 1e-9 * io[TIMESPEC + 1]
 
 
 @njit(cache=True)
-def run_calls(ops, start, t, Y, U, S, h, G, Gf, clock, acc, counter, io):
-    """Make the calls ``ops[start:]`` (rows: operation, slave) of the step from t. Returns the index of the first
-    call whose status is not OK (its status in ``io[0]``), or -1. ``clock``: the address of clock_gettime to time
-    every call into ``acc`` (slave: seconds, calls), or 0. ``counter[0]`` counts doStep entries and returns."""
+def run_calls(start, t, Y, U, I, F):
+    """Make the calls ``start:`` of the step from t. ``I``: the integer array (header, operations, slave table,
+    gather); ``F``: per slave [seconds, calls] inside the calls (timed when the header has a clock), then per slave
+    the step, then per gathered input the unit conversion (factor, offset). Returns the index of the first call
+    whose status is not OK (its status in the header), or -1."""
+    n_ops, n, m, clock = I[N_OPS], I[N_SLAVES], I[N_GATHER], I[CLOCK]
+    ops = I[HEADER:HEADER + 2 * n_ops].reshape((n_ops, 2))
+    S = I[HEADER + 2 * n_ops:HEADER + 2 * n_ops + SLAVE_COLUMNS * n].reshape((n, SLAVE_COLUMNS))
+    g0 = HEADER + 2 * n_ops + SLAVE_COLUMNS * n
+    G = I[g0:g0 + 2 * m].reshape((m, 2))
+    acc = F[:2 * n].reshape((n, 2))
+    h = F[2 * n:3 * n]
+    Gf = F[3 * n:3 * n + 2 * m].reshape((m, 2))
     ybase, ubase = Y.ctypes.data, U.ctypes.data
     t0 = 0.0
-    for k in range(start, ops.shape[0]):
+    for k in range(start, n_ops):
         op, s = ops[k, 0], ops[k, 1]
         if op == PUSH:
             if S[s, CONVERT]:
@@ -109,26 +123,27 @@ def run_calls(ops, start, t, Y, U, S, h, G, Gf, clock, acc, counter, io):
             if S[s, IN_COUNT] == 0:
                 continue
             if clock:
-                t0 = _now(clock, io)
-            st = _fmi2_values(S[s, SET_REAL], S[s, COMPONENT], S[s, IN_VRS], S[s, IN_COUNT], ubase + 8 * S[s, IN_OFFSET])
+                t0 = _now(clock, I)
+            st = _fmi2_values(S[s, SET_REAL], S[s, COMPONENT], S[s, IN_VRS], S[s, IN_COUNT],
+                              ubase + 8 * S[s, IN_OFFSET])
         elif op == STEP:
             if clock:
-                t0 = _now(clock, io)
-            counter[0] += 1
+                t0 = _now(clock, I)
+            I[COUNTER] += 1
             st = _fmi2_do_step(S[s, DO_STEP], S[s, COMPONENT], t, h[s])
-            counter[0] += 1
+            I[COUNTER] += 1
         else:
             if S[s, OUT_COUNT] == 0:
                 continue
             if clock:
-                t0 = _now(clock, io)
+                t0 = _now(clock, I)
             st = _fmi2_values(S[s, GET_REAL], S[s, COMPONENT], S[s, OUT_VRS], S[s, OUT_COUNT],
                               ybase + 8 * S[s, OUT_OFFSET])
         if clock:
-            acc[s, 0] += _now(clock, io) - t0
+            acc[s, 0] += _now(clock, I) - t0
             acc[s, 1] += 1.0
         if st != 0:
-            io[0] = st
+            I[STATUS] = st
             return k
     return -1
 
@@ -146,40 +161,46 @@ def _clock_address() -> int:
 class CallBatch:
     """The calls ``ops`` (operation, slave index) of one step, bound to an exchange's buffers (:func:`build`).
     ``batch(t)`` makes them for the step from t: the driving signals of the inputs set are evaluated at t, the
-    stepped slaves' ``time`` is the end of their step afterwards."""
+    stepped slaves' ``time`` is the end of their step afterwards. ``counter`` (a view of one word) counts the
+    doStep entries and returns; ``times`` (slave: seconds, calls) the time inside the calls when ``timed``."""
 
-    def __init__(self, ops, slaves, checks, h, table, gather, factors, driven, Y, U, timer_rows, counter):
-        self.ops = np.asarray(ops, dtype=np.int64).reshape(-1, 2)
+    def __init__(self, ops, slaves, checks, h, table, gather, factors, driven, Y, U, timed: bool):
+        ops = np.asarray(ops, dtype=np.int64).reshape(-1, 2)
+        n = len(slaves)
+        self.ops = ops
         self.slaves = slaves
         self.checks = checks
-        self.h = np.asarray(h, dtype=np.float64)
+        self.h = [float(x) for x in h]
         self.driven = tuple(driven)
-        self.stepped = tuple((slaves[s], self.h[s]) for op, s in self.ops if op == STEP)
-        self.timed = timer_rows is not None
-        self.acc = timer_rows if self.timed else np.zeros((len(slaves), 2))
-        self.io = np.zeros(3, dtype=np.int64)
-        self.args = (Y, U, table, self.h, gather, factors, _clock_address() if self.timed else 0, self.acc,
-                     counter, self.io)
+        self.stepped = tuple((slaves[s], self.h[s]) for op, s in ops.tolist() if op == STEP)
+        head = np.zeros(HEADER, dtype=np.int64)
+        head[[N_OPS, N_SLAVES, N_GATHER, CLOCK]] = len(ops), n, len(gather), _clock_address() if timed else 0
+        self.I = np.concatenate([head, ops.ravel(), table.ravel(), gather.ravel()]).astype(np.int64)
+        self.F = np.concatenate([np.zeros(2 * n), self.h, factors.ravel()]).astype(np.float64)
+        self.counter = self.I[COUNTER:COUNTER + 1]
+        self.times = self.F[:2 * n].reshape(n, 2)
+        self.Y, self.U = Y, U
 
     def __call__(self, t: float) -> None:
         for u, slot, signal in self.driven:
             u[slot] = signal(t)
-        k = run_calls(self.ops, 0, t, *self.args)
+        k = run_calls(0, t, self.Y, self.U, self.I, self.F)
         while k >= 0:
             self._status(k, t)
-            k = run_calls(self.ops, k + 1, t, *self.args)
+            k = run_calls(k + 1, t, self.Y, self.U, self.I, self.F)
         for slave, h in self.stepped:
             slave.time = t + h
 
     def _status(self, k: int, t: float) -> None:
-        """Call ``k`` returned ``io[0]``: through the slave's status check (a Warning is recorded, worse raises)."""
+        """Call ``k`` returned the header's status: through the slave's status check (a Warning is recorded, worse
+        raises)."""
         op, s = (int(x) for x in self.ops[k])
         slave = self.slaves[s]
         detail = ""
         if op == STEP:
             slave.time = t
             detail = f"step size {self.h[s]:.6g} s"
-        self.checks[s](int(self.io[0]), FUNCTION[op], detail)
+        self.checks[s](int(self.I[STATUS]), FUNCTION[op], detail)
 
 
 def build(exchange, ops, h) -> tuple[CallBatch | None, str]:
@@ -229,12 +250,14 @@ def build(exchange, ops, h) -> tuple[CallBatch | None, str]:
     if len(timers) > 1 or len(counters) > 1:
         return None, "the slaves have different call timers or watchdogs"
     first = slaves[ops[0][1]] if len(ops) else None
-    timer = getattr(first, "call_timer", None)
-    rows = timer.rows([s.name for s in slaves]) if timer is not None else None
-    counter = getattr(first, "call_counter", None)
-    batch = CallBatch(ops, slaves, checks, h, table, np.array(gather, dtype=np.int64).reshape(-1, 2),
-                      np.array(factors, dtype=np.float64).reshape(-1, 2), driven, Y, U, rows,
-                      counter if counter is not None else np.zeros(1, dtype=np.int64))
+    timer, counter = getattr(first, "call_timer", None), getattr(first, "call_counter", None)
+    g = np.array(gather, dtype=np.int64).reshape(-1, 2)
+    batch = CallBatch(ops, slaves, checks, h, table, g, np.array(factors, dtype=np.float64).reshape(-1, 2), driven,
+                      Y, U, timer is not None)
+    if timer is not None:
+        timer.attach([s.name for s in slaves], batch.times)
+    if counter is not None:
+        counter.append(batch.counter)
     batch.keep = keep
     return batch, ""
 
@@ -249,6 +272,4 @@ def _offset(view: np.ndarray, base: np.ndarray) -> int:
 
 def warm() -> None:
     """Compile (or load from numba's cache) the batch kernel: an empty batch."""
-    run_calls(np.zeros((0, 2), dtype=np.int64), 0, 0.0, np.zeros(1), np.zeros(1),
-              np.zeros((1, SLAVE_COLUMNS), dtype=np.int64), np.zeros(1), np.zeros((0, 2), dtype=np.int64),
-              np.zeros((0, 2)), 0, np.zeros((1, 2)), np.zeros(1, dtype=np.int64), np.zeros(3, dtype=np.int64))
+    run_calls(0, 0.0, np.zeros(1), np.zeros(1), np.zeros(HEADER, dtype=np.int64), np.zeros(0))

@@ -56,8 +56,8 @@ class Watchdog:
         self.timeout = float(timeout)
         self.period = min(self.timeout / 4.0, 1.0)
         self.count = 0
-        self.batched = np.zeros(1, dtype=np.int64)
-        """The doStep entries and returns a compiled call batch counts (:mod:`ehsm.call_batch`)."""
+        self.batched: list[np.ndarray] = []
+        """The counters of doStep entries and returns of the compiled call batches (:mod:`ehsm.call_batch`)."""
         self.fired = False
         self.armed = False
         self._seen = -1
@@ -79,7 +79,7 @@ class Watchdog:
 
     def _tick(self, signum, frame):
         now = time.monotonic()
-        count = self.count + int(self.batched[0])
+        count = self.count + sum(int(c[0]) for c in self.batched)
         if count != self._seen:
             self._seen, self._since = count, now
             return
@@ -90,7 +90,7 @@ class Watchdog:
     def arm(self) -> bool:
         if threading.current_thread() is not threading.main_thread():
             return False
-        self._seen, self._since = self.count + int(self.batched[0]), time.monotonic()
+        self._seen, self._since = self.count + sum(int(c[0]) for c in self.batched), time.monotonic()
         self._old = signal.signal(signal.SIGALRM, self._tick)
         self._old_timer = signal.setitimer(signal.ITIMER_REAL, self.period, self.period)
         self.armed = True

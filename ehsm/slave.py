@@ -237,9 +237,9 @@ class Slave:
     time: float = 0.0
     call_timer: "CallTimer | None" = None
     """The :class:`CallTimer` timing this slave's FMU calls (benchmarks), or None."""
-    call_counter: np.ndarray | None = None
-    """An int64 array of one that a compiled call batch increments at each doStep entry and return (the watchdog's,
-    ``experiment.call_timeout``), or None."""
+    call_counter: list | None = None
+    """Where a compiled call batch puts its counter of doStep entries and returns (an int64 array of one), for the
+    watchdog of ``experiment.call_timeout``; None without one."""
 
     def fmi2_calls(self) -> "Fmi2Calls | None":
         """The FMI 2.0 entry points for a compiled call batch (:mod:`ehsm.call_batch`), or None: this slave's calls
@@ -371,7 +371,7 @@ class CallTimer:
     """Wall time spent inside FMU calls (``time.perf_counter``), in total and per slave: ``by_slave[name] =
     [seconds, calls]``. Only slaves created while :func:`timed_calls` is active are timed; the others run the
     untimed call path, so the instrument costs nothing when it is off. A compiled call batch (:mod:`ehsm.call_batch`)
-    times its calls itself, into :meth:`rows`."""
+    times its calls itself, into the array it :meth:`attach` es."""
 
     def __init__(self):
         self._accounts: dict[str, list] = {}
@@ -398,11 +398,9 @@ class CallTimer:
     def account(self, name: str) -> list:
         return self._accounts.setdefault(name, [0.0, 0])
 
-    def rows(self, names: list[str]) -> np.ndarray:
-        """A (slave, [seconds, calls]) array for a call batch on the slaves ``names``, counted in ``by_slave``."""
-        rows = np.zeros((len(names), 2))
+    def attach(self, names: list[str], rows: np.ndarray) -> None:
+        """Count a call batch's (slave, [seconds, calls]) array on the slaves ``names`` in ``by_slave``."""
         self._rows.append((list(names), rows))
-        return rows
 
 
 _TIMER: CallTimer | None = None

@@ -193,7 +193,7 @@ def test_the_watchdog_counts_the_batchs_steps(tmp_path, monkeypatch):
     system = scenario(tmp_path, "jacobi", extra="call_timeout = 60.0")
     res, ex, _ = run(system, True, monkeypatch)
     assert res.status == "completed" and ex.settings()["calls"] == "compiled batch per step"
-    assert ex.watchdog.batched[0] == 2 * (100 + 100 + 50)
+    assert sum(int(c[0]) for c in ex.watchdog.batched) == 2 * (100 + 100 + 50)
 
 
 def test_a_wrapper_the_batch_does_not_know_keeps_the_calls_in_python(tmp_path, monkeypatch):
