@@ -199,7 +199,7 @@ def loop_clock(timer=None):
         """Per slave: [seconds, calls] inside FMU calls during the loop."""
 
         def start(self, execution):
-            self.by0 = timer.by_slave if timer is not None else None
+            self.by0 = {k: tuple(v) for k, v in timer.by_slave.items()} if timer is not None else None
             self.t0 = time.perf_counter()
 
         def finish(self, execution):
@@ -250,7 +250,7 @@ def master(scenario: Path, overrides: dict, stop: float, record: list[str], time
             "fmu_s": sum(v[0] for v in clock.by_slave.values()) if timed else None,
             "fmu_s_by_component": {k: v[0] for k, v in clock.by_slave.items()} if timed else None,
             "fmu_calls_by_component": {k: v[1] for k, v in clock.by_slave.items()} if timed else None,
-            "fmus": len(system.components), "stats": dict(ex.algorithm.stats), "calls": ex.settings()["calls"]}
+            "fmus": len(system.components), "stats": dict(ex.algorithm.stats), "calls": ex.settings().get("calls")}
 
 
 class _null:

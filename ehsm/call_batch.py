@@ -24,6 +24,7 @@ and the run's manifest (``settings.calls``) says which path ran.
 from __future__ import annotations
 
 import ctypes
+import math
 
 import numpy as np
 from llvmlite import ir
@@ -160,8 +161,9 @@ def _clock_address() -> int:
 
 class CallBatch:
     """The calls ``ops`` (operation, slave index) of one step, bound to an exchange's buffers (:func:`build`).
-    ``batch(t)`` makes them for the step from t: the driving signals of the inputs set are evaluated at t, the
-    stepped slaves' ``time`` is the end of their step afterwards. ``counter`` (a view of one word) counts the
+    ``batch(t)`` makes them for the step from t: the driving signals of the inputs set are evaluated at t (again
+    only when t leaves the span on which the last value holds), the stepped slaves' ``time`` is the end of their
+    step afterwards. ``counter`` (a view of one word) counts the
     doStep entries and returns; ``times`` (slave: seconds, calls) the time inside the calls when ``timed``."""
 
     def __init__(self, ops, slaves, checks, h, table, gather, factors, driven, Y, U, timed: bool):
@@ -171,7 +173,10 @@ class CallBatch:
         self.slaves = slaves
         self.checks = checks
         self.h = [float(x) for x in h]
-        self.driven = tuple(driven)
+        self.driven = tuple([u, slot, signal, math.nan, math.nan] for u, slot, signal in driven)
+        """Per input driven by a signal: its buffer, slot, signal and the span [since, until) on which the value set
+        there holds (:meth:`ehsm.scenario.Signal.constant_span`; the batch is the only writer of these slots while it
+        runs, the exchange's Python path having set them last before the first step)."""
         self.stepped = tuple((slaves[s], self.h[s]) for op, s in ops.tolist() if op == STEP)
         head = np.zeros(HEADER, dtype=np.int64)
         head[[N_OPS, N_SLAVES, N_GATHER, CLOCK]] = len(ops), n, len(gather), _clock_address() if timed else 0
@@ -182,8 +187,10 @@ class CallBatch:
         self.Y, self.U = Y, U
 
     def __call__(self, t: float) -> None:
-        for u, slot, signal in self.driven:
-            u[slot] = signal(t)
+        for d in self.driven:
+            if not d[3] <= t < d[4]:
+                d[0][d[1]] = d[2](t)
+                d[3], d[4] = d[2].constant_span(t)
         k = run_calls(0, t, self.Y, self.U, self.I, self.F)
         while k >= 0:
             self._status(k, t)

@@ -425,7 +425,7 @@ class Execution:
             bi = bisect.bisect_right(breaks, tick)
             next_break = breaks[bi]
             next_ckpt = self._start_checkpoints(tick)
-            do_step, time_of, finite = alg.do_step, tb.time, all_finite
+            do_step, finite, t0, dt = alg.do_step, all_finite, tb.start, tb.dt
             while tick < n:
                 if tick >= next_event:
                     while events and events[0][0] <= tick:
@@ -436,7 +436,7 @@ class Execution:
                     next_break = breaks[bi]
                 tick += do_step(tick, next_break - tick)
                 self.tick = tick
-                t = time_of(tick)
+                t = t0 + tick * dt                  # TimeBase.time, inlined
                 self.time = t
                 if not finite(Yr):
                     self._check_finite(Yr)

@@ -26,6 +26,11 @@ class Signal:
     def breakpoints(self) -> list[float]:
         return []
 
+    def constant_span(self, t: float) -> tuple[float, float]:
+        """An interval [since, until) holding t on which the signal keeps its value at t, so that a caller need
+        not evaluate it again there; (t, t) when none is known (evaluate at every time)."""
+        return (t, t)
+
 
 @dataclass
 class Constant(Signal):
@@ -34,6 +39,9 @@ class Constant(Signal):
 
     def __call__(self, t):
         return self.value
+
+    def constant_span(self, t):
+        return (-math.inf, math.inf)
 
 
 @dataclass
@@ -44,7 +52,15 @@ class Step(Signal):
     kind = "step"
 
     def __call__(self, t):
-        return self.after if t >= self.time - 1e-12 * max(1.0, abs(self.time)) else self.before
+        return self.after if t >= self._switch() else self.before
+
+    def _switch(self) -> float:
+        """The time from which the value is ``after`` (the step time, less a rounding allowance)."""
+        return self.time - 1e-12 * max(1.0, abs(self.time))
+
+    def constant_span(self, t):
+        switch = self._switch()
+        return (switch, math.inf) if t >= switch else (-math.inf, switch)
 
     def breakpoints(self):
         return [self.time]

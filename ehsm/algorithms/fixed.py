@@ -49,5 +49,12 @@ class FixedStep(Algorithm):
             batches.append(batch)
         self.batches, self.calls_in_python = batches, ""
 
+    def batched_step(self, tick: int) -> int:
+        """The step from ``tick`` by the phase's call batch (inputs held: nothing to restart at a breakpoint)."""
+        tb = self.tb
+        self.batches[(tick // self.macro) % self.period](tb.start + tick * tb.dt)   # TimeBase.time, inlined
+        self.stats["steps"] += 1
+        return self.macro
+
     def calls(self) -> str:
         return "compiled batch per step" if self.batches else f"python per call: {self.calls_in_python}"

@@ -47,12 +47,12 @@ class GaussSeidel(InputSchemeOption, FixedStep):
                            for phase in self.schedule])
 
     def do_step(self, tick, limit):
+        if self.batches is not None:
+            return self.batched_step(tick)
         ph = (tick // self.macro) % self.period if self.period > 1 else 0
         tb = self.tb
         t = tb.start + tick * tb.dt                 # TimeBase.time, without the call
-        if self.batches is not None:
-            self.batches[ph](t)
-        elif self.input_scheme is None:
+        if self.input_scheme is None:
             for push, step, h, pull in self.bound[ph]:
                 if step is not None:
                     push(t)

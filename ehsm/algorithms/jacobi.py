@@ -33,12 +33,10 @@ class Jacobi(InputSchemeOption, FixedStep):
                            + [(PULL, i) for i in self.ends[ph]] for ph in range(self.period)])
 
     def do_step(self, tick, limit):
+        if self.batches is not None:
+            return self.batched_step(tick)
         ph = (tick // self.macro) % self.period
         t = self.tb.time(tick)
-        if self.batches is not None:
-            self.batches[ph](t)
-            self.stats["steps"] += 1
-            return self.macro
         ex, sl, h = self.ex, self.slaves, self.h
         starts = self.starts[ph]
         for i in starts:

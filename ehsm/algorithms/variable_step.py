@@ -127,6 +127,9 @@ class VariableStep(Algorithm):
         self.big, self.small, self.work = np.zeros(n), np.zeros(n), np.zeros(n)
         self.Y0 = {t: y.copy() for t, y in exchange.Y.items()}
 
+    def calls(self):
+        return self.fallback.calls() if self.fallback is not None else super().calls()
+
     def _sub(self, t, h):
         step_groups(self.ex, self.slaves, self.groups, t, h)
 

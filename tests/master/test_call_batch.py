@@ -230,3 +230,26 @@ def test_mock_slaves_keep_the_calls_in_python(tmp_path, monkeypatch):
     assert ex.run().status == "completed"
     assert ex.settings()["calls"] == ("python per call: 'a' gives no FMI 2.0 entry points (not an in-process FMI "
                                       "2.0 FMU)")
+
+
+@pytest.mark.parametrize("signal", ["step", "step at zero", "constant", "ramp"])
+def test_a_signals_constant_span_holds_its_value(signal):
+    """The batch evaluates a driven signal again only when t leaves the span constant_span gave: on a fine grid
+    around the step (down to the step's rounding allowance of 1e-12 s), every t inside the span of an earlier t has
+    that t's value; a signal that declares no span gives the empty one."""
+    from ehsm.scenario import Constant, Ramp, Step
+
+    sig = {"step": Step(0.25, 0.5, -1.0), "step at zero": Step(0.0, 2.0), "constant": Constant(3.0),
+           "ramp": Ramp(0.1, 0.2, 0.0, 1.0)}[signal]
+    base = sig.breakpoints()[0] if sig.breakpoints() else 0.25
+    ts = sorted({base + d for d in (-1e-3, -1e-9, -2e-12, -1e-12, -5e-13, 0.0, 5e-13, 1e-12, 1e-9, 1e-3)}
+                | set(np.linspace(0.0, 1.0, 101)))
+    for t in ts:
+        since, until = sig.constant_span(t)
+        if signal == "ramp":
+            assert (since, until) == (t, t)
+            continue
+        assert since <= t < until
+        assert all(sig(u) == sig(t) for u in ts if since <= u < until)
+    if signal == "step":
+        assert sig.constant_span(0.0)[1] < 0.25 <= sig.constant_span(0.3)[0] + 1e-9
