@@ -38,10 +38,11 @@ FUNCTION = {PUSH: "fmi2SetReal", STEP: "fmi2DoStep", PULL: "fmi2GetReal"}
 (COMPONENT, SET_REAL, GET_REAL, DO_STEP, IN_VRS, IN_OFFSET, IN_COUNT, GATHER_START, GATHER_END, CONVERT, OUT_VRS,
  OUT_OFFSET, OUT_COUNT, SLAVE_COLUMNS) = range(14)
 """Columns of the per-slave table of a batch (integers: addresses, offsets, counts)."""
-(N_OPS, N_SLAVES, N_GATHER, CLOCK, STATUS, COUNTER, TIMESPEC) = range(7)
+(N_OPS, N_SLAVES, N_GATHER, CLOCK, STATUS, I_STOP_OP, COUNTER, TIMESPEC) = range(8)
 HEADER = TIMESPEC + 2
 """The header of a batch's integer array: counts, the clock_gettime address (0: untimed), the status of the call
-that stopped the batch, the doStep counter, a timespec (two words). Then the operations (n_ops x 2: operation,
+that stopped the batch and, for a run of steps (:mod:`ehsm.step_runs`), its index, the doStep counter, a
+timespec (two words). Then the operations (n_ops x 2: operation,
 slave), the slave table (n_slaves x SLAVE_COLUMNS) and the gather (n_gather x 2: index in Y, index in U)."""
 
 _I32, _F64 = ir.IntType(32), ir.DoubleType()
@@ -98,6 +99,12 @@ def _now(clock, io):
 
 @njit(cache=True)
 def run_calls(start, t, Y, U, I, F):
+    """:func:`make_calls`, called from Python (one step)."""
+    return make_calls(start, t, Y, U, I, F)
+
+
+@njit(cache=True)
+def make_calls(start, t, Y, U, I, F):
     """Make the calls ``start:`` of the step from t. ``I``: the integer array (header, operations, slave table,
     gather); ``F``: per slave [seconds, calls] inside the calls (timed when the header has a clock), then per slave
     the step, then per gathered input the unit conversion (factor, offset). Returns the index of the first call
@@ -178,6 +185,7 @@ class CallBatch:
         there holds (:meth:`ehsm.scenario.Signal.constant_span`; the batch is the only writer of these slots while it
         runs, the exchange's Python path having set them last before the first step)."""
         self.stepped = tuple((slaves[s], self.h[s]) for op, s in ops.tolist() if op == STEP)
+        self.stepped_at = tuple((slaves[s], self.h[s], k) for k, (op, s) in enumerate(ops.tolist()) if op == STEP)
         head = np.zeros(HEADER, dtype=np.int64)
         head[[N_OPS, N_SLAVES, N_GATHER, CLOCK]] = len(ops), n, len(gather), _clock_address() if timed else 0
         self.I = np.concatenate([head, ops.ravel(), table.ravel(), gather.ravel()]).astype(np.int64)
@@ -197,6 +205,23 @@ class CallBatch:
             k = run_calls(k + 1, t, self.Y, self.U, self.I, self.F)
         for slave, h in self.stepped:
             slave.time = t + h
+
+    def set_driven(self, t: float) -> float:
+        """Set the inputs driven by signals for a step from t; returns the time until which they all hold."""
+        until = math.inf
+        for d in self.driven:
+            if not d[3] <= t < d[4]:
+                d[0][d[1]] = d[2](t)
+                d[3], d[4] = d[2].constant_span(t)
+            until = min(until, d[4])
+        return until
+
+    def stepped_to(self, t: float, before: int | None = None) -> None:
+        """The stepped slaves' time after the step from t (``before``: only the slaves whose doStep precedes call
+        ``before``, the others still at the start of the step)."""
+        for slave, h, op in self.stepped_at:
+            if before is None or op < before:
+                slave.time = t + h
 
     def _status(self, k: int, t: float) -> None:
         """Call ``k`` returned the header's status: through the slave's status check (a Warning is recorded, worse

@@ -15,23 +15,13 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from . import algorithms as algs
+from . import step_runs
+from .step_runs import all_finite
 from .errors import AlgorithmError, SlaveError, SlaveFailure
 from .observers.base import Observer
 from .varref import VarRef
-
-
-@njit(cache=True)
-def all_finite(Y) -> bool:
-    """True when every entry of Y is finite: the check of the published outputs after every step. A compiled loop
-    costs a fifth of ``isfinite(Y.sum())`` (the numpy reduction of a few dozen values is the dearer call) and has
-    no false alarm when a sum of finite values overflows."""
-    for k in range(Y.shape[0]):
-        if not math.isfinite(Y[k]):
-            return False
-    return True
 
 
 class CallTimeout(BaseException):
@@ -142,6 +132,8 @@ class Execution:
         self.fork = dict(fork or {})
         self.checkpoint_due = False
         """Set (by the wall-time timer) to write a checkpoint after the step that is running."""
+        self.steps_made: str | None = None
+        """How the loop made the steps (:mod:`ehsm.step_runs`), for the manifest (``settings.steps``)."""
         self.checkpoints_written: list = []
         self._events_applied = 0
         self._periodic_file = None
@@ -167,6 +159,7 @@ class Execution:
                 "order": [list(self.system.components)[i] for i in self.plan.order] if self.exchange else None,
                 "coupling": self.algorithm.describe() if self.exchange else {},
                 "calls": self.algorithm.calls() if self.exchange else None,
+                "steps": self.steps_made,
                 "notes": list(self.algorithm.notes)}
 
     def _instantiate(self):
@@ -426,6 +419,13 @@ class Execution:
             next_break = breaks[bi]
             next_ckpt = self._start_checkpoints(tick)
             do_step, finite, t0, dt = alg.do_step, all_finite, tb.start, tb.dt
+            runner, why = step_runs.build(self, [ob for ob in self.observers if ob.step_complete in step_obs])
+            self.steps_made = (f"compiled runs of up to {step_runs.RUN_STEPS} steps" if runner is not None
+                               else f"one at a time: {why}")
+            if runner is not None:
+                # the recorder's and the bond monitor's per-step work is done in the runs
+                step_obs = tuple(f for f in step_obs if f.__self__ not in (runner.rec, runner.bonds))
+                macro, most = runner.macro, step_runs.RUN_STEPS
             while tick < n:
                 if tick >= next_event:
                     while events and events[0][0] <= tick:
@@ -434,11 +434,17 @@ class Execution:
                 if tick >= next_break:
                     bi = bisect.bisect_right(breaks, tick)
                     next_break = breaks[bi]
-                tick += do_step(tick, next_break - tick)
+                if runner is not None:
+                    advanced, ok = runner(tick, max(1, min(most, (min(next_break, next_event, next_ckpt) - tick)
+                                                           // macro)))
+                    tick += advanced
+                else:
+                    tick += do_step(tick, next_break - tick)
+                    ok = finite(Yr)
                 self.tick = tick
                 t = t0 + tick * dt                  # TimeBase.time, inlined
                 self.time = t
-                if not finite(Yr):
+                if not ok:
                     self._check_finite(Yr)
                 for f in step_obs:
                     f(tick, t)

@@ -74,7 +74,7 @@ class Progress(Observer):
         isatty = getattr(self.stream, "isatty", None)
         self.terminal = bool(isatty()) if isatty else False
         self.interval = 0.5 if self.terminal else log_interval
-        self._k = 0
+        self._next_tick = 0
         self._shown = False
         self._t_command = time.monotonic()
         self._compilations = None
@@ -99,9 +99,9 @@ class Progress(Observer):
         return self._compilations.seconds if self._compilations is not None else 0.0
 
     def step_complete(self, tick, t):
-        self._k += 1
-        if self._k & 255:
+        if tick < self._next_tick:
             return
+        self._next_tick = tick + 256          # the clock is read every 256 ticks (or every step when longer)
         now = time.monotonic()
         if now < self.next:
             return

@@ -94,14 +94,22 @@ class Recorder(Observer):
             self._flush()
 
     def _store(self, t):
-        if self.n == len(self.buf):
-            self.buf = np.concatenate([self.buf, np.zeros_like(self.buf)])
+        self.reserve(1)
         row = self.buf[self.n]
         row[0] = t
         for Y, idx, cols in self.groups:
             row[cols] = Y[idx]
         self.n += 1
         self._last_t = t
+        self.committed()
+
+    def reserve(self, rows: int) -> None:
+        """Room for ``rows`` more rows in the buffer (a run of compiled steps writes them, :mod:`ehsm.step_runs`)."""
+        while self.n + rows > len(self.buf):
+            self.buf = np.concatenate([self.buf, np.zeros_like(self.buf)])
+
+    def committed(self) -> None:
+        """Rows were added: stream them when the flush interval has passed."""
         if self._file is not None and time.monotonic() >= self._next_flush:
             self._flush()
 
