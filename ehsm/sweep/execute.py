@@ -72,8 +72,11 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
     n = workers or os.cpu_count() or 1
     if n < 1:
         raise SweepError(f"--workers must be at least 1, got {n}")
+    # the cluster's own log lines stay quiet below CRITICAL: a worker's heartbeat that races the scheduler's
+    # shutdown logs an ERROR with a traceback (seen on a loaded machine); every run's outcome, a lost worker's
+    # included, is what the sweep reports itself
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+                      silence_logs=logging.CRITICAL) as cluster, Client(cluster) as client:
         yield client
 
 
