@@ -132,17 +132,20 @@ def binary_summary(binary: dict) -> str:
 
 def warm_master() -> None:
     """Compile the master's own numba helpers once (numba's cache): the adaptive step's change measure, the finite
-    check of the outputs, the compiled call batch and the bond monitor's step, so that a run does not."""
+    check of the outputs, the compiled call batch, the compiled runs of steps and the bond monitor's step, so that a
+    run does not."""
     import numpy as np
 
     from .algorithms.adaptive import relative_change
     from .call_batch import warm as warm_call_batch
     from .execution import all_finite
+    from .step_runs import warm as warm_step_runs
     from .observers.quality import BondMonitor, bond_accounts
 
     relative_change(np.zeros(1), np.zeros(1, dtype=np.intp), np.zeros(1), np.zeros(1), 1e-6, 1e-4)
     all_finite(np.zeros(1))
     warm_call_batch()
+    warm_step_runs()
     bond_accounts(np.zeros(1), np.zeros((5, 1), dtype=np.intp), np.ones((2, 1)), np.ones(1, dtype=bool), 1e-4,
                   np.zeros((len(BondMonitor.ACCOUNTS), 1)))
 

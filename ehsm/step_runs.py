@@ -186,3 +186,13 @@ def build(execution, step_observers) -> tuple[StepRunner | None, str]:
         elif not isinstance(ob, Progress):
             return None, f"the observer {type(ob).__name__} works after every step"
     return StepRunner(execution, batches[0], rec, bonds), ""
+
+
+def warm() -> None:
+    """Compile (or load from numba's cache) the run kernel: an empty run, with the argument types of a real one."""
+    from .call_batch import HEADER
+
+    run_steps(0, 0, 0, 0.0, 1.0, 1, np.zeros(1), np.zeros(1), np.zeros(HEADER, dtype=np.int64), np.zeros(0),
+              np.zeros((5, 0), dtype=np.intp), np.zeros((2, 0)), np.zeros(0, dtype=np.bool_), np.zeros((11, 0)),
+              np.zeros(2), np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), np.zeros((0, 1)),
+              np.zeros(3, dtype=np.int64))
