@@ -250,7 +250,8 @@ def master(scenario: Path, overrides: dict, stop: float, record: list[str], time
             "fmu_s": sum(v[0] for v in clock.by_slave.values()) if timed else None,
             "fmu_s_by_component": {k: v[0] for k, v in clock.by_slave.items()} if timed else None,
             "fmu_calls_by_component": {k: v[1] for k, v in clock.by_slave.items()} if timed else None,
-            "fmus": len(system.components), "stats": dict(ex.algorithm.stats), "calls": ex.settings().get("calls")}
+            "fmus": len(system.components), "stats": dict(ex.algorithm.stats), "calls": ex.settings().get("calls"),
+            "steps_made": ex.settings().get("steps")}
 
 
 class _null:
@@ -508,13 +509,13 @@ def measure(args, log) -> dict:
                 "us_per_step": spread([x / c0["steps"] * 1e6 for x in loop["c0"]]),
                 "max_angle_error_pct": errors["c0"],
                 "max_angle_difference_vs_plain_loop_rad": float(np.max(np.abs(c0["series"][ANGLE] - b["series"][ANGLE]))),
-                "timed_loop_s": spread(loop["c0_timed"]), "calls": c0["calls"],
+                "timed_loop_s": spread(loop["c0_timed"]), "calls": c0["calls"], "steps_made": c0["steps_made"],
                 "fmu_us_per_step_by_component": by_comp},
             "c_master": {"steps": c["steps"], "loop_s": spread(loop["c"]),
                          "setup_s": spread([r["setup_s"] for r in runs["c"]]),
                          "us_per_step": spread([x / c["steps"] * 1e6 for x in loop["c"]]),
                          "max_angle_error_pct": errors["c"], "final_angle_rad": float(c["series"][ANGLE][-1]),
-                         "calls": c["calls"],
+                         "calls": c["calls"], "steps_made": c["steps_made"],
                          "step_stats": {k: c["stats"][k] for k in c["stats"] if k in
                                         ("steps", "smallest_step", "largest_step", "step_changes")}},
         },
@@ -566,7 +567,8 @@ def tables(out: dict) -> str:
          f"{c['steps']} | {fmt(c['loop_s'])} | {fmt(c['us_per_step'], '.0f')} | {fmt(c['setup_s'], '.2f')} | "
          f"{c['max_angle_error_pct']:.3g} |", "",
          f"(b) and (c0) differ in angle by at most {c0['max_angle_difference_vs_plain_loop_rad']:.3g} rad. "
-         f"FMU calls of the master: (c0) {c0['calls']}, (c) {c['calls']}. "
+         f"FMU calls of the master: (c0) {c0['calls']}, steps {c0['steps_made']}; (c) {c['calls']}, steps "
+         f"{c['steps_made']}. "
          "Time inside FMU calls on (c0), us per macro step: " + ", ".join(
              f"{k} {fmt(v, '.0f')}" for k, v in c0["fmu_us_per_step_by_component"].items()) + ".", "",
          "| figure | median (min-max) | target |", "|---|---|---|"]
