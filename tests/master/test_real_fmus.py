@@ -20,6 +20,24 @@ def fmus(tmp_path_factory):
             "gain1": build("gain", d), "gain2": build("gain", d), "fail": build("failing", d)}
 
 
+def fmu_oscillator(fmus, algorithm: str, recorded: str) -> str:
+    """Two integrator FMUs coupled into x1' = x2, x2' = -x1 (x1(0) = 1), 1 s at 0.01 s, recording ``recorded``."""
+    return f"""
+    connections = ["a.x -> b.u", "b.x -> a.u"]
+    [experiment]
+    stop = 1.0
+    step = 0.01
+    algorithm = "{algorithm}"
+    [components.a]
+    fmu = "{fmus['int1']}"
+    [components.b]
+    fmu = "{fmus['int0']}"
+    parameters = {{ k = -1.0 }}
+    [recording]
+    variables = {recorded}
+    """
+
+
 @pytest.fixture(autouse=True)
 def cache(tmp_path_factory, monkeypatch):
     monkeypatch.setenv("EHSM_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "fmu-cache"))
@@ -44,21 +62,7 @@ def test_fmu_oscillator_matches_the_mock_run(fmus, scenario, tmp_path, algorithm
     """Two integrator FMUs (x += k u dt, exact for a held input) coupled as the mock oscillator: the
     co-simulations must agree to rounding (1e-12) with the mocks, which integrate exactly too, and the
     Integer output 'steps' counts the steps."""
-    text = f"""
-    connections = ["a.x -> b.u", "b.x -> a.u"]
-    [experiment]
-    stop = 1.0
-    step = 0.01
-    algorithm = "{algorithm}"
-    [components.a]
-    fmu = "{fmus['int1']}"
-    [components.b]
-    fmu = "{fmus['int0']}"
-    parameters = {{ k = -1.0 }}
-    [recording]
-    variables = ["a.x", "b.x", "a.steps"]
-    formats = ["csv", "mat"]
-    """
+    text = fmu_oscillator(fmus, algorithm, '["a.x", "b.x", "a.steps"]') + '    formats = ["csv", "mat"]\n'
     res = run_scenario(scenario(text), tmp_path / "fmu")
     mock = run_scenario(scenario(oscillator(algorithm, 0.01), "mock.toml"), tmp_path / "mock")
     assert res.status == "completed"
@@ -126,20 +130,7 @@ def test_fmu_calls_in_a_compiled_batch_match_the_python_calls(fmus, scenario, mo
     from ehsm.slave import timed_calls
     from ehsm.system import load_system
 
-    system = load_system(scenario(f"""
-    connections = ["a.x -> b.u", "b.x -> a.u"]
-    [experiment]
-    stop = 1.0
-    step = 0.01
-    algorithm = "{algorithm}"
-    [components.a]
-    fmu = "{fmus['int1']}"
-    [components.b]
-    fmu = "{fmus['int0']}"
-    parameters = {{ k = -1.0 }}
-    [recording]
-    variables = ["a.x", "b.x"]
-    """))
+    system = load_system(scenario(fmu_oscillator(fmus, algorithm, '["a.x", "b.x"]')))
     got = []
     for batched in (True, False):
         with monkeypatch.context() as m:
