@@ -30,7 +30,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .call_batch import I_STOP_OP, STATUS, make_calls
+from .call_batch import I_STOP_OP, make_calls
 from .observers.quality import bond_accounts
 
 RUN_STEPS = 256

@@ -36,10 +36,14 @@ class FixedStep(Algorithm):
         self.starts = [tuple(i for i in range(n) if ph % m[i] == 0) for ph in range(self.period)]
         self.ends = [tuple(i for i in range(n) if (ph + 1) % m[i] == 0) for ph in range(self.period)]
 
-    def batch_phases(self, ops_per_phase: list[list[tuple[int, int]]]) -> None:
-        """One call batch per phase of the schedule, or none (``calls_in_python`` then says why)."""
+    def batch_phases(self, ops_per_phase: list[list[tuple[int, int]]], stepping) -> None:
+        """One call batch per phase of the schedule, or none (``calls_in_python`` then says why). ``stepping``: the
+        ``do_step`` that steps with them; a subclass that replaces it steps its own way and gets no batch."""
         from ..call_batch import build
 
+        if type(self).do_step is not stepping:
+            self.batches, self.calls_in_python = None, f"{type(self).__name__} has its own do_step"
+            return
         batches = []
         for ops in ops_per_phase:
             batch, why = build(self.ex, ops, self.h)

@@ -44,7 +44,7 @@ class GaussSeidel(InputSchemeOption, FixedStep):
                              ex.pullers[i] if end else None) for i, start, end in phase) for phase in self.schedule]
         self.batch_phases([[op for i, start, end in phase
                             for op in ([(PUSH, i), (STEP, i)] if start else []) + ([(PULL, i)] if end else [])]
-                           for phase in self.schedule])
+                           for phase in self.schedule], GaussSeidel.do_step)
 
     def do_step(self, tick, limit):
         if self.batches is not None:

@@ -30,7 +30,7 @@ class Jacobi(InputSchemeOption, FixedStep):
     def setup(self, exchange, slaves, timebase, plan):
         super().setup(exchange, slaves, timebase, plan)
         self.batch_phases([[(PUSH, i) for i in self.starts[ph]] + [(STEP, i) for i in self.starts[ph]]
-                           + [(PULL, i) for i in self.ends[ph]] for ph in range(self.period)])
+                           + [(PULL, i) for i in self.ends[ph]] for ph in range(self.period)], Jacobi.do_step)
 
     def do_step(self, tick, limit):
         if self.batches is not None:

@@ -128,3 +128,22 @@ def test_a_signals_constant_span_holds_its_value(signal):
         assert all(sig(u) == sig(t) for u in ts if since <= u < until)
     if signal == "step":
         assert sig.constant_span(0.0)[1] < 0.25 <= sig.constant_span(0.3)[0] + 1e-9
+
+
+def test_an_algorithm_with_its_own_do_step_is_not_bypassed(tmp_path):
+    """A subclass that steps its own way (tests/ssp/ssp_schedules.py makes Jacobi follow another tool's time
+    stamps) gets no batch and no runs of steps: every one of its steps is its own."""
+    from ehsm.algorithms import Jacobi
+
+    class OwnSteps(Jacobi):
+        seen = 0
+
+        def do_step(self, tick, limit):
+            self.seen += 1
+            return super().do_step(tick, limit)
+
+    alg = OwnSteps()
+    ex = Execution(scenario(tmp_path, "jacobi", multirate=False), [Recorder([])], algorithm=alg)
+    assert ex.run().status == "completed" and alg.seen == 100
+    assert ex.settings()["calls"] == "python per call: OwnSteps has its own do_step"
+    assert ex.settings()["steps"] == "one at a time: the calls are not batched"
