@@ -42,8 +42,7 @@ FUNCTION = {PUSH: "fmi2SetReal", STEP: "fmi2DoStep", PULL: "fmi2GetReal"}
 HEADER = TIMESPEC + 2
 """The header of a batch's integer array: counts, the clock_gettime address (0: untimed), the status of the call
 that stopped the batch and, for a run of steps (:mod:`ehsm.step_runs`), its index, the doStep counter, a
-timespec (two words). Then the operations (n_ops x 2: operation,
-slave), the slave table (n_slaves x SLAVE_COLUMNS) and the gather (n_gather x 2: index in Y, index in U)."""
+timespec (two words). Then the operations (n_ops x 2: operation, slave), the slave table (n_slaves x SLAVE_COLUMNS) and the gather (n_gather x 2: index in Y, index in U)."""
 
 _I32, _F64 = ir.IntType(32), ir.DoubleType()
 _PTR = ir.IntType(8).as_pointer()
@@ -98,17 +97,12 @@ def _now(clock, io):
 
 
 @njit(cache=True)
-def run_calls(start, t, Y, U, I, F):
-    """:func:`make_calls`, called from Python (one step)."""
-    return make_calls(start, t, Y, U, I, F)
-
-
-@njit(cache=True)
 def make_calls(start, t, Y, U, I, F):
     """Make the calls ``start:`` of the step from t. ``I``: the integer array (header, operations, slave table,
     gather); ``F``: per slave [seconds, calls] inside the calls (timed when the header has a clock), then per slave
     the step, then per gathered input the unit conversion (factor, offset). Returns the index of the first call
-    whose status is not OK (its status in the header), or -1."""
+    whose status is not OK (its status in the header), or -1. Called from Python for one step (:class:`CallBatch`)
+    and from a compiled run of steps (:mod:`ehsm.step_runs`)."""
     n_ops, n, m, clock = I[N_OPS], I[N_SLAVES], I[N_GATHER], I[CLOCK]
     ops = I[HEADER:HEADER + 2 * n_ops].reshape((n_ops, 2))
     S = I[HEADER + 2 * n_ops:HEADER + 2 * n_ops + SLAVE_COLUMNS * n].reshape((n, SLAVE_COLUMNS))
@@ -121,32 +115,28 @@ def make_calls(start, t, Y, U, I, F):
     t0 = 0.0
     for k in range(start, n_ops):
         op, s = ops[k, 0], ops[k, 1]
-        if op == PUSH:
-            if S[s, CONVERT]:
-                for j in range(S[s, GATHER_START], S[s, GATHER_END]):
-                    U[G[j, 1]] = Y[G[j, 0]] * Gf[j, 0] + Gf[j, 1]
-            else:
-                for j in range(S[s, GATHER_START], S[s, GATHER_END]):
-                    U[G[j, 1]] = Y[G[j, 0]]
-            if S[s, IN_COUNT] == 0:
-                continue
-            if clock:
-                t0 = _now(clock, I)
-            st = _fmi2_values(S[s, SET_REAL], S[s, COMPONENT], S[s, IN_VRS], S[s, IN_COUNT],
-                              ubase + 8 * S[s, IN_OFFSET])
-        elif op == STEP:
+        if op == STEP:
             if clock:
                 t0 = _now(clock, I)
             I[COUNTER] += 1
             st = _fmi2_do_step(S[s, DO_STEP], S[s, COMPONENT], t, h[s])
             I[COUNTER] += 1
         else:
-            if S[s, OUT_COUNT] == 0:
+            if op == PUSH:
+                if S[s, CONVERT]:
+                    for j in range(S[s, GATHER_START], S[s, GATHER_END]):
+                        U[G[j, 1]] = Y[G[j, 0]] * Gf[j, 0] + Gf[j, 1]
+                else:
+                    for j in range(S[s, GATHER_START], S[s, GATHER_END]):
+                        U[G[j, 1]] = Y[G[j, 0]]
+                fn, vrs, count, values = S[s, SET_REAL], S[s, IN_VRS], S[s, IN_COUNT], ubase + 8 * S[s, IN_OFFSET]
+            else:
+                fn, vrs, count, values = S[s, GET_REAL], S[s, OUT_VRS], S[s, OUT_COUNT], ybase + 8 * S[s, OUT_OFFSET]
+            if count == 0:
                 continue
             if clock:
                 t0 = _now(clock, I)
-            st = _fmi2_values(S[s, GET_REAL], S[s, COMPONENT], S[s, OUT_VRS], S[s, OUT_COUNT],
-                              ybase + 8 * S[s, OUT_OFFSET])
+            st = _fmi2_values(fn, S[s, COMPONENT], vrs, count, values)
         if clock:
             acc[s, 0] += _now(clock, I) - t0
             acc[s, 1] += 1.0
@@ -170,8 +160,7 @@ class CallBatch:
     """The calls ``ops`` (operation, slave index) of one step, bound to an exchange's buffers (:func:`build`).
     ``batch(t)`` makes them for the step from t: the driving signals of the inputs set are evaluated at t (again
     only when t leaves the span on which the last value holds), the stepped slaves' ``time`` is the end of their
-    step afterwards. ``counter`` (a view of one word) counts the
-    doStep entries and returns; ``times`` (slave: seconds, calls) the time inside the calls when ``timed``."""
+    step afterwards. ``counter`` (a view of one word) counts the doStep entries and returns; ``times`` (slave: seconds, calls) the time inside the calls when ``timed``."""
 
     def __init__(self, ops, slaves, checks, h, table, gather, factors, driven, Y, U, timed: bool):
         ops = np.asarray(ops, dtype=np.int64).reshape(-1, 2)
@@ -184,7 +173,6 @@ class CallBatch:
         """Per input driven by a signal: its buffer, slot, signal and the span [since, until) on which the value set
         there holds (:meth:`ehsm.scenario.Signal.constant_span`; the batch is the only writer of these slots while it
         runs, the exchange's Python path having set them last before the first step)."""
-        self.stepped = tuple((slaves[s], self.h[s]) for op, s in ops.tolist() if op == STEP)
         self.stepped_at = tuple((slaves[s], self.h[s], k) for k, (op, s) in enumerate(ops.tolist()) if op == STEP)
         head = np.zeros(HEADER, dtype=np.int64)
         head[[N_OPS, N_SLAVES, N_GATHER, CLOCK]] = len(ops), n, len(gather), _clock_address() if timed else 0
@@ -195,16 +183,12 @@ class CallBatch:
         self.Y, self.U = Y, U
 
     def __call__(self, t: float) -> None:
-        for d in self.driven:
-            if not d[3] <= t < d[4]:
-                d[0][d[1]] = d[2](t)
-                d[3], d[4] = d[2].constant_span(t)
-        k = run_calls(0, t, self.Y, self.U, self.I, self.F)
+        self.set_driven(t)
+        k = make_calls(0, t, self.Y, self.U, self.I, self.F)
         while k >= 0:
             self._status(k, t)
-            k = run_calls(k + 1, t, self.Y, self.U, self.I, self.F)
-        for slave, h in self.stepped:
-            slave.time = t + h
+            k = make_calls(k + 1, t, self.Y, self.U, self.I, self.F)
+        self.stepped_to(t)
 
     def set_driven(self, t: float) -> float:
         """Set the inputs driven by signals for a step from t; returns the time until which they all hold."""
@@ -304,4 +288,4 @@ def _offset(view: np.ndarray, base: np.ndarray) -> int:
 
 def warm() -> None:
     """Compile (or load from numba's cache) the batch kernel: an empty batch."""
-    run_calls(0, 0.0, np.zeros(1), np.zeros(1), np.zeros(HEADER, dtype=np.int64), np.zeros(0))
+    make_calls(0, 0.0, np.zeros(1), np.zeros(1), np.zeros(HEADER, dtype=np.int64), np.zeros(0))

@@ -33,8 +33,8 @@ class Watchdog:
     """Per-call timeout for in-process FMUs (``experiment.call_timeout``).
 
     Every slave's ``do_step`` is wrapped to count calls (a compiled call batch counts into ``batched``). An
-    interval timer (``SIGALRM``, period a quarter of the timeout, at most 1 s) checks the count; when it has not changed for ``timeout`` seconds, the handler raises
-    :class:`CallTimeout` in the main thread, which is where a pythonfmu model's Python code runs: a model looping
+    interval timer (``SIGALRM``, period a quarter of the timeout, at most 1 s) checks the count; when it has not
+    changed for ``timeout`` seconds, the handler raises :class:`CallTimeout` in the main thread, which is where a pythonfmu model's Python code runs: a model looping
     in Python is interrupted there (pythonfmu then returns fmi2Fatal, or the model returns fmi2Discard) and the
     master reports the component and the call. A hang in native code that never returns to Python (a C FMU, a
     blocking system call) cannot be interrupted this way; run such FMUs in a supervised child process (as
@@ -410,8 +410,8 @@ class Execution:
                 self._set(self.fork)
                 self.algorithm.values_changed()
             # an observer that does nothing per step (the Observer base's step_complete) is not called per step
-            step_obs = tuple(ob.step_complete for ob in self.observers
-                             if getattr(type(ob), "step_complete", None) is not Observer.step_complete)
+            stepping = [ob for ob in self.observers
+                        if getattr(type(ob), "step_complete", None) is not Observer.step_complete]
             Yr = self.exchange.Y["Real"]
             self._check_finite(Yr)
             next_event = events[0][0] if events else n + 1
@@ -419,12 +419,13 @@ class Execution:
             next_break = breaks[bi]
             next_ckpt = self._start_checkpoints(tick)
             do_step, finite, t0, dt = alg.do_step, all_finite, tb.start, tb.dt
-            runner, why = step_runs.build(self, [ob for ob in self.observers if ob.step_complete in step_obs])
+            runner, why = step_runs.build(self, stepping)
             self.steps_made = (f"compiled runs of up to {step_runs.RUN_STEPS} steps" if runner is not None
                                else f"one at a time: {why}")
+            # the recorder's and the bond monitor's per-step work is done in the runs
+            in_runs = (runner.rec, runner.bonds) if runner is not None else ()
+            step_obs = tuple(ob.step_complete for ob in stepping if ob not in in_runs)
             if runner is not None:
-                # the recorder's and the bond monitor's per-step work is done in the runs
-                step_obs = tuple(f for f in step_obs if f.__self__ not in (runner.rec, runner.bonds))
                 macro, most = runner.macro, step_runs.RUN_STEPS
             while tick < n:
                 if tick >= next_event:

@@ -101,10 +101,7 @@ def run(args) -> int:
     except CheckpointError as exc:
         print(f"ehsm run: {exc}", file=sys.stderr)
         return 2
-    except EhsmError as exc:
-        print(f"ehsm run: {exc}", file=sys.stderr)
-        return 1
-    except OSError as exc:
+    except (EhsmError, OSError) as exc:
         print(f"ehsm run: {exc}", file=sys.stderr)
         return 1
     stream = sys.stdout if res.exit_code == 0 else sys.stderr

@@ -82,6 +82,14 @@ def run_steps(tick, k, start_op, t0, dt, macro, Y, U, I, F, refs, signs, has_sto
     return k, 0
 
 
+def _no_bonds():
+    """The bond monitor's arrays (refs, signs, has_store, accounts) for no bond."""
+    from .observers.quality import BondMonitor
+
+    return (np.zeros((5, 0), dtype=np.intp), np.zeros((2, 0)), np.zeros(0, dtype=np.bool_),
+            np.zeros((len(BondMonitor.ACCOUNTS), 0)))
+
+
 class StepRunner:
     """Runs of steps of one call batch with the recorder and bond monitor given (either may be None)."""
 
@@ -92,11 +100,8 @@ class StepRunner:
         self.macro = alg.macro
         tb = execution.timebase
         self.t0, self.dt = tb.start, tb.dt
-        if bonds is not None:
-            self.bond_args = (bonds.refs, bonds.signs, bonds.has_store, bonds.accounts)
-        else:
-            self.bond_args = (np.zeros((5, 0), dtype=np.intp), np.zeros((2, 0)), np.zeros(0, dtype=np.bool_),
-                              np.zeros((11, 0)))
+        self.bond_args = ((bonds.refs, bonds.signs, bonds.has_store, bonds.accounts) if bonds is not None
+                          else _no_bonds())
         self.times = np.zeros(2)
         if recorder is not None:
             (_, idx, cols), = recorder.groups or ((None, np.zeros(0, np.intp), np.zeros(0, np.intp)),)
@@ -152,10 +157,7 @@ class StepRunner:
             self.ex.tick = tick + done * self.macro
             self.ex.time = self.t0 + self.ex.tick * self.dt
             if rec is not None:
-                rec.n, rec._count = int(state[0]), int(state[1])
-                if rec.n > rows:
-                    rec._last_t = float(times[1])
-                rec.committed()
+                rec.rows_added(int(state[0]) - rows, int(state[1]), float(times[1]))
             if bonds is not None:
                 bonds.t = float(times[0])
         if done:
@@ -193,6 +195,5 @@ def warm() -> None:
     from .call_batch import HEADER
 
     run_steps(0, 0, 0, 0.0, 1.0, 1, np.zeros(1), np.zeros(1), np.zeros(HEADER, dtype=np.int64), np.zeros(0),
-              np.zeros((5, 0), dtype=np.intp), np.zeros((2, 0)), np.zeros(0, dtype=np.bool_), np.zeros((11, 0)),
-              np.zeros(2), np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), np.zeros((0, 1)),
+              *_no_bonds(), np.zeros(2), np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), np.zeros((0, 1)),
               np.zeros(3, dtype=np.int64))

@@ -113,6 +113,15 @@ class Recorder(Observer):
         if self._file is not None and time.monotonic() >= self._next_flush:
             self._flush()
 
+    def rows_added(self, rows: int, count: int, last_t: float) -> None:
+        """A run of compiled steps wrote ``rows`` rows into the buffer (room :meth:`reserve` d), the last at
+        ``last_t``, and left the decimation counter at ``count``."""
+        self.n += rows
+        self._count = count
+        if rows:
+            self._last_t = last_t
+        self.committed()
+
     def _flush(self) -> None:
         """Write the rows committed since the last flush (lines as :meth:`write_csv` writes them) and hand them to
         the operating system. On a write error the file is cut back to the end of the last complete batch and
