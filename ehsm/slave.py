@@ -640,11 +640,11 @@ class Fmu3Slave(FmuSlave):
                  logging_on: bool = True):
         super().__init__(name, fmu_path, info, logging_on)
         self._experiment = (0.0, None, None)
+        self._flags = self._flag_refs = None
 
     def fmi2_calls(self):
         """None: FMI 3.0's calls differ (:mod:`ehsm.call_batch` makes FMI 2.0 calls only)."""
         return None
-        self._flags = self._flag_refs = None
 
     def instantiate(self) -> None:
         from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3ValueReference
