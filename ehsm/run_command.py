@@ -120,11 +120,12 @@ def run(args) -> int:
     if res.fmu_warnings:
         print(res.warning_summary(), file=sys.stderr)
     from .observers.quality import quality_summary
-    line = quality_summary(res.quality.get("bonds", []))
+    line = quality_summary(res.quality)
     if line:
         print(line, file=stream)
     if res.quality.get("advice"):
-        print(f"coupling advice: {res.quality['advice']}", file=stream)
+        label = "accuracy advice" if res.quality.get("accuracy") else "coupling advice"
+        print(f"{label}: {res.quality['advice']}", file=stream)
     from .control import control_line
     for entry in res.quality.get("control", []):
         print(control_line(entry), file=stream)

@@ -390,7 +390,7 @@ def _outcome(path, system, overrides, models, ex, result, rec, bonds, step_halvi
     from .observers import build_manifest, compare_runs
     from .algorithms import algorithm_class
     from .control import control_summary
-    from .observers.quality import THRESHOLDS, VERDICTS, coupling_advice
+    from .observers.quality import THRESHOLDS, VERDICTS, coupling_advice, judge_accuracy
 
     warnings = [str(w) for w in system.warnings] + list(ex.algorithm.notes)
     for s in ex.slaves:
@@ -410,6 +410,9 @@ def _outcome(path, system, overrides, models, ex, result, rec, bonds, step_halvi
     want_halving = system.quality.get("step_halving", False) if step_halving is None else step_halving
     if want_halving and result.status in ("completed", "stopped"):
         quality["step_halving"] = _step_halving(path, system, overrides, models, rec, scratch, compare_runs)
+        targets = system.quality.get("accuracy")
+        if targets:
+            judge_accuracy(quality, targets, exp.step, exp.stop - exp.start)
     settings = ex.settings() if ex.exchange is not None else {"algorithm": system.experiment.algorithm}
     manifest = build_manifest(system, result, settings, overrides)
     manifest["line_delays"] = list(system.line_delays)

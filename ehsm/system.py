@@ -372,13 +372,7 @@ def system_from_data(data: dict, path: Path, sha256: str, base: Path, overrides:
             stops.append(cond)
     recording = _read_recording(r, data, components, ref)
     plots = _read_plots(r, data, ref, recording, components)
-    quality = data.get("quality", {})
-    if not isinstance(quality, dict):
-        r.error("quality", "expected a table")
-        quality = {}
-    r.unknown_keys(quality, ("step_halving",), "quality")
-    if not isinstance(quality.get("step_halving", False), bool):
-        r.error("quality.step_halving", "expected a boolean")
+    quality = _read_quality(r, data, recording)
 
     pending = _pending_inputs(r, data, components)
     for comp in components.values():
@@ -402,6 +396,9 @@ def system_from_data(data: dict, path: Path, sha256: str, base: Path, overrides:
         if "experiment.step" in touched and "recording.decimation" not in touched and not algorithm.variable_step:
             _keep_output_interval(r, own_interval, experiment.step, recording)
         line_delays = own_line_delays(r, experiment, components, port_bonds, algorithm)
+        if quality.get("accuracy") and algorithm.step_halving_unsupported:
+            r.error("quality.accuracy", f"the accuracy targets are checked by a run at half the step, which "
+                    f"algorithm '{experiment.algorithm}' cannot give: {algorithm.step_halving_unsupported}")
     if r.problems:
         raise ScenarioError(_attribute(r.problems, r.causes, touched, file, lines or []),
                             _attribute(r.warnings, {}, touched, file, lines or []))
@@ -410,6 +407,39 @@ def system_from_data(data: dict, path: Path, sha256: str, base: Path, overrides:
                            inputs, events, recording, plots, bonds, quality, loops,
                            _attribute(r.warnings, {}, touched, file, lines or []), data_files, raw,
                            port_bonds, line_delays, touched, list(lines or []), rest_notes)
+
+
+def _read_quality(r, data: dict, recording) -> dict:
+    """The ``[quality]`` table: ``step_halving`` (bool) and ``accuracy`` (recorded variable -> largest acceptable
+    error, in the variable's unit), which the step-halving run checks and which therefore implies it."""
+    quality = data.get("quality", {})
+    if not isinstance(quality, dict):
+        r.error("quality", "expected a table")
+        return {}
+    r.unknown_keys(quality, ("step_halving", "accuracy"), "quality")
+    halving = quality.get("step_halving")
+    if halving is not None and not isinstance(halving, bool):
+        r.error("quality.step_halving", "expected a boolean")
+    accuracy = quality.get("accuracy", {})
+    if not isinstance(accuracy, dict):
+        r.error("quality.accuracy", "expected a table of recorded variable = largest acceptable error")
+        return {**quality, "accuracy": {}}
+    recorded = {str(v) for v in recording.variables}
+    for name, value in accuracy.items():
+        key = f"quality.accuracy.{name}"
+        if name not in recorded:
+            r.error(key, f"'{name}' is not recorded (recording.variables): the step-halving estimate covers "
+                    f"recorded variables only{did_you_mean(name, sorted(recorded))}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+            r.error(key, f"expected a positive number (the largest acceptable error, in the variable's unit), "
+                    f"got {value!r}")
+    if accuracy and halving is False:
+        r.error("quality.step_halving", "false, but quality.accuracy is checked by the step-halving run: drop "
+                "step_halving or the accuracy targets")
+    out = {"step_halving": bool(halving) or bool(accuracy)}
+    if accuracy:
+        out["accuracy"] = {name: float(v) for name, v in accuracy.items()}
+    return out
 
 
 def _output_interval(data: dict) -> tuple[float, int] | None:

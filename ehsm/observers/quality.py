@@ -34,11 +34,15 @@ class Threshold:
 
 THRESHOLDS = (
     Threshold("relative_abs_coupling_residual", 0.01, 0.10,
-              "energy the coupling creates and destroys step by step (|in - out - stored| summed over the steps), "
-              "relative to the energy the bond carries; it grows with the step (first order in H). On the default "
-              "scenario it is ok at H = 1e-5 s and warns at 1e-4 s (figures in scenarios/README.md): 1 % keeps "
-              "the coupling error well inside the 1 % acceptance of docs/validation.md, above 10 % the exchange "
-              "is too coarse for the dynamics it carries"),
+              "energy that the bond's ends do not account for step by step (|in - out - stored| summed over the "
+              "steps, stored being the lumped volume's p^2 V / 2B), relative to the energy the bond carries. A TLM "
+              "line conserves energy exactly: the difference is what its travelling waves hold beyond the lumped "
+              "volume the line stands for (with the waves' energy the figure is 1e-15, tests/system/"
+              "test_quality.py), so this measures the lines' parasitic dynamics, which grow with the line delay "
+              "the step sets. With held waves it tracks the angle's error (default scenario: ok at 1e-5 s, angle "
+              "error 0.1 %; warn at 1e-4 s, 1 %); with interpolated waves the angle error at 1e-4 s is 0.05 % for "
+              "the same figure (docs/performance.md), so a scenario that states its accuracy (quality.accuracy) is "
+              "judged by the step-halving estimate instead and this stays an indicator"),
     Threshold("relative_coupling_residual", 1e-3, 1e-2,
               "net energy the coupling created over the run (energy in at one end minus energy out at the other "
               "minus what the line stores), relative to the energy exchanged; a TLM bond conserves energy by "
@@ -66,14 +70,64 @@ def bond_verdict(entry: dict) -> tuple[str, list[str]]:
     return worst, why
 
 
-def quality_summary(bonds: list[dict]) -> str:
-    """One line for ``ehsm run``: the overall verdict and the bond that decides it."""
-    if not bonds:
-        return ""
-    worst = max(bonds, key=lambda b: (VERDICTS.index(b["verdict"]), b.get("relative_abs_coupling_residual", 0.0)))
-    figure = worst.get("relative_abs_coupling_residual", 0.0)
-    return (f"coupling quality: {worst['verdict']} ({len(bonds)} bond(s); worst '{worst['name']}': the coupling "
-            f"created and destroyed {figure:.2%} of the energy it carried; quality.json explains each figure)")
+def quality_summary(quality: dict) -> str:
+    """The lines ``ehsm run`` prints about the run's quality: the accuracy verdict when the scenario states targets
+    (``quality.accuracy``), and the bonds' verdict and the bond that decides it (an indicator beside the former)."""
+    out = []
+    accuracy = quality.get("accuracy")
+    if accuracy:
+        parts = [f"{name} {v['estimated_error']:.2g} of {v['target']:g}" for name, v in accuracy["variables"].items()]
+        out.append(f"accuracy: {accuracy['verdict']} (step-halving estimate against quality.accuracy at "
+                   f"{accuracy['step']:g} s: {', '.join(parts)})")
+    bonds = quality.get("bonds", [])
+    if bonds:
+        worst = max(bonds, key=lambda b: (VERDICTS.index(b["verdict"]), b.get("relative_abs_coupling_residual", 0.0)))
+        figure = worst.get("relative_abs_coupling_residual", 0.0)
+        head = "coupling figures (indicators: the accuracy above decides)" if accuracy else "coupling quality"
+        out.append(f"{head}: {worst['verdict']} ({len(bonds)} bond(s); worst '{worst['name']}': its ends left "
+                   f"{figure:.2%} of the energy it carried unaccounted step by step; quality.json explains each "
+                   f"figure)")
+    return "\n".join(out)
+
+
+def judge_accuracy(quality: dict, targets: dict, step: float, span: float) -> None:
+    """The scenario's accuracy targets against the step-halving estimate, in place: ``quality["accuracy"]`` (per
+    variable the estimate, its target and a verdict), and the run's ``verdict`` and ``advice`` become the
+    accuracy's (the bonds' move to ``bond_verdict`` and ``bond_advice``): the estimate measures the error of the
+    recorded outputs directly, which the bonds' figures only indicate."""
+    halving = quality["step_halving"]
+    variables = {}
+    for name, target in targets.items():
+        est = halving["variables"][name]["estimated_error"]
+        variables[name] = {"estimated_error": est, "target": target, "verdict": "ok" if est <= target else "warn"}
+    verdict = "ok" if all(v["verdict"] == "ok" for v in variables.values()) else "warn"
+    if halving.get("fine_run_status") not in ("completed", "stopped"):
+        verdict = "bad"
+    quality["accuracy"] = {"step": step, "variables": variables, "verdict": verdict,
+                           "why": "the step-halving estimate (first order assumed: 2 |y_H - y_H/2|, an upper "
+                                  "estimate for a second-order coupling) against the scenario's quality.accuracy"}
+    quality["bond_verdict"], quality["bond_advice"] = quality["verdict"], quality["advice"]
+    quality["verdict"], quality["advice"] = verdict, ""
+    if verdict == "bad":
+        quality["advice"] = f"the run at half the step ended {halving.get('fine_run_status')}: see its reason"
+    elif verdict == "warn":
+        name, worst = max(variables.items(), key=lambda kv: kv[1]["estimated_error"] / kv[1]["target"])
+        ratio = worst["estimated_error"] / worst["target"]
+        h = _whole_steps(_nice_below(step / ratio), span)
+        quality["advice"] = (f"use a smaller step: the estimated error of {name}, {worst['estimated_error']:.3g}, is "
+                             f"{ratio:.3g} times its target {worst['target']:g}; --step {h:g} (the 1-2-5 value at or "
+                             f"below {step:g} s / {ratio:.3g}) meets it if the error falls in proportion to the step (first order, "
+                             f"as the estimate assumes; a second-order coupling meets it at a larger step)")
+
+
+def _whole_steps(h: float, span: float) -> float:
+    """``h`` or the next 1-2-5 value below it that gives a whole number of steps over ``span``."""
+    for _ in range(6):
+        n = span / h
+        if abs(n - round(n)) <= 1e-6 * max(1.0, n):
+            break
+        h = _nice_below(h * (1 - 1e-6))
+    return h
 
 
 def _nice_below(x: float) -> float:
@@ -117,12 +171,7 @@ def coupling_advice(bonds: list[dict], step: float, span: float, variable_step: 
                        f"step-by-step residual, {ratio:.3g}, is above {gross.ok_below:g}")
         else:
             target = step * gross.ok_below / ratio
-            h = _nice_below(target)
-            for _ in range(6):
-                n = span / h
-                if abs(n - round(n)) <= 1e-6 * max(1.0, n):
-                    break
-                h = _nice_below(h * (1 - 1e-6))
+            h = _whole_steps(_nice_below(target), span)
             out.append(f"use a smaller step: this residual is first order in the step, so --step {h:g} (the 1-2-5 "
                        f"value at or below {step:g} s x {gross.ok_below:.0%} / {ratio:.2%} = {target:.2g} s) brings "
                        f"it within {gross.ok_below:.0%} if it falls in proportion to the step; at coarse steps it "

@@ -56,7 +56,7 @@ def test_instantiate_free_cycles_do_not_leak(fmus, tmp_path, fmu_cache):
 
 
 def test_closed_loop_run_memory_and_descriptors_stay_flat(fmus, tmp_path, fmu_cache):
-    """The two-axis closed loop of scenarios/default.toml (8 FMUs) for 30 ms, 3,000 steps: RSS growth between 20 %
+    """The two-axis closed loop of scenarios/default.toml (8 FMUs) for 0.3 s, 3,000 steps: RSS growth between 20 %
     and 100 % of the run below 8 MB (the recorder adds about 15 columns x 8 bytes per recorded row, well under
     1 MB here), no file descriptor opened for good."""
     text = (ROOT / "scenarios" / "default.toml").read_text()
@@ -64,8 +64,9 @@ def test_closed_loop_run_memory_and_descriptors_stay_flat(fmus, tmp_path, fmu_ca
         text = text.replace(f'"../dist/{name}.fmu"', f'"{fmus[name]}"')
     scen = tmp_path / "default.toml"
     scen.write_text(text)
-    r = run_soak(["loop", scen, 0.03], tmp_path, fmu_cache)
+    r = run_soak(["loop", scen, 0.3], tmp_path, fmu_cache)
     assert r["status"] == "completed", r["reason"]
+    assert r["ticks_between"] >= 2000, r          # sampled every 500 steps: growth measured over most of the run
     assert r["rss_growth_mb"] < 8.0 and r["fds_end"] <= r["fds_start"], r
     cache_is_clean(fmu_cache)
 

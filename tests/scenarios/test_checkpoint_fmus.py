@@ -50,7 +50,7 @@ def _cli(argv):
 
 
 def test_default_scenario_resume_bit_identical(fmus, tmp_path):
-    """The default scenario (8 FMUs, TLM lines, bonds in quality.json) over its first 300 steps."""
+    """The default scenario (8 FMUs, TLM lines, bonds in quality.json) over its first 30 steps."""
     ov = {**_fmu_overrides(fmus, "default"), "experiment.stop": 0.003}
     whole = run_scenario(SCENARIOS / "default.toml", tmp_path / "whole", overrides=ov,
                          checkpoints={"at": [0.00123]})

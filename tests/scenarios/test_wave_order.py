@@ -17,9 +17,18 @@ STEP_TIME, STOP, DT = 0.05, 0.12, 1e-4
 """The set-point step and the motion after it (the largest error of the 0.35 s run falls in this window)."""
 STEPS = (4e-4, 2e-4, 1e-4, 5e-5)
 AXES = {"motor1.theta": ("PID", "pid"), "motor2.theta": ("PDPI", "pdpi")}
-INTERPOLATED = {**{f"components.{c}.parameters.wave_interpolation": 1.0 for c in ("hps1", "hps2", "motor1", "motor2")},
-                **{f"components.{c}.parameters.theta_interpolation": 1.0 for c in ("pid", "pdpi")},
-                "experiment.options": {"inputs": "linear"}}
+
+def coupling(interpolated: bool) -> dict:
+    """The default scenario's coupling stated whatever the file ships (interpolated: the lines' linear wave, the
+    controllers' linear angle, linear inputs; held: the FMUs' defaults, what any host gets), without the step-halving
+    run of its accuracy check."""
+    x = float(interpolated)
+    return {**{f"components.{c}.parameters.wave_interpolation": x for c in ("hps1", "hps2", "motor1", "motor2")},
+            **{f"components.{c}.parameters.theta_interpolation": x for c in ("pid", "pdpi")},
+            "experiment.options": {"inputs": "linear" if interpolated else "hold"}, "quality.accuracy": {}}
+
+
+INTERPOLATED, HELD = coupling(True), coupling(False)
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +71,7 @@ def test_interpolated_bonds_are_second_order_on_both_axes(run, references):
 def test_held_bonds_stay_first_order(run, references):
     """The FMUs' defaults (what any host gets): first order (docs/performance.md: 1.08 and 1.05 over 4e-4 to
     1e-4 s), about 1e-2 rad at 1e-4 s."""
-    e = [errors(run, references, H, {}) for H in (2e-4, 1e-4)]
+    e = [errors(run, references, H, HELD) for H in (2e-4, 1e-4)]
     for var in AXES:
         order = np.log2(e[0][var] / e[1][var])
         assert abs(order - 1.0) < 0.15 and 5e-3 < e[1][var] < 2e-2, (var, e)

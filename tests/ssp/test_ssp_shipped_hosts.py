@@ -1,8 +1,10 @@
 """The shipped scenarios, exported as they are, run alike in every host: fmpy's ``simulate_ssp`` (with the package's
 parameter set), libcosim (libcosimpy), Ecos (ecospy, with the package's set) and the master running the package
 under its own initialisation and time stamps (``ehsm run``) agree to 1e-6 of each variable's peak over the whole
-run (issue 28: the start-up is the system's, docs/fmus.md "Start-up"; the signals travel as SignalSource
-components). A parameter changed in the package changes each tool's run as it changes the master's.
+run at the package's step (issue 28: the start-up is the system's, docs/fmus.md "Start-up"; the signals travel as
+SignalSource components). The master holds its inputs here as those tools do: the default scenario's linear inputs
+are the master's own scheme, which the package carries in its annotation and no other tool has (docs/ssp.md). A
+parameter changed in the package changes each tool's run as it changes the master's.
 
 Each tool runs in a process of its own (ssp_third_party.py), all three at once, while the master runs here.
 """
@@ -41,15 +43,18 @@ def _export(name: str, ssp_fmus, out: Path, overrides: dict | None = None) -> Pa
     return export_ssp(path, out / f"{name}.ssp", {**fmus, **(overrides or {})}).path
 
 
-def _runs(package: Path, variables, tmp_path: Path, stop: float) -> dict[str, np.ndarray]:
+HELD_INPUTS = {"experiment.options.inputs": "hold"}
+"""What every other tool does with the signal connections: the value of the last communication point over the step."""
+
+
+def _runs(package: Path, variables, tmp_path: Path, stop: float, step: float) -> dict[str, np.ndarray]:
     from ehsm.execution import Execution
     from ehsm.ssp.read import load_ssp
 
-    step = 1e-5
     tools = {tool: ThirdPartyRun(tool, package, tmp_path, step=step, stop=stop,
                                  variables=[READ.get(tool, {}).get(v, v) for v in variables]) for tool in TOOLS}
     try:
-        runs = {"ehsm": run_recorded(load_ssp(package, tmp_path / "master"), Execution, variables)}
+        runs = {"ehsm": run_recorded(load_ssp(package, tmp_path / "master", HELD_INPUTS), Execution, variables)}
         runs.update({tool: run.values() for tool, run in tools.items()})
     finally:
         for run in tools.values():
@@ -68,10 +73,11 @@ def _worst(a: np.ndarray, b: np.ndarray, variables) -> tuple[float, str]:
 @pytest.mark.parametrize("name", list(CASES))
 def test_every_host_runs_the_exported_shipped_scenario_alike(name, ssp_fmus, tmp_path):
     variables = CASES[name]
-    stop = tomllib.loads((ROOT / "scenarios" / f"{name}.toml").read_text())["experiment"]["stop"]
-    runs = _runs(_export(name, ssp_fmus, tmp_path), variables, tmp_path, stop)
+    experiment = tomllib.loads((ROOT / "scenarios" / f"{name}.toml").read_text())["experiment"]
+    stop, step = experiment["stop"], experiment["step"]
+    runs = _runs(_export(name, ssp_fmus, tmp_path), variables, tmp_path, stop, step)
     master = runs.pop("ehsm")
-    assert master.shape == (round(stop / 1e-5), len(variables))
+    assert master.shape == (round(stop / step), len(variables))
     assert np.abs(master[:, 0]).max() > 0.5                 # the motors move: the signals reached them
     for tool, values in runs.items():
         assert values.shape == master.shape, tool
@@ -89,7 +95,7 @@ def test_a_parameter_changed_in_the_package_changes_every_host_alike(ssp_fmus, t
     plain_package = _export("fig13_open_loop", ssp_fmus, tmp_path / "plain")
     plain = run_recorded(load_ssp(plain_package, tmp_path / "plain_run"), Execution, variables)
     changed = _export("fig13_open_loop", ssp_fmus, tmp_path, {"components.motor.parameters.T_load": 1.0})
-    runs = _runs(changed, variables, tmp_path, 0.1)
+    runs = _runs(changed, variables, tmp_path, 0.1, 1e-5)
     master = runs.pop("ehsm")
     assert _worst(master, plain, variables)[0] > 1e-3
     for tool, values in runs.items():

@@ -14,6 +14,26 @@ FMU_NAMES = sorted({Path(c["fmu"]).stem for p in SCENARIOS.glob("*.toml")
 """The catalogue's FMUs the shipped scenarios name."""
 
 
+HELD = {**{f"components.{c}.parameters.wave_interpolation": 0.0 for c in ("hps1", "hps2", "motor1", "motor2")},
+        **{f"components.{c}.parameters.theta_interpolation": 0.0 for c in ("pid", "pdpi")},
+        "experiment.options.inputs": "hold", "quality.accuracy": {}}
+"""The default scenario with the held coupling (what any FMI host does with the FMUs' defaults: waves and inputs
+held over the step, first order), without the accuracy check that the shipped scenario states for its
+interpolated coupling."""
+
+
+def set_args(overrides: dict) -> list[str]:
+    """``ehsm run --set KEY=VALUE`` arguments for ``overrides`` (VALUE written as TOML)."""
+    def toml(v) -> str:
+        if isinstance(v, dict):
+            return "{" + ", ".join(f'"{k}" = {toml(x)}' for k, x in v.items()) + "}"
+        if isinstance(v, list):
+            return "[" + ", ".join(toml(x) for x in v) + "]"
+        return f'"{v}"' if isinstance(v, str) else repr(v)
+
+    return [a for k, v in overrides.items() for a in ("--set", f"{k}={toml(v)}")]
+
+
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory):
     from ehsm.build import FMU_SRC, build_fmu

@@ -1,5 +1,6 @@
 """The master owns the line delay: ``--step H`` alone converges to the monolithic reference at first order on
-both axes of the default scenario, and the step-halving estimate measures the same model.
+both axes of the default scenario with the held coupling (the interpolated coupling the scenario ships with is
+second order: tests/scenarios/test_wave_order.py), and the step-halving estimate measures the same model.
 
 Reference: ehsm_physics.reference.ReferenceModel with the HPS supply and the default scenario's parameters (the
 TLM lines replaced by the volumes they stand for), Radau at rtol 1e-8. First order: halving the step must at least
@@ -11,7 +12,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from conftest import SCENARIOS
+from conftest import HELD, SCENARIOS
 
 STOP = 0.15
 STEP_TIME = 0.05
@@ -42,7 +43,7 @@ def max_error(res, var, ref) -> float:
 def test_step_alone_converges_at_first_order_on_both_axes(run, references):
     errors = {v: [] for v in references}
     for H in STEPS:
-        res = run("default", {"experiment.stop": STOP, "experiment.step": H,
+        res = run("default", {**HELD, "experiment.stop": STOP, "experiment.step": H,
                               "recording.decimation": int(round(1e-4 / H))}, out=f"H{H:g}")
         assert any("line_delay_steps = 1," in line for line in res.manifest["line_delays"])
         for v, ref in references.items():
@@ -50,7 +51,7 @@ def test_step_alone_converges_at_first_order_on_both_axes(run, references):
     for v, e in errors.items():
         ratios = [e[k] / e[k + 1] for k in range(len(e) - 1)]
         assert all(r >= 1.8 for r in ratios), f"{v}: errors {e}, ratios {ratios}"
-        assert e[1] < 0.01, f"{v}: {e[1]:.3g} rad at the default step (1 % of the 1 rad step)"
+        assert e[1] < 0.01, f"{v}: {e[1]:.3g} rad at 1e-5 s (1 % of the 1 rad step)"
 
 
 def _halving_against_reference(res, var, ref) -> tuple[float, float]:
@@ -59,8 +60,9 @@ def _halving_against_reference(res, var, ref) -> tuple[float, float]:
 
 
 def test_step_halving_estimates_the_true_error_on_the_default_scenario(run, references):
-    # --step-halving reruns at H/2 with the lines the master sets for H/2: the estimate measures the same model.
-    res = run("default", {"experiment.stop": STOP, "recording.decimation": 10}, step_halving=True)
+    # --step-halving reruns at H/2 with the lines the master sets for H/2: the estimate measures the same model
+    # (first order assumed; the shipped coupling is second order, for which 2 |y_H - y_H/2| is 1.5 times the error)
+    res = run("default", {"experiment.stop": STOP}, step_halving=True)
     for var, ref in references.items():
         estimate, true = _halving_against_reference(res, var, ref)
         assert 0.5 <= estimate / true <= 2.0, f"{var}: estimate {estimate:.3g} rad, true error {true:.3g} rad"

@@ -14,7 +14,7 @@ import re
 import numpy as np
 import pytest
 
-from conftest import SCENARIOS, fmu_overrides
+from conftest import HELD, SCENARIOS, fmu_overrides, set_args
 from ehsm.cli import main
 
 
@@ -117,7 +117,7 @@ def test_the_two_supply_traces_are_distinguishable(figures):
 
 
 def test_step_keeps_the_output_interval(fmus, tmp_path):
-    """The scenario records every 1e-4 s (1e-5 s x 10): so does --step 2e-5 (decimation 5)."""
+    """The scenario records every 1e-4 s (its step): so does --step 2e-5 (decimation 5)."""
     code, printed = _cli(fmus, "default.toml", tmp_path / "run", "--step", "2e-5", "--set", "experiment.stop=0.01")
     assert code == 0, printed
     t = _Rows(tmp_path / "run" / "results.csv").column("time")
@@ -125,9 +125,11 @@ def test_step_keeps_the_output_interval(fmus, tmp_path):
 
 
 def _advice(fmus, tmp_path, step: float) -> tuple[dict, str]:
-    """The default scenario's first 0.1 s at ``step``: quality.json and the advice line (None without one)."""
+    """The default scenario's first 0.1 s with the held coupling at ``step`` (the bonds' figures decide: no
+    accuracy stated): quality.json and the advice line (None without one)."""
     out = tmp_path / f"H{step:g}"
-    code, printed = _cli(fmus, "default.toml", out, "--step", repr(step), "--set", "experiment.stop=0.1")
+    code, printed = _cli(fmus, "default.toml", out, "--step", repr(step), "--set", "experiment.stop=0.1",
+                         *set_args(HELD))
     assert code == 0, printed
     q = json.loads((out / "quality.json").read_text())
     lines = [x for x in printed.splitlines() if x.startswith("coupling advice: ")]
@@ -145,10 +147,16 @@ def _advised_step(q: dict, line: str, step: float) -> float:
     return h
 
 
-def test_an_ok_coupling_gets_no_advice(default):
+def test_a_run_that_meets_its_accuracy_gets_no_advice(default):
     out, printed = default
-    assert json.loads((out / "quality.json").read_text())["advice"] == ""
-    assert "coupling quality: ok" in printed and "coupling advice" not in printed
+    q = json.loads((out / "quality.json").read_text())
+    assert q["advice"] == "" and q["accuracy"]["verdict"] == "ok"
+    assert "accuracy: ok" in printed and "advice" not in printed
+
+
+def test_an_ok_coupling_gets_no_advice(fmus, tmp_path):
+    q, line = _advice(fmus, tmp_path, 1e-5)
+    assert q["verdict"] == "ok" and q["advice"] == "" and line is None
 
 
 def test_a_coarse_step_gets_the_step_to_use(fmus, tmp_path):
