@@ -63,7 +63,8 @@ def sentence(m: dict) -> str:
             f"from an empty cache, then `ehsm run` {m['run_s']:.0f} s, of which {m['stepping_s']:.0f} s stepping "
             f"the {m['simulated_s']:g} s of the default scenario ({m['components']} components, {m['steps']} steps "
             f"of {m['step']:g} s): {m['real_time_factor']:.2g} x real time, a simulated second costs about "
-            f"{1 / m['real_time_factor']:.0f} s. The build's compilation is paid once per machine; a later "
+            f"{1 / m['real_time_factor']:.1f} s; the rest loads the FMUs, checks the accuracy (the run again at "
+            "half the step) and draws the plots. The build's compilation is paid once per machine; a later "
             "`ehsm build` or `ehsm run` loads what it stored.")
     return "\n".join([BEGIN, *textwrap.wrap(text, 118, break_on_hyphens=False), END])
 

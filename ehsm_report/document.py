@@ -597,7 +597,7 @@ computed.
         self.add(f"""
 Over the band the closed-loop angle moves by up to {moved['PID']:.3g} rad (PID) and {moved['PDPI']:.3g} rad (PD-PI)
 from the nominal run, {ratio['PID']:.0f} and {ratio['PDPI']:.0f} times the co-simulation's own angle error at the
-default step H = {H_DEFAULT:g} s ({cosim_err['PID']:.2g} and {cosim_err['PDPI']:.2g} rad, the step-halving section):
+held-coupling step of the figures, H = {H_DEFAULT:g} s ({cosim_err['PID']:.2g} and {cosim_err['PDPI']:.2g} rad, the step-halving section):
 near null the land geometry, not the coupling, is the largest uncertainty of these figures. "Supported" rounds
 the nominal value at the place of the spread's leading digit, the usual convention that the last digit shown is
 uncertain: the transient figures (rise, the PID's overshoot) keep two or three digits; the settled ones (the error
@@ -683,7 +683,7 @@ single-axis loop of `fig14_pid_literal.toml` with K_fb = 0.1, 80 ms after the st
 {fmt(jac.get(H_DEFAULT, math.nan), '{:.3%}')} for the same PID loop under Jacobi at 1e-5 s (Fig. 15, above).""")
         self.add(f"""
 In closed loop the error falls with the step at first order (the TLM line adds a parasitic delay T_line = H and
-inertance B T^2 / V, and the controller is sampled and held over H): at the default step {H_DEFAULT:g} s the angle
+inertance B T^2 / V, and the controller is sampled and held over H): at the figures' step {H_DEFAULT:g} s the angle
 is within the 1 % acceptance by a wide margin, and halving the step halves the error.""")
         open_errs, open_scale = series.get("Fig. 13 open loop", ([], 1.0))
         at_default = [e for e in open_errs if e[0] == H_DEFAULT]

@@ -283,3 +283,51 @@ def test_performance_doc_quotes_the_motor_tolerances():
     assert f"(rtol {_num(BentAxisMotor.rtol)}, chamber atol {_num(chamber_atol)} Pa)" in section
     assert f"(ehsm_physics/motor.py; the same {_num(Q_ATOL * 1e-5)} m3 at H = 1e-5 s)" in section
     assert f"fixed absolute tolerance of {_num(Q_ATOL * 1e-5)} m3" in section
+
+
+def _wave_order_table() -> dict[str, dict[float, str]]:
+    """The default scenario's table of bench/wave_order.py in docs/performance.md: row label -> step -> error."""
+    text = (DOCS / "performance.md").read_text()
+    block = text[text.index("<!-- bench/wave_order.py: begin -->"):text.index("<!-- bench/wave_order.py: end -->")]
+    header, rows = None, {}
+    for line in block.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if line.startswith("| algorithm, coupling, axis"):
+            header = [float(c) for c in cells[1:] if not c.startswith("order")]
+        elif header and line.startswith("| jacobi"):
+            rows[cells[0]] = dict(zip(header, cells[1:]))
+        elif header and not line.startswith("|"):
+            if rows:
+                break
+    return rows
+
+
+def test_the_default_step_is_the_largest_that_meets_the_target():
+    """docs/performance.md, "The default scenario's step": its figures are the generated table's, and
+    scenarios/default.toml's step is the largest step of that table at which the interpolated coupling under Jacobi
+    keeps both angles within the scenario's stated accuracy."""
+    rows = _wave_order_table()
+    interp = {h: max(float(rows[f"jacobi, interpolated, axis {k}"][h]) for k in ("1 (PID)", "2 (PD-PI)"))
+              for h in rows["jacobi, interpolated, axis 1 (PID)"]}
+    data = scenario("default")
+    target = max(data["quality"]["accuracy"].values())
+    assert data["experiment"]["step"] == max(h for h, e in interp.items() if e <= target), interp
+    text = flat((DOCS / "performance.md").read_text())
+    quoted = re.search(r"The held coupling reaches it at about 1e-5 s \(([\d.]+) and ([\d.]+) rad in the table.*?"
+                       r"the interpolated coupling at 1e-4 s \(([\d.]+) and ([\d.]+) rad\), 3,500 steps, and not at "
+                       r"2e-4 s \(([\d.]+) rad", text)
+    assert quoted, "docs/performance.md: the default step's paragraph not found"
+    table = [rows["jacobi, held, axis 1 (PID)"][1e-5], rows["jacobi, held, axis 2 (PD-PI)"][1e-5],
+             rows["jacobi, interpolated, axis 1 (PID)"][1e-4], rows["jacobi, interpolated, axis 2 (PD-PI)"][1e-4],
+             rows["jacobi, interpolated, axis 1 (PID)"][2e-4]]
+    assert [float(x) for x in quoted.groups()] == [float(x) for x in table], (quoted.groups(), table)
+
+
+def test_the_ssp_guide_quotes_the_waves_only_coupling():
+    """docs/ssp.md's figure of the default package in a host that holds its inputs, from docs/performance.md's table."""
+    rows = _wave_order_table()
+    quoted = re.search(r"about ([\d.e-]+) rad on the PID axis at 1e-4 s against ([\d.e-]+) with the master's inputs",
+                       flat((DOCS / "ssp.md").read_text()))
+    assert quoted, "docs/ssp.md: the waves-only figure not found"
+    table = [rows["jacobi, waves only, axis 1 (PID)"][1e-4], rows["jacobi, interpolated, axis 1 (PID)"][1e-4]]
+    assert [float(f"{float(x):.2g}") for x in table] == [float(x) for x in quoted.groups()], (quoted.groups(), table)

@@ -45,9 +45,8 @@ import pytest
 
 from ehsm.execution import Execution
 from ssp_schedules import _ToolJacobi, run_recorded
-from test_ssp_shipped_hosts import CASES, ROOT, _export, _worst
+from test_ssp_shipped_hosts import CASES, HELD_INPUTS, ROOT, _export, _worst
 
-STEP = 1e-5
 SCHEDULE_AGREEMENT = 1e-12
 """OMSimulator against the master following OMSimulator's call sequence (measured: 0 and 7.4e-16)."""
 JACOBI_AGREEMENT = {"fig13_open_loop": 1e-6, "default": 3e-2}
@@ -140,20 +139,21 @@ def oms_runs(ssp_fmus, tmp_path_factory):
     for name, (scenario, overrides) in RUNS.items():
         out = tmp_path_factory.mktemp(f"oms-{name}")
         package = _export(scenario, ssp_fmus, out, overrides)
-        stop = tomllib.loads((ROOT / "scenarios" / f"{scenario}.toml").read_text())["experiment"]["stop"]
-        oms_package = _with_oms_annotation(package, out / f"{name}_oms.ssp", STEP)
+        experiment = tomllib.loads((ROOT / "scenarios" / f"{scenario}.toml").read_text())["experiment"]
+        stop, step = experiment["stop"], experiment["step"]
+        oms_package = _with_oms_annotation(package, out / f"{name}_oms.ssp", step)
         proc = subprocess.Popen([str(exe), str(oms_package), f"--stopTime={stop!r}", "--resultFile=result.mat",
                                  "--suppressPath=true"], cwd=out, env=env, stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, text=True)
-        runs[name] = (package, out, stop, proc)
+        runs[name] = (package, out, stop, step, proc)
     results = {}
     try:
-        for name, (package, out, stop, proc) in runs.items():
+        for name, (package, out, stop, step, proc) in runs.items():
             log, _ = proc.communicate(timeout=1800)
             result = out / "result.mat"
             assert proc.returncode == 0 and result.is_file(), f"OMSimulator failed on {name} (exit " \
                                                               f"{proc.returncode}):\n{log[-3000:]}"
-            results[name] = (package, stop, _read_mat(result), log)
+            results[name] = (package, stop, step, _read_mat(result), log)
     finally:
         for *_, proc in runs.values():
             if proc.poll() is None:
@@ -162,13 +162,13 @@ def oms_runs(ssp_fmus, tmp_path_factory):
     return results
 
 
-def _oms_values(cols: dict[str, np.ndarray], variables, n: int):
+def _oms_values(cols: dict[str, np.ndarray], variables, n: int, step: float):
     """OMSimulator's values at the communication points t_1 .. t_n (its first row at each: after the step to it,
     before a closing sliver), and its very last row."""
     t = cols["time"]
     first = {}
     for k, tk in enumerate(t):
-        first.setdefault(round(tk / STEP), k)
+        first.setdefault(round(tk / step), k)
     assert sorted(first) == list(range(n + 1)), "OMSimulator did not write every communication point"
     rows = [first[k] for k in range(1, n + 1)]
 
@@ -185,19 +185,19 @@ def _oms_values(cols: dict[str, np.ndarray], variables, n: int):
 def test_omsimulator_runs_the_exported_shipped_scenario(name, oms_runs, tmp_path):
     from ehsm.ssp.read import load_ssp
 
-    package, stop, cols, log = oms_runs[name]
+    package, stop, step, cols, log = oms_runs[name]
     variables = CASES[name]
-    n = round(stop / STEP)
-    oms, last = _oms_values(cols, variables, n)
+    n = round(stop / step)
+    oms, last = _oms_values(cols, variables, n, step)
     assert np.abs(oms[:, 0]).max() > 0.5, "the motor did not move: the signals did not reach it"
 
-    replica = run_recorded(load_ssp(package, tmp_path / "replica"), OmsScheduleExecution, variables)
+    replica = run_recorded(load_ssp(package, tmp_path / "replica", HELD_INPUTS), OmsScheduleExecution, variables)
     assert replica.shape == oms.shape
     worst, var = _worst(oms, replica, variables)
     assert worst < SCHEDULE_AGREEMENT, \
         f"{var} differs by {worst:.2g} of its peak from the master under OMSimulator's call sequence"
 
-    master = run_recorded(load_ssp(package, tmp_path / "master"), Execution, variables)
+    master = run_recorded(load_ssp(package, tmp_path / "master", HELD_INPUTS), Execution, variables)
     assert master.shape == oms.shape
     worst, var = _worst(oms, master, variables)
     assert worst < JACOBI_AGREEMENT[name], f"{var} differs by {worst:.2g} of its peak from ehsm run of the package"
@@ -213,11 +213,11 @@ def test_a_parameter_changed_in_the_package_changes_omsimulators_run_as_the_mast
     from ehsm.ssp.read import load_ssp
 
     variables = CASES["fig13_open_loop"]
-    n = round(0.1 / STEP)
-    loaded, plain = oms_runs["fig13_loaded"], oms_runs["fig13_open_loop"]
-    oms, _ = _oms_values(loaded[2], variables, n)
-    oms_plain, _ = _oms_values(plain[2], variables, n)
-    master = run_recorded(load_ssp(loaded[0], tmp_path / "master"), Execution, variables)
+    (package, stop, step, cols, _), plain = oms_runs["fig13_loaded"], oms_runs["fig13_open_loop"]
+    n = round(stop / step)
+    oms, _ = _oms_values(cols, variables, n, step)
+    oms_plain, _ = _oms_values(plain[3], variables, n, step)
+    master = run_recorded(load_ssp(package, tmp_path / "master"), Execution, variables)
     assert _worst(oms, master, variables)[0] < JACOBI_AGREEMENT["fig13_open_loop"]
     assert _worst(oms, oms_plain, variables)[0] > 1e-3
 

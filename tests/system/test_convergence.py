@@ -7,6 +7,7 @@ TLM lines replaced by the volumes they stand for), Radau at rtol 1e-8. First ord
 divide the maximum angle error by 1.8 (2 for an exact first-order error; the margin covers the higher-order part)."""
 from __future__ import annotations
 
+import re
 import tomllib
 
 import numpy as np
@@ -63,9 +64,16 @@ def test_step_halving_estimates_the_true_error_on_the_default_scenario(run, refe
     # --step-halving reruns at H/2 with the lines the master sets for H/2: the estimate measures the same model
     # (first order assumed; the shipped coupling is second order, for which 2 |y_H - y_H/2| is 1.5 times the error)
     res = run("default", {"experiment.stop": STOP}, step_halving=True)
+    found = {}
     for var, ref in references.items():
         estimate, true = _halving_against_reference(res, var, ref)
+        found[var] = estimate, true
         assert 0.5 <= estimate / true <= 2.0, f"{var}: estimate {estimate:.3g} rad, true error {true:.3g} rad"
+    quoted = re.search(r"an upper\s+estimate of a second-order coupling's error: ([\d.e-]+) against a true ([\d.e-]+) "
+                       r"rad on the default scenario's PID axis", (SCENARIOS / "README.md").read_text())
+    estimate, true = found["motor1.theta"]
+    assert quoted and [float(x) for x in quoted.groups()] == [float(f"{estimate:.1e}"), float(f"{true:.1e}")], (
+        quoted and quoted.groups(), estimate, true)
 
 
 def test_step_halving_estimates_the_true_error_under_gauss_seidel(run):

@@ -75,7 +75,8 @@ def test_the_line_account_stays_exact_with_the_interpolated_wave(fmus, tmp_path,
     published wave is made of, sampled at the same points as the valve's side: the raw residual of every line is its
     stored energy change to 1e-3, and the net coupling residual is as small as held (measured at 1e-4 s over the
     first 0.1 s, line B of axis 1: 1.33e-5 against 1.35e-5 held; docs/performance.md, "Second-order hydraulic
-    bonds"). The step-by-step figure grows (6.0 % against 3.4 %): it no longer measures the angle's error."""
+    bonds"). The step-by-step figure grows (scenarios/README.md quotes it, checked here) though the angle's error
+    falls 20 times: it does not measure the angle's error."""
     held, _ = _quality(fmus, tmp_path, capsys, 1e-4)
     q, _ = _quality(fmus, tmp_path, capsys, 1e-4, NO_CHECK, "interpolated")
     lines = {b["name"]: b for b in q["bonds"] if "line" in b["name"]}
@@ -86,6 +87,10 @@ def test_the_line_account_stays_exact_with_the_interpolated_wave(fmus, tmp_path,
         assert bond["relative_coupling_residual"] < 1e-4, bond
     b_held = next(b for b in held["bonds"] if b["name"] == "axis 1 line B")
     assert lines["axis 1 line B"]["relative_coupling_residual"] < 2 * b_held["relative_coupling_residual"]
+    quoted = re.search(r"with the interpolated coupling the scenario ships, ([\d.]+) % at 1e-4 s",
+                       (SCENARIOS / "README.md").read_text())
+    worst = 100 * max(b["relative_abs_coupling_residual"] for b in q["bonds"])
+    assert quoted and abs(worst - float(quoted[1])) <= 0.05, (quoted and quoted[1], worst)
 
 
 PORT_SIGNS = {"A": -1.0, "B": 1.0}
@@ -144,6 +149,8 @@ def test_a_missed_accuracy_warns_and_advises_a_step_that_meets_it(fmus, tmp_path
     assert q["verdict"] == "warn" and q["accuracy"]["verdict"] == "warn"
     advised = float(re.search(r"--step (\S+) ", q["advice"])[1])
     assert advised < 4e-4 and "accuracy advice: use a smaller step" in printed
+    quoted = re.search(r"`--step 4e-4` on the default scenario\s+advises `(\S+)`", (SCENARIOS / "README.md").read_text())
+    assert quoted and float(quoted[1]) == advised, "scenarios/README.md quotes another advised step"
     q2, _ = _quality(fmus, tmp_path, capsys, advised, {}, "advised")
     assert q2["verdict"] == "ok", q2["accuracy"]
 
