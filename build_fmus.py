@@ -4,7 +4,7 @@
 """
 import sys
 
-from ehsm.build import main
+from ehsm_build.build import main
 
 if __name__ == "__main__":
     sys.exit(main())

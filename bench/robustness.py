@@ -29,7 +29,7 @@ NAMES = ("HPS", "Throttle", "EHSV", "BentAxisMotor", "PID", "PDPI")
 
 
 def build(dest: Path) -> dict[str, Path]:
-    from ehsm.build import FMU_SRC, build_fmu
+    from ehsm_build.build import FMU_SRC, build_fmu
 
     return {n: build_fmu(FMU_SRC / f"{n}.py", dest) for n in NAMES}
 

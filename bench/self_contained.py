@@ -58,7 +58,7 @@ def main(argv=None) -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     args = parser.parse_args(argv)
 
-    from ehsm.build import FMU_SRC, build_fmu, fmu_binary
+    from ehsm_build.build import FMU_SRC, build_fmu, fmu_binary
 
     fmu_binary(required=True)
     with tempfile.TemporaryDirectory(prefix="ehsm_bench_sc_") as tmp:

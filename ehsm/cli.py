@@ -1,7 +1,9 @@
 """The ``ehsm`` command line: one subcommand per module, imported only when used.
 
 Each subcommand module provides ``add_arguments(parser)`` and ``run(args) -> int`` (the exit status); only the
-module of the chosen subcommand is imported, so one subcommand's dependencies never break another.
+module of the chosen subcommand is imported, so one subcommand's dependencies never break another. Two packages
+beside the master provide subcommands, named here and imported only when chosen: the FMU side's build
+(``ehsm_build``: ``ehsm build``, ``ehsm host-env``) and the paper's reproduction (``ehsm_report``: ``ehsm report``).
 """
 from __future__ import annotations
 
@@ -14,8 +16,8 @@ DESCRIPTION = ("Co-simulation of the electro-hydraulic servo motor: build and va
 EPILOG = "Run 'ehsm COMMAND --help' for the options of one command. Scenario format: scenarios/README.md."
 
 COMMANDS = {
-    "build": ("ehsm.build", "build the FMUs of the catalogue (fmu_src/) into ./dist and validate them"),
-    "host-env": ("ehsm.host_env", "print LD_PRELOAD / PYTHONPATH a C or C++ host needs to load the FMUs"),
+    "build": ("ehsm_build.build", "build the FMUs of the catalogue (fmu_src/) into ./dist and validate them"),
+    "host-env": ("ehsm_build.host_env", "print LD_PRELOAD / PYTHONPATH a C or C++ host needs to load the FMUs"),
     "validate": ("ehsm.validate.command", "validate FMUs (FMI 2.0: static and dynamic checks; FMI 3.0: fmpy's checks) and scenario files"),
     "run": ("ehsm.run_command", "run a co-simulation scenario (TOML) or SSP package and write results, manifest and quality report"),
     "export-ssp": ("ehsm.ssp.command", "export a scenario as an SSP 1.0 package (.ssp) that other SSP tools run"),

@@ -23,8 +23,8 @@ Four pythonfmu 0.7.0 behaviours make it necessary.
    hits malloc's free-list pointers depends on the heap's state (in a plain C host most runs of some FMUs, rarely
    for others; now and then in other hosts); glibc then aborts at a later ``free`` (libgfortran's exit-time
    clean-up), or the interpreter's finalisation loops in the garbage collector over the corrupted heap.
-   The binary ``ehsm build`` compiles (``ehsm.wrapper``) has this fixed at its source; for pythonfmu's stock binary
-   (kept when no compiler is available), :func:`release_interpreter_state_at_exit` registers the library's own
+   The binary ``ehsm build`` compiles (``ehsm_build.wrapper``) has this fixed at its source; for pythonfmu's stock
+   binary (kept when no compiler is available), :func:`release_interpreter_state_at_exit` registers the library's own
    exported ``finalizePythonInterpreter`` as
    an exit handler. Registered after the library's static destructor, it runs before it (exit handlers run last
    registered, first called): the state is released once while the pointer is valid (a C host's interpreter is
@@ -92,8 +92,8 @@ def release_interpreter_state_at_exit(script_file: str) -> list[str]:
 
 
 def _is_ehsm_wrapper(handle) -> bool:
-    """True for ehsm's build of the wrapper (``ehsm.wrapper``), which fixes item 3 at its source: it keeps its state
-    in a plain pointer released once by its own exit handler, and pins itself."""
+    """True for ehsm's build of the wrapper (``ehsm_build.wrapper``), which fixes item 3 at its source: it keeps its
+    state in a plain pointer released once by its own exit handler, and pins itself."""
     try:
         handle.ehsmWrapperVersion
     except AttributeError:

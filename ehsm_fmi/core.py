@@ -23,7 +23,7 @@ their setters cannot return a status at all. The core therefore
   Error, naming the variable and the value, and keeps the previous valid value;
 - returns Error from the initialisation calls (``exit_initialization_mode`` with every outstanding problem logged
   again: a parameter refused when set, or refused by the subsystem when initialisation ends; either call after
-  initialisation). The method returns the status; ehsm's FMU binary (``ehsm.wrapper``) makes it the FMI call's
+  initialisation). The method returns the status; ehsm's FMU binary (``ehsm_build.wrapper``) makes it the FMI call's
   status, pythonfmu's stock binaries ignore it (the call returns OK, and the first ``doStep`` Discard below);
 - refuses every ``doStep`` with Discard, logging the reason again, while any rejected value is outstanding (a
   valid value set later for the same variable clears it);

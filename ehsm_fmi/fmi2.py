@@ -6,7 +6,7 @@ is the core's (registration, checks, status policy, FMU state); this module adds
 ``fmi2SetupExperiment`` check and the model-description completion of :mod:`ehsm_fmi.description`.
 
 pythonfmu 0.7.0's stock binary can report only three outcomes from Python: OK, ``fmi2Discard`` (``do_step`` returns
-False) and ``fmi2Fatal`` (any exception); the binary ``ehsm build`` compiles (``ehsm.wrapper``) also returns the
+False) and ``fmi2Fatal`` (any exception); the binary ``ehsm build`` compiles (``ehsm_build.wrapper``) also returns the
 ``Fmi2Status`` a method returns, which is how initialisation returns ``fmi2Error`` (see the core's status policy).
 """
 from __future__ import annotations

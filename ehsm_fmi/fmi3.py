@@ -7,7 +7,8 @@ Error message, the independent variable ``time`` FMI 3.0 requires, and the model
 :mod:`ehsm_fmi.description3`.
 
 An FMI 3.0 FMU is not written by hand: ``ehsm build --fmi 3`` generates its entry script from the FMI 2.0
-declaration in ``fmu_src/`` (see :mod:`ehsm.build`), a class deriving from this one with the same class attributes.
+declaration in ``fmu_src/`` (see :mod:`ehsm_build.build3`), a class deriving from this one with the same class
+attributes.
 
 pythonfmu3 0.3.4, as pythonfmu 0.7.0, turns an exception into Fatal, lets setters return no status and maps a
 ``do_step`` returning False to Discard. Its runtime imports the entry script once (``PyImport_ImportModule``) and

@@ -1,9 +1,10 @@
-"""Where an EHSM FMU finds its Python packages: run by the FMU binary (``ehsm.wrapper``) before the model's script.
+"""Where an EHSM FMU finds its Python packages: run by the FMU binary (``ehsm_build.wrapper``) before the model's
+script.
 
 Standard library only: it runs before numpy or any bundled package can be imported, executed from its file (not
 imported as part of ``ehsm_fmi``, whose ``__init__`` needs numpy). ``ehsm build`` records in
 ``resources/ehsm_fmu_site.json`` the build interpreter's Python version, its site-packages folders and the versions
-of the packages the FMU imports at run time (:data:`ehsm.wrapper.RUNTIME_PACKAGES`).
+of the packages the FMU imports at run time (:data:`ehsm_build.wrapper.RUNTIME_PACKAGES`).
 
 Search order, in a host that is not Python (the binary started the interpreter, without ``site``; the standard
 library comes from libpython's own prefix, or ``PYTHONHOME``):

@@ -19,7 +19,7 @@ SCENARIO_FILES = ("fig02_hps.toml", "fig06_ehsv.toml", "fig09_motor.toml", "fig1
                   "default.toml")
 """Every scenario file the report is produced from (their hashes are written into the document)."""
 
-FMU_SCRIPTS = "FMU scripts"   # the folder ehsm build reads them from (ehsm.build.FMU_SRC)
+FMU_SCRIPTS = "FMU scripts"   # the folder ehsm build reads them from (ehsm_build.build.FMU_SRC)
 RESULT_SOURCES = ("ehsm_physics", "ehsm_fmi", "ehsm_format", "ehsm_report", "ehsm.algorithms", "ehsm.execution",
                   "ehsm.call_batch", "ehsm.step_runs", "ehsm.bonds", "ehsm.units", "ehsm.scenario", "ehsm.metrics",
                   FMU_SCRIPTS)
@@ -69,7 +69,7 @@ def locate(source: str) -> Path:
     import importlib.util
 
     if source == FMU_SCRIPTS:
-        from ehsm.build import FMU_SRC
+        from ehsm_build.build import FMU_SRC
 
         return Path(FMU_SRC)
     spec = importlib.util.find_spec(source)

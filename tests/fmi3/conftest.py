@@ -17,7 +17,7 @@ sys.path.insert(0, str(HERE))
 @pytest.fixture(scope="session")
 def fmi_builds(tmp_path_factory):
     """{2: folder of the FMI 2.0 build, 3: folder of the FMI 3.0 build, "seconds": {2: s, 3: s}}."""
-    from ehsm.build import FMU_NAMES, build_all
+    from ehsm_build.build import FMU_NAMES, build_all
 
     root = tmp_path_factory.mktemp("fmi_builds")
     out: dict = {"seconds": {}}

@@ -9,7 +9,7 @@ from xml.etree import ElementTree as ET
 
 import pytest
 
-from ehsm.build import FMU_NAMES
+from ehsm_build.build import FMU_NAMES
 
 ATTRS = ("causality", "variability", "initial", "unit", "declaredType", "start", "min", "max", "description")
 
@@ -57,7 +57,7 @@ def test_every_float64_has_a_unit_defined_with_its_base_units(fmi_builds, name):
     definitions = {u.get("name"): u.find("BaseUnit").attrib for u in root.find("UnitDefinitions")}
     variables = _variables3(root)
     assert {v["type"] for v in variables.values()} == {"Float64"}
-    from ehsm.staging import declared_unitless
+    from ehsm_build.staging import declared_unitless
 
     unitless = declared_unitless(name)   # the signal source's values: the unit of the input they drive
     for var, v in variables.items():
@@ -108,7 +108,7 @@ def test_interface_is_the_fmi2_builds(fmi_builds, name):
 def test_entry_script_carries_the_declaration_and_nothing_else(fmi_builds, tmp_path):
     """The FMU's entry script is generated from fmu_src/; a declaration with behaviour of its own is refused."""
     import ehsm_fmi
-    from ehsm.build3 import entry_script
+    from ehsm_build.build3 import entry_script
     from ehsm_physics.controllers import PID
 
     with zipfile.ZipFile(fmi_builds[3] / "PID.fmu") as zf:

@@ -23,7 +23,7 @@ def fmu_dir(tmp_path_factory):
 @pytest.fixture(scope="session")
 def built(fmu_dir):
     """FMU name -> path of the built FMU (a missing physics class fails the build, loudly)."""
-    from ehsm.build import FMU_SRC, build_fmu
+    from ehsm_build.build import FMU_SRC, build_fmu
 
     return {name: build_fmu(FMU_SRC / f"{name}.py", fmu_dir) for name in FMU_SUBSYSTEMS}
 
@@ -36,7 +36,7 @@ def fmu(request, built):
 
 @pytest.fixture(scope="session")
 def toy_fmu(fmu_dir):
-    from ehsm.build import build_fmu
+    from ehsm_build.build import build_fmu
 
     return build_fmu(HERE / "toy" / "ToyVolume.py", fmu_dir / "toy", [HERE / "toy" / "ehsm_toy_volume.py"])
 

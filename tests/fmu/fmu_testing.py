@@ -142,7 +142,7 @@ CLEAN_ENVIRONMENT = {"PATH": "/usr/bin:/bin"}
 
 
 def has_ehsm_binary(unpacked: Path) -> bool:
-    """True for an FMU built with ehsm's binary (``ehsm.wrapper``: it carries the site record)."""
+    """True for an FMU built with ehsm's binary (``ehsm_build.wrapper``: it carries the site record)."""
     return (Path(unpacked) / "resources" / "ehsm_fmu_site.json").is_file()
 
 

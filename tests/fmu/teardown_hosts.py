@@ -100,7 +100,7 @@ def build_container(fmu: Path, folder: Path) -> Unpacked:
 
 
 def _communicate(args: list[str], env: dict[str, str], cwd: Path, timeout: float, done_mark: str) -> Outcome:
-    from ehsm.host_env import exit_status
+    from ehsm_build.host_env import exit_status
 
     tic = time.perf_counter()
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=cwd, env=env)
@@ -118,7 +118,7 @@ def c_host_environment(folder: Path) -> dict[str, str]:
     """What a C host gets: no environment at all (``env -i PATH=/usr/bin:/bin``) for an FMU with ehsm's binary
     (it carries ``resources/ehsm_fmu_site.json``), the ``ehsm host-env`` environment for any other (pythonfmu's
     stock binary, a container)."""
-    from ehsm.host_env import host_environment
+    from ehsm_build.host_env import host_environment
 
     if (Path(folder) / "resources" / "ehsm_fmu_site.json").is_file():
         return {"PATH": "/usr/bin:/bin"}

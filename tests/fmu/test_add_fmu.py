@@ -78,7 +78,7 @@ def test_a_script_in_another_form_is_refused_naming_what_is_missing(tiny):
 def test_a_new_fmu_builds_validates_and_runs(tiny, tmp_path):
     from fmpy import read_model_description, simulate_fmu
 
-    from ehsm.build import build_all
+    from ehsm_build.build import build_all
 
     src, physics = tiny
     [fmu] = build_all(tmp_path / "dist", ["TinyGain"], extra_files={"TinyGain": [physics]}, src=src)

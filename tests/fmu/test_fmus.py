@@ -178,7 +178,7 @@ def _refuse_input_then_recover(name, path, var, value):
 
 def test_bad_parameter_makes_initialisation_return_error_with_message(fmu):
     """Issue 16: a parameter refused when set makes fmi2ExitInitializationMode return Error (ehsm's FMU binary,
-    ``ehsm.wrapper``), its message naming the parameter and the value; a doStep after it is still refused."""
+    ``ehsm_build.wrapper``), its message naming the parameter and the value; a doStep after it is still refused."""
     name, path = fmu
     cls = subsystem_class(name)
     p = next(p for p in cls.parameters if math.isfinite(p.lo))

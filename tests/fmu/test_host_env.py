@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from ehsm.host_env import exit_status, host_environment
+from ehsm_build.host_env import exit_status, host_environment
 
 
 def _host_env_run(*command: str) -> subprocess.CompletedProcess:

@@ -31,7 +31,7 @@ NO_SITE_PACKAGES = {**CLEAN_ENVIRONMENT, "EHSM_FMU_SITE_PACKAGES": ""}
 
 @pytest.fixture(scope="module")
 def self_contained(tmp_path_factory):
-    from ehsm.build import FMU_SRC, build_fmu
+    from ehsm_build.build import FMU_SRC, build_fmu
 
     out = tmp_path_factory.mktemp("self_contained")
     path = build_fmu(FMU_SRC / f"{FMU}.py", out, self_contained=True)

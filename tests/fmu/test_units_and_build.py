@@ -56,7 +56,7 @@ def test_every_unit_of_the_physics_parses(name):
 
 
 def test_build_fails_loudly_naming_the_fmu(tmp_path):
-    from ehsm.build import FMU_SRC, BuildError, build_all
+    from ehsm_build.build import FMU_SRC, BuildError, build_all
 
     src = tmp_path / "src"
     src.mkdir()

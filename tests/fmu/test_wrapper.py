@@ -1,8 +1,8 @@
-"""ehsm's FMU binary (``ehsm.wrapper``): FMUs that load in a C host started with no environment (issue 21), a
+"""ehsm's FMU binary (``ehsm_build.wrapper``): FMUs that load in a C host started with no environment (issue 21), a
 parameter refused at initialisation as Error (issue 16), a missing package as a message, the search order, the
 cache and the fall-back to pythonfmu's stock binary.
 
-The FMUs are the session's (``conftest.built``, built by ``ehsm.build.build_fmu`` with this binary); the C host is
+The FMUs are the session's (``conftest.built``, built by ``ehsm_build.build.build_fmu`` with this binary); the C host is
 ``chost.c``. The reference run is the master's own slave (``ehsm.slave.FmuSlave``, what ``ehsm run`` drives, on
 fmpy) in this process, with the same calls in the same order: the outputs must be bit-identical (same code, same
 kernels, same IEEE arithmetic on the same machine; ``%.17g`` round-trips a double exactly).
@@ -92,7 +92,7 @@ def test_search_order_override_replaces_the_recorded_folders(monkeypatch):
 def test_the_runtime_packages_are_what_the_bundled_sources_import():
     """RUNTIME_PACKAGES (recorded in every FMU and vendored by --self-contained) against the imports of the
     packages an FMU bundles, function-level imports included; scipy only in the reference solutions."""
-    from ehsm.wrapper import RUNTIME_PACKAGES
+    from ehsm_build.wrapper import RUNTIME_PACKAGES
 
     bundled = {"ehsm_physics", "ehsm_fmi", "ehsm_format", "pythonfmu", "pythonfmu3"}
     found: dict[str, set[str]] = {}
@@ -110,7 +110,7 @@ def test_the_runtime_packages_are_what_the_bundled_sources_import():
 
 
 def test_the_compiled_binary_is_cached():
-    from ehsm.wrapper import compiled_wrapper
+    from ehsm_build.wrapper import compiled_wrapper
 
     first, second = {}, {}
     assert compiled_wrapper(first) == compiled_wrapper(second)
@@ -118,8 +118,8 @@ def test_the_compiled_binary_is_cached():
 
 
 def test_without_a_compiler_the_build_keeps_the_stock_binary_and_says_so(monkeypatch):
-    import ehsm.build as build
-    from ehsm.wrapper import WrapperUnavailable, toolchain
+    import ehsm_build.build as build
+    from ehsm_build.wrapper import WrapperUnavailable, toolchain
 
     monkeypatch.setenv("CXX", "no-such-compiler++")
     with pytest.raises(WrapperUnavailable, match="no C\\+\\+ compiler 'no-such-compiler\\+\\+'"):
@@ -161,7 +161,7 @@ def test_a_missing_libpython_makes_instantiation_fail_with_the_library_and_the_f
     fix, where the host's own dlopen would have failed."""
     import shutil
 
-    from ehsm.wrapper import LIBRARY
+    from ehsm_build.wrapper import LIBRARY
 
     folder = tmp_path / "fmu"
     shutil.copytree(motor[1][0], folder)

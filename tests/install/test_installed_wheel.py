@@ -16,9 +16,10 @@ import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-SOURCES = ("pyproject.toml", "README.md", "ehsm", "ehsm_fmi", "ehsm_physics", "ehsm_report", "fmu_src", "scenarios")
+SOURCES = ("pyproject.toml", "README.md", "ehsm", "ehsm_format", "ehsm_physics", "ehsm_fmi", "ehsm_build", "ehsm_report",
+           "fmu_src", "scenarios")
 """What the wheel is built from (copied, so that the build leaves nothing in the checkout)."""
-PACKAGES = ("ehsm", "ehsm_fmi", "ehsm_physics", "ehsm_report")
+PACKAGES = ("ehsm", "ehsm_format", "ehsm_physics", "ehsm_fmi", "ehsm_build", "ehsm_report")
 
 
 def _files(folder: Path) -> set[str]:

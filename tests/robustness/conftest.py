@@ -19,7 +19,7 @@ FMU_NAMES = tuple(n for n in fmu_names() if n != "HPS2")
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory) -> dict[str, Path]:
     """FMU name -> path, built from fmu_src/ (no smoke run: tests/fmu covers that)."""
-    from ehsm.build import FMU_SRC, build_fmu
+    from ehsm_build.build import FMU_SRC, build_fmu
 
     out = tmp_path_factory.mktemp("robust_fmus")
     return {name: build_fmu(FMU_SRC / f"{name}.py", out) for name in FMU_NAMES}

@@ -19,7 +19,7 @@ sys.path.insert(0, str(HERE))
 
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory):
-    from ehsm.build import FMU_SRC, build_fmu
+    from ehsm_build.build import FMU_SRC, build_fmu
 
     out = tmp_path_factory.mktemp("scenario-fmus")
     return {name: build_fmu(FMU_SRC / f"{name}.py", out) for name in FMU_NAMES}

@@ -20,7 +20,7 @@ TLM_LINES = [f"motor{{k}}.{p}_{v} -> valve{{k}}.{p}_{v}" for p in "AB" for v in 
 
 @pytest.fixture(scope="session")
 def ssp_fmus(tmp_path_factory):
-    from ehsm.build import FMU_SRC, build_fmu
+    from ehsm_build.build import FMU_SRC, build_fmu
 
     out = tmp_path_factory.mktemp("ssp-fmus")
     return {name: build_fmu(FMU_SRC / f"{name}.py", out) for name in SSP_FMUS}

@@ -109,7 +109,7 @@ def test_the_comparison_sees_the_parameter_set(loop_package, tmp_path):
 
 
 def _ecos_cli(exe: Path, package: Path, out: Path, stop: float, parameter_set: str | None) -> subprocess.Popen:
-    from ehsm.host_env import host_environment
+    from ehsm_build.host_env import host_environment
 
     out.mkdir(parents=True, exist_ok=True)
     args = [str(exe), "simulate", "--path", str(package), "--stepSize", repr(STEP), "--stopTime", repr(stop),

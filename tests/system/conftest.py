@@ -16,7 +16,7 @@ FMU_NAMES = sorted({Path(c["fmu"]).stem for p in SCENARIOS.glob("*.toml")
 
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory):
-    from ehsm.build import FMU_SRC, build_fmu
+    from ehsm_build.build import FMU_SRC, build_fmu
 
     out = tmp_path_factory.mktemp("bond-fmus")
     return {name: build_fmu(FMU_SRC / f"{name}.py", out) for name in FMU_NAMES}

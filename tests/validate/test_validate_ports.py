@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from ehsm.build import FMU_SRC, build_fmu
+from ehsm_build.build import FMU_SRC, build_fmu
 from ehsm.validate import validate_fmu
 
 

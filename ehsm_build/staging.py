@@ -1,8 +1,8 @@
-"""What both FMU builds share (:mod:`ehsm.build`, FMI 2.0; :mod:`ehsm.build3`, FMI 3.0): the capability flags, the
-error they raise, staging the bundled packages and the model-description checks of both FMI versions.
+"""What both FMU builds share (:mod:`ehsm_build.build`, FMI 2.0; :mod:`ehsm_build.build3`, FMI 3.0): the capability
+flags, the error they raise, staging the bundled packages and the model-description checks of both FMI versions.
 
 Its own module so that the FMI 3.0 build imports none of the FMI 2.0 one (``ehsm build`` dispatches to
-:mod:`ehsm.build3`, so an import back would be a cycle).
+:mod:`ehsm_build.build3`, so an import back would be a cycle).
 """
 from __future__ import annotations
 

@@ -2,8 +2,8 @@
 
 pythonfmu 0.7.0 ships one prebuilt ``libpythonfmu-export.so`` that does not link libpython (a C host must
 ``LD_PRELOAD`` it) and lets the interpreter find packages only through ``PYTHONPATH`` / ``PYTHONHOME``. ``ehsm
-build`` compiles the same sources (vendored in ``ehsm/native/``, origin in its README) with the build interpreter's
-compiler and flags into a library (``binaries/linux64/ehsm-pythonfmu-export.so`` in the FMU) that
+build`` compiles the same sources (vendored in ``ehsm_build/native/``, origin in its README) with the build
+interpreter's compiler and flags into a library (``binaries/linux64/ehsm-pythonfmu-export.so`` in the FMU) that
 
 - links ``libpython3.X.so`` with an RPATH to the build interpreter's library folder (found there on this machine,
   otherwise through the loader's normal search: a matching libpython installed system-wide);
@@ -22,7 +22,7 @@ compiler and flags into a library (``binaries/linux64/ehsm-pythonfmu-export.so``
 - fixes two upstream faults on error paths (a double release of the model after an exception, ``Py_Finalize`` on a
   script that does not compile).
 
-The FMU's ``binaries/linux64/<modelIdentifier>.so`` is a small loader (``ehsm/native/loader.c``, libc and libdl
+The FMU's ``binaries/linux64/<modelIdentifier>.so`` is a small loader (``ehsm_build/native/loader.c``, libc and libdl
 only) that opens that library at ``fmi2Instantiate`` and forwards every call to it: so a host can always load the
 FMU, and a missing libpython is a logged message (the reason and the fix) with ``fmi2Instantiate`` returning NULL,
 not a failure of the host's own ``dlopen``.

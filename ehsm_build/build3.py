@@ -14,7 +14,7 @@ Each FMU bundles ``ehsm_physics``, ``ehsm_fmi`` and ``ehsm_format`` in ``resourc
 ``documentation/index.html``. Checks: ``fmpy.validation.validate_fmu`` (the FMI 3.0 schema, variable names,
 causality/variability/initial combinations, start values, units defined, ModelStructure, exactly one independent
 variable), plus a unit on every Float64, ``initial="calculated"`` outputs with declared dependencies, the state
-capability flags and a DefaultExperiment step; then the smoke run of :mod:`ehsm.build` in a fresh process.
+capability flags and a DefaultExperiment step; then the smoke run of :mod:`ehsm_build.build` in a fresh process.
 """
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ interpolation with recommendedIntermediateInputSmoothness instead)."""
 
 
 def build_options3() -> dict[str, bool]:
-    """The FMI 2.0 build's capability flags (:data:`ehsm.staging.BUILD_OPTIONS`) under their FMI 3.0 names."""
+    """The FMI 2.0 build's capability flags (:data:`ehsm_build.staging.BUILD_OPTIONS`) under their FMI 3.0 names."""
     return {FMI3_FLAG_NAMES.get(k, k): v for k, v in BUILD_OPTIONS.items() if k not in NO_FMI3_FLAG}
 
 ENTRY_SUFFIX = "_fmi3"

@@ -5,14 +5,14 @@ The output folder is ``dist/`` in the working directory (``--out DIR`` elsewhere
 that is the folder the shipped scenarios name (``fmu = "../dist/HPS.fmu"``); an installed ``ehsm`` reads the
 scripts and the bundled packages from its own installation (package data) and writes only to the output folder.
 
-``--fmi 3`` builds their FMI 3.0 variants with pythonfmu3 into ``dist/fmi3/`` instead (:mod:`ehsm.build3`: same
+``--fmi 3`` builds their FMI 3.0 variants with pythonfmu3 into ``dist/fmi3/`` instead (:mod:`ehsm_build.build3`: same
 scripts, same physics; the checks below in their FMI 3.0 form). The default stays FMI 2.0. What both builds share (the
-capability flags, staging the bundled packages, the checks of both versions) is :mod:`ehsm.staging`.
+capability flags, staging the bundled packages, the checks of both versions) is :mod:`ehsm_build.staging`.
 
 Every FMU is built with pythonfmu's ``FmuBuilder.build_FMU`` from its script, with the packages ``ehsm_physics``,
 ``ehsm_fmi`` and ``ehsm_format`` bundled as top-level packages in ``resources/`` (caches left out) and a ``documentation/index.html``
 generated from the subsystem's declarations. Its Linux binary is then replaced by ehsm's build of pythonfmu's export
-wrapper (:mod:`ehsm.wrapper`: links libpython, finds its site-packages by the recorded search order, compiled once
+wrapper (:mod:`ehsm_build.wrapper`: links libpython, finds its site-packages by the recorded search order, compiled once
 and cached), or, where that cannot be compiled, pythonfmu's stock binary is kept and the command says so;
 ``--self-contained`` also copies the packages the FMUs import at run time (numpy, numba, llvmlite) into each FMU.
 Each FMU is then checked:
@@ -131,23 +131,10 @@ def binary_summary(binary: dict) -> str:
 
 
 def warm_master() -> None:
-    """Compile the master's own numba helpers once (numba's cache): the adaptive step's change measure, the finite
-    check of the outputs, the compiled call batch, the compiled runs of steps and the bond monitor's step, so that a
-    run does not."""
-    import numpy as np
+    """Compile the master's numba helpers now (:mod:`ehsm.warm`), so that the first run does not."""
+    from ehsm.warm import compile_helpers
 
-    from .algorithms.adaptive import relative_change
-    from .call_batch import warm as warm_call_batch
-    from .execution import all_finite
-    from .step_runs import warm as warm_step_runs
-    from .observers.quality import BondMonitor, bond_accounts
-
-    relative_change(np.zeros(1), np.zeros(1, dtype=np.intp), np.zeros(1), np.zeros(1), 1e-6, 1e-4)
-    all_finite(np.zeros(1))
-    warm_call_batch()
-    warm_step_runs()
-    bond_accounts(np.zeros(1), np.zeros((5, 1), dtype=np.intp), np.ones((2, 1)), np.ones(1, dtype=bool), 1e-4,
-                  np.zeros((len(BondMonitor.ACCOUNTS), 1)))
+    compile_helpers()
 
 
 def build_all(out: Path, names, extra_files: dict[str, list[Path]] | None = None, smoke: bool = True,
@@ -217,7 +204,7 @@ def build_fmu(script: Path, out: Path, extra_files=(), self_contained: bool = Fa
 
 
 def vendored_packages() -> dict[str, Path]:
-    """The folders ``--self-contained`` copies into each FMU: every run-time package (:data:`ehsm.wrapper.
+    """The folders ``--self-contained`` copies into each FMU: every run-time package (:data:`ehsm_build.wrapper.
     RUNTIME_PACKAGES`) with the folder of its bundled shared libraries (``numpy.libs``) where it has one, as the
     build interpreter has them."""
     import importlib.util
@@ -253,9 +240,9 @@ def smoke_run(paths, timeout: float = 600.0, kernels: dict | None = None) -> dic
     env = dict(os.environ)
     env.pop("PYTHONPATH", None)
     with tempfile.TemporaryDirectory(prefix="ehsm_smoke_") as tmp:
-        # this ehsm after the FMUs' resources (pythonfmu puts those first), so the FMUs import their own packages
-        here = str(package_dir("ehsm").parent)
-        code = f"import sys; sys.path.append({here!r}); import ehsm.build as b; b._smoke_main(sys.argv[1:])"
+        # this installation after the FMUs' resources (pythonfmu puts those first): the FMUs import their own packages
+        here = str(package_dir("ehsm_build").parent)
+        code = f"import sys; sys.path.append({here!r}); import ehsm_build.build as b; b._smoke_main(sys.argv[1:])"
         cmd = [sys.executable, "-c", code, *[str(Path(p).resolve()) for p in paths]]
         proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=timeout)
     names = [Path(p).stem for p in paths]
@@ -307,7 +294,7 @@ class _Smoke:
 
 def _count_compilations():
     """numba's compilations in this process from now on (``.count``, ``.seconds``), as the progress line counts."""
-    from .observers.progress import Compilations
+    from ehsm.observers.progress import Compilations
 
     return Compilations(lambda: None)
 
