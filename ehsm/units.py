@@ -3,7 +3,7 @@
 Connections are checked by dimension and scale: ``N.m`` and ``J`` are compatible as they are, ``bar`` and ``Pa``
 have the same dimension but differ in scale (a declared conversion is needed), ``m`` and ``s`` are incompatible.
 ``rad`` is kept as its own base dimension (as in FMI's BaseUnit) so that ``rad/s`` and ``1/s`` are not mixed up.
-The grammar is the project's one, :func:`ehsm_fmi.units.parse_unit` (blanks around the string are ignored here);
+The grammar is the project's one, :func:`ehsm_format.units.parse_unit` (blanks around the string are ignored here);
 a unit an FMU defines in its UnitDefinitions is taken from there instead (ehsm.system).
 """
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ehsm_fmi import units as _grammar
+from ehsm_format import units as _grammar
 
 BASE = _grammar.BASE
 UnitSyntaxError = _grammar.UnitError

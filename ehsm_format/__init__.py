@@ -6,6 +6,7 @@ master reads it (``ehsm.ports``, ``ehsm.parameters``) without importing anything
   :data:`TERMINAL_KIND` (FMI 3.0 terminal kinds), :data:`CONSTRAINTS_TOOL` (declared parameter constraints);
 - the TLM port vocabulary: :data:`ROLES`, :data:`MEMBERS`, :data:`MEDIUM`;
 - the constraint language: :func:`evaluate`;
+- the unit grammar (:mod:`ehsm_format.units`), by which the FMUs write their units and the master reads them;
 - the scenario's signal laws (:mod:`ehsm_format.signals`), which the master and the SignalSource FMU evaluate alike.
 
 Bundled into every FMU's ``resources/`` beside ``ehsm_physics`` and ``ehsm_fmi``; the format is documented in
