@@ -1,12 +1,15 @@
-"""The master ``ehsm`` knows FMI and nothing about hydraulics: it imports nothing of the physics (``ehsm_physics``)
-or of the paper's reproduction (``ehsm_report``, an application of the master); and its modules import each other
-without a cycle when they are loaded.
+"""The master ``ehsm`` knows FMI and nothing about hydraulics or how an FMU is made: it imports nothing of the FMU
+side (the physics ``ehsm_physics``, the FMI bindings ``ehsm_fmi``, the FMU build ``ehsm_build``) or of the paper's
+reproduction (``ehsm_report``, an application of the master); and its modules import each other without a cycle
+when they are loaded. The FMU build, in turn, takes of the master only what its package docstring names, and the
+packages bundled into every FMU import neither the build nor the master (an FMU carries neither).
 
 Two checks, because neither alone is sound: the syntax tree of every module of ``ehsm/`` finds every import
 statement, including the ones inside functions that run only on some paths (a runtime check misses those);
 importing every module in a fresh interpreter finds what comes in transitively through a third package (the syntax
 tree of ``ehsm/`` cannot see that). ``importlib.import_module`` with a name computed at run time is how the CLI
-reaches ``ehsm_report`` for ``ehsm report`` only; it is not an import of the master.
+reaches ``ehsm_build`` for ``ehsm build`` and ``ehsm host-env`` and ``ehsm_report`` for ``ehsm report``, each only
+when that command runs (``ehsm.cli.COMMANDS``); it is not an import of the master.
 """
 from __future__ import annotations
 
@@ -21,21 +24,19 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 import ehsm
+import ehsm_build
+from ehsm_fmi.bundle import BUNDLED
 
-FORBIDDEN = ("ehsm_physics", "ehsm_report")
+FORBIDDEN = ("ehsm_physics", "ehsm_fmi", "ehsm_build", "ehsm_report")
+"""What no module of the master imports: the FMU side and the report."""
 MASTER = Path(ehsm.__file__).resolve().parent
 ROOT = MASTER.parent
-
-DIRECT = {
-    "ehsm/build.py": "the FMU builder bundles ehsm_physics into resources/ and checks that a built FMU imports it "
-                     "from there, not from the checkout",
-}
-"""Modules of ehsm/ allowed to import ehsm_physics, and why (none may import ehsm_report)."""
+BUILD = Path(ehsm_build.__file__).resolve().parent
 
 SHARED = "ehsm_format"
 """What the master shares with the FMU side: the model-description vocabulary (annotation names, TLM port members,
-the constraint language), a package that imports nothing, so that reading a model description loads nothing of
-the physics."""
+the constraint language, the unit grammar), a package that imports nothing of the project, so that reading a model
+description loads nothing of the FMU side."""
 
 
 def _imports(tree: ast.AST):
@@ -50,18 +51,18 @@ def _imports(tree: ast.AST):
             yield node.lineno, str(node.args[0].value)
 
 
-def test_no_module_of_the_master_imports_the_physics_or_the_report():
+def test_no_module_of_the_master_imports_the_fmu_side_or_the_report():
     found = []
     for path in sorted(MASTER.rglob("*.py")):
         rel = path.relative_to(ROOT).as_posix()
         for line, name in _imports(ast.parse(path.read_text(), str(path))):
             top = name.split(".")[0]
-            if top in FORBIDDEN and not (top == "ehsm_physics" and rel in DIRECT):
+            if top in FORBIDDEN:
                 found.append(f"{rel}:{line}: import {name}")
-    assert not found, "the master imports the physics or the report:\n" + "\n".join(found)
+    assert not found, "the master imports the FMU side or the report:\n" + "\n".join(found)
 
 
-def test_importing_every_module_of_the_master_loads_nothing_of_the_physics():
+def test_importing_every_module_of_the_master_loads_nothing_of_the_fmu_side():
     code = ("import importlib, json, pkgutil, sys, ehsm\n"
             "for m in pkgutil.walk_packages(ehsm.__path__, 'ehsm.'):\n"
             "    importlib.import_module(m.name)\n"
@@ -78,6 +79,37 @@ def test_the_shared_vocabulary_imports_nothing():
     tree = ast.parse((ROOT / SHARED / "__init__.py").read_text())
     names = [name for _, name in _imports(tree)]
     assert set(names) <= {"__future__", "math", "typing", "ast"}, names
+    found = [f"{path.relative_to(ROOT).as_posix()}:{line}: import {name}"
+             for path in sorted((ROOT / SHARED).rglob("*.py")) for line, name in _imports(ast.parse(path.read_text()))
+             if name.split(".")[0].startswith("ehsm") and name.split(".")[0] != SHARED]
+    assert not found, f"{SHARED} imports another package of the project:\n" + "\n".join(found)
+
+
+def test_the_fmu_build_takes_of_the_master_only_what_it_names():
+    """``ehsm_build`` may import the FMU side and the shared vocabulary; of the master only its
+    ``MASTER_MODULES``, inside functions (loading the build loads nothing of the master); never the report."""
+    found = []
+    for path in sorted(BUILD.rglob("*.py")):
+        rel = path.relative_to(ROOT).as_posix()
+        tree = ast.parse(path.read_text(), str(path))
+        at_load = {name for name in _module_level_imports(path, "ehsm_build." + path.stem, path.stem == "__init__")}
+        for line, name in _imports(tree):
+            top = name.split(".")[0]
+            if top == "ehsm_report" or (top == "ehsm" and name not in ehsm_build.MASTER_MODULES):
+                found.append(f"{rel}:{line}: import {name}")
+            elif top == "ehsm" and name in at_load:
+                found.append(f"{rel}:{line}: import {name} when the module is loaded")
+    assert not found, "the FMU build imports more of the master than ehsm_build.MASTER_MODULES:\n" + "\n".join(found)
+
+
+def test_what_an_fmu_bundles_imports_neither_the_build_nor_the_master():
+    """An FMU carries its bundled packages only (``ehsm_fmi.bundle.BUNDLED``): an import of the build or the master
+    there would fail inside the FMU, or load a copy from the host's installation."""
+    found = [f"{path.relative_to(ROOT).as_posix()}:{line}: import {name}"
+             for package in BUNDLED for path in sorted((ROOT / package).rglob("*.py"))
+             for line, name in _imports(ast.parse(path.read_text(), str(path)))
+             if name.split(".")[0] in ("ehsm", "ehsm_build", "ehsm_report")]
+    assert not found, "a bundled package imports the build, the master or the report:\n" + "\n".join(found)
 
 
 def _module_level_imports(path: Path, name: str, is_package: bool):
