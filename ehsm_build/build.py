@@ -9,9 +9,10 @@ scripts and the bundled packages from its own installation (package data) and wr
 scripts, same physics; the checks below in their FMI 3.0 form). The default stays FMI 2.0. What both builds share (the
 capability flags, staging the bundled packages, the checks of both versions) is :mod:`ehsm_build.staging`.
 
-Every FMU is built with pythonfmu's ``FmuBuilder.build_FMU`` from its script, with the packages ``ehsm_physics``,
-``ehsm_fmi`` and ``ehsm_format`` bundled as top-level packages in ``resources/`` (caches left out) and a ``documentation/index.html``
-generated from the subsystem's declarations. Its Linux binary is then replaced by ehsm's build of pythonfmu's export
+Every FMU is built with pythonfmu's ``FmuBuilder.build_FMU`` from the entry script generated from its declaration
+(the table both versions share, :data:`ehsm_build.staging.ENTRY_BINDINGS`), with the packages ``ehsm_physics``,
+``ehsm_fmi`` and ``ehsm_format`` bundled as top-level packages in ``resources/`` (caches left out) and a
+``documentation/index.html`` generated from the subsystem's declarations. Its Linux binary is then replaced by ehsm's build of pythonfmu's export
 wrapper (:mod:`ehsm_build.wrapper`: links libpython, finds its site-packages by the recorded search order, compiled once
 and cached), or, where that cannot be compiled, pythonfmu's stock binary is kept and the command says so;
 ``--self-contained`` also copies the packages the FMUs import at run time (numpy, numba, llvmlite) into each FMU.
@@ -41,7 +42,8 @@ from pathlib import Path
 
 from ehsm_fmi.catalog import fmu_names, source_dir
 
-from .staging import BUILD_OPTIONS, BuildError, common_problems, declared_unitless, make_importable, package_dir, stage_bundle
+from .staging import (BUILD_OPTIONS, BuildError, common_problems, declared_unitless, make_importable, package_dir,
+                      stage_bundle, write_entry)
 
 FMU_SRC = source_dir()
 FMU_NAMES = fmu_names()
@@ -175,8 +177,10 @@ def build_all(out: Path, names, extra_files: dict[str, list[Path]] | None = None
 
 
 def build_fmu(script: Path, out: Path, extra_files=(), self_contained: bool = False) -> Path:
-    """Build one FMU from its pythonfmu script, bundling the packages, extra files and its documentation, with the
-    FMU binary of :func:`fmu_binary` (and, ``self_contained``, the run-time packages: :func:`vendored_packages`)."""
+    """Build one FMU from the entry script generated from its declaration (:func:`ehsm_build.staging.entry_script`;
+    pythonfmu's builder finds the class already imported from the declaration, the same class), bundling the
+    packages, extra files and its documentation, with the FMU binary of :func:`fmu_binary` (and,
+    ``self_contained``, the run-time packages: :func:`vendored_packages`)."""
     from pythonfmu.builder import FmuBuilder, get_model_class
 
     script = Path(script)
@@ -186,13 +190,14 @@ def build_fmu(script: Path, out: Path, extra_files=(), self_contained: bool = Fa
     with tempfile.TemporaryDirectory(prefix="ehsm_build_") as tmp:
         tmp = Path(tmp)
         staged = stage_bundle(tmp) + [Path(e) for e in extra_files]
-        model_class = get_model_class(script)
+        declaration = get_model_class(script)
+        entry = write_entry(declaration, script, tmp / "entry", fmi=2)
         doc_dir = tmp / "documentation"
         doc_dir.mkdir()
         from ehsm_fmi.docs import index_html
 
-        (doc_dir / "index.html").write_text(index_html(model_class), encoding="utf-8")
-        path = Path(FmuBuilder.build_FMU(script, dest=out, project_files=staged, documentation_folder=doc_dir,
+        (doc_dir / "index.html").write_text(index_html(declaration), encoding="utf-8")
+        path = Path(FmuBuilder.build_FMU(entry, dest=out, project_files=staged, documentation_folder=doc_dir,
                                          **BUILD_OPTIONS))
     library = fmu_binary(required=self_contained)["library"]
     if library is not None:

@@ -1,29 +1,26 @@
 """The FMI 3.0 variant of every FMU (``ehsm build --fmi 3``), built with pythonfmu3 from the same ``fmu_src/`` scripts.
 
-One source of truth. ``fmu_src/X.py`` declares the FMU once, as a class over the FMI 2.0 binding
-``ehsm_fmi.SubsystemSlave``. pythonfmu3 needs another base class, and its runtime finds the slave class by a regular
-expression on the script text (``class X(...Fmi3Slave...)``), so the script cannot be bundled as it is. The build
-therefore imports the declaration (as the FMI 2.0 build does), reads its class attributes (``subsystem`` and the
-settings of :class:`ehsm_fmi.core.SubsystemCore`: ``step_size``, ``expose_states``, ``author``, ``license``,
-``version``) and writes a small entry script ``X_fmi3.py`` into the FMU: the same class name and attributes on the
-FMI 3.0 binding :class:`ehsm_fmi.fmi3.SubsystemSlave3`. A declaration that defines anything else (a method, another
-attribute) is refused with a message naming it, so the two variants cannot drift apart. The entry's module name ends
-in ``_fmi3`` so that it never collides in ``sys.modules`` with the FMI 2.0 script of the same FMU.
+One source of truth: the declaration in ``fmu_src/X.py``, put on the FMI 3.0 binding
+:class:`ehsm_fmi.fmi3.SubsystemSlave3` by the entry script ``X_fmi3.py`` that the table shared with the FMI 2.0
+build writes (:data:`ehsm_build.staging.ENTRY_BINDINGS`). pythonfmu3 finds the slave class by a regular expression
+on the script text (``class X(...Fmi3Slave...)``), so the declaration cannot be bundled as it is; the entry's
+module name ends in ``_fmi3`` so that it never collides in ``sys.modules`` with the declaration of the same FMU.
 
-Each FMU bundles ``ehsm_physics``, ``ehsm_fmi`` and ``ehsm_format`` in ``resources/`` (pythonfmu3 adds its own Python package) and a
-``documentation/index.html``. Checks: ``fmpy.validation.validate_fmu`` (the FMI 3.0 schema, variable names,
-causality/variability/initial combinations, start values, units defined, ModelStructure, exactly one independent
-variable), plus a unit on every Float64, ``initial="calculated"`` outputs with declared dependencies, the state
-capability flags and a DefaultExperiment step; then the smoke run of :mod:`ehsm_build.build` in a fresh process.
+Each FMU bundles ``ehsm_physics``, ``ehsm_fmi`` and ``ehsm_format`` in ``resources/`` (pythonfmu3 adds its own
+Python package) and a ``documentation/index.html``. Checks: ``fmpy.validation.validate_fmu`` (the FMI 3.0 schema,
+variable names, causality/variability/initial combinations, start values, units defined, ModelStructure, exactly
+one independent variable), plus a unit on every Float64, ``initial="calculated"`` outputs with declared
+dependencies, the state capability flags and a DefaultExperiment step; then the smoke run of
+:mod:`ehsm_build.build` in a fresh process.
 """
 from __future__ import annotations
 
-import ast
 import tempfile
 import zipfile
 from pathlib import Path
 
-from .staging import BUILD_OPTIONS, BuildError, common_problems, declared_unitless, make_importable, stage_bundle
+from .staging import (BUILD_OPTIONS, BuildError, common_problems, declared_unitless, make_importable, stage_bundle,
+                      write_entry)
 
 FMI3_FLAG_NAMES = {"canGetAndSetFMUstate": "canGetAndSetFMUState", "canSerializeFMUstate": "canSerializeFMUState"}
 NO_FMI3_FLAG = ("canInterpolateInputs",)
@@ -34,53 +31,6 @@ interpolation with recommendedIntermediateInputSmoothness instead)."""
 def build_options3() -> dict[str, bool]:
     """The FMI 2.0 build's capability flags (:data:`ehsm_build.staging.BUILD_OPTIONS`) under their FMI 3.0 names."""
     return {FMI3_FLAG_NAMES.get(k, k): v for k, v in BUILD_OPTIONS.items() if k not in NO_FMI3_FLAG}
-
-ENTRY_SUFFIX = "_fmi3"
-DECLARED = ("subsystem", "step_size", "expose_states", "author", "license", "version")
-"""Class attributes a declaration in fmu_src/ may set; the FMI 3.0 entry carries them over."""
-_PYTHON_OWN = {"_abc_impl"}
-"""Set by Python's abc machinery on every subclass (dunder data attributes are left aside too)."""
-
-
-def entry_script(declaration, script: Path) -> str:
-    """The FMI 3.0 entry script for the FMI 2.0 declaration class ``declaration`` read from ``script``."""
-    from ehsm_fmi import SubsystemSlave
-
-    name = declaration.__name__
-    if declaration.__bases__ != (SubsystemSlave,):
-        raise ValueError(f"{script.name}: class {name} must derive from ehsm_fmi.SubsystemSlave only (it derives "
-                         f"from {', '.join(b.__qualname__ for b in declaration.__bases__)})")
-    extra = sorted(k for k, v in vars(declaration).items() if k not in DECLARED and k not in _PYTHON_OWN
-                   and (callable(v) or not (k.startswith("__") and k.endswith("__"))))
-    if extra:
-        raise ValueError(f"{script.name}: class {name} defines {', '.join(extra)}; a declaration carries only "
-                         f"{', '.join(DECLARED)} (behaviour belongs in ehsm_fmi/core.py, shared by FMI 2.0 and 3.0)")
-    sub = declaration.subsystem
-    lines = ["    subsystem = _Model"]
-    for attr in DECLARED[1:]:
-        if attr in vars(declaration):
-            value = vars(declaration)[attr]
-            if ast.literal_eval(repr(value)) != value:
-                raise ValueError(f"{script.name}: {name}.{attr} = {value!r} cannot be written as a literal")
-            lines.append(f"    {attr} = {value!r}")
-    body = "\n".join(lines)
-    return f'''"""{name} FMU, FMI 3.0: entry script generated by `ehsm build --fmi 3` from fmu_src/{script.name}.
-
-Do not edit: the FMU is declared in fmu_src/{script.name}; this puts the same declaration on the FMI 3.0 binding
-ehsm_fmi.fmi3.SubsystemSlave3. Fmi3Slave is named in the class line because pythonfmu3 finds the slave class by a
-regular expression on the script text.
-"""
-import ehsm_fmi
-
-ehsm_fmi.adopt_resources(__file__)
-
-from ehsm_fmi.fmi3 import Fmi3Slave, SubsystemSlave3  # noqa: E402
-from {sub.__module__} import {sub.__qualname__} as _Model  # noqa: E402
-
-
-class {name}(SubsystemSlave3, Fmi3Slave):
-{body}
-'''
 
 
 def build_fmu3(script: Path, out: Path, extra_files=()) -> Path:
@@ -99,9 +49,7 @@ def build_fmu3(script: Path, out: Path, extra_files=()) -> Path:
     with tempfile.TemporaryDirectory(prefix="ehsm_build3_") as tmp:
         tmp = Path(tmp)
         staged = stage_bundle(tmp) + [Path(e) for e in extra_files]
-        entry = tmp / "entry" / f"{script.stem}{ENTRY_SUFFIX}.py"
-        entry.parent.mkdir()
-        entry.write_text(entry_script(declaration, script), encoding="utf-8")
+        entry = write_entry(declaration, script, tmp / "entry", fmi=3)
         doc_dir = tmp / "documentation"
         doc_dir.mkdir()
         (doc_dir / "index.html").write_text(index_html(declaration, fmi_version="3.0"), encoding="utf-8")

@@ -108,7 +108,7 @@ def test_interface_is_the_fmi2_builds(fmi_builds, name):
 def test_entry_script_carries_the_declaration_and_nothing_else(fmi_builds, tmp_path):
     """The FMU's entry script is generated from fmu_src/; a declaration with behaviour of its own is refused."""
     import ehsm_fmi
-    from ehsm_build.build3 import entry_script
+    from ehsm_build.staging import entry_script
     from ehsm_physics.controllers import PID
 
     with zipfile.ZipFile(fmi_builds[3] / "PID.fmu") as zf:
@@ -125,9 +125,9 @@ def test_entry_script_carries_the_declaration_and_nothing_else(fmi_builds, tmp_p
             return True
 
     with pytest.raises(ValueError, match="defines do_step"):
-        entry_script(Tuned, tmp_path / "Tuned.py")
+        entry_script(Tuned, tmp_path / "Tuned.py", fmi=3)
     del Tuned.do_step
-    assert "    step_size = 2e-05\n" in entry_script(Tuned, tmp_path / "Tuned.py")
+    assert "    step_size = 2e-05\n" in entry_script(Tuned, tmp_path / "Tuned.py", fmi=3)
 
 
 def test_build_command_fmi3(tmp_path):
