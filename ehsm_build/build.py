@@ -75,7 +75,7 @@ def run(args) -> int:
         if args.fmi == 2:
             binary = fmu_binary(required=args.self_contained)
             print(binary_summary(binary), file=sys.stderr if binary["library"] is None else sys.stdout)
-        paths = build_all(out, names, extra_files={}, smoke=not args.no_smoke, fmi=args.fmi, kernels=kernels,
+        paths = build_all(out, names, smoke=not args.no_smoke, fmi=args.fmi, kernels=kernels,
                           self_contained=args.self_contained)
     except BuildError as exc:
         print(f"ehsm build: FAILED\n{exc}", file=sys.stderr)

@@ -7,9 +7,9 @@ built with pythonfmu's stock binary (``ehsm build``'s fall-back) and the FMI 3.0
 Such a binary does not link libpython: a Python host (fmpy, libcosimpy, a container run from Python) provides the
 interpreter, but a host program written in C or C++ must preload it, and the interpreter then takes its
 ``sys.path`` from that libpython's prefix, so ``PYTHONPATH`` must name an environment with numpy, scipy and numba.
-This prints the two variables for the current interpreter, as shell ``export`` lines (``--format env`` for
-``KEY=VALUE`` lines, ``--run CMD ...`` to run a host with them and return its exit status, 128 + N when a signal N
-killed it, as a shell does).
+This prints them for the current interpreter (and ``PYTHONHOME``, the interpreter's prefix), as shell ``export`` lines
+(``--format env`` for ``KEY=VALUE`` lines, ``--run CMD ...`` to run a host with them and return its exit status, 128 + N
+when a signal N killed it, as a shell does).
 """
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ import sys
 
 
 def host_environment() -> dict[str, str]:
-    """LD_PRELOAD and PYTHONPATH for a C host, from the running interpreter."""
+    """LD_PRELOAD, PYTHONPATH and PYTHONHOME for a C host, from the running interpreter."""
     import sysconfig
     from pathlib import Path
 
