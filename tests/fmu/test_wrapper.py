@@ -74,7 +74,7 @@ def test_a_missing_package_makes_instantiation_fail_with_the_package_and_the_fix
 
 
 def test_search_order_override_replaces_the_recorded_folders(monkeypatch):
-    from ehsm import wrapper
+    from ehsm_build import wrapper
     from ehsm_fmi import fmu_site
 
     assert fmu_site.RECORD == wrapper.RECORD  # the file the build writes is the one the FMU reads
