@@ -12,10 +12,11 @@ capability flags, staging the bundled packages, the checks of both versions) is 
 Every FMU is built with pythonfmu's ``FmuBuilder.build_FMU`` from the entry script generated from its declaration
 (the table both versions share, :data:`ehsm_build.staging.ENTRY_BINDINGS`), with the packages ``ehsm_physics``,
 ``ehsm_fmi`` and ``ehsm_format`` bundled as top-level packages in ``resources/`` (caches left out) and a
-``documentation/index.html`` generated from the subsystem's declarations. Its Linux binary is then replaced by ehsm's build of pythonfmu's export
-wrapper (:mod:`ehsm_build.wrapper`: links libpython, finds its site-packages by the recorded search order, compiled once
-and cached), or, where that cannot be compiled, pythonfmu's stock binary is kept and the command says so;
-``--self-contained`` also copies the packages the FMUs import at run time (numpy, numba, llvmlite) into each FMU.
+``documentation/index.html`` generated from the subsystem's declarations. Its Linux binary is then replaced by
+ehsm's build of pythonfmu's export wrapper (:mod:`ehsm_build.wrapper`: links libpython, finds its site-packages by
+the recorded search order, compiled once and cached), or, where that cannot be compiled, pythonfmu's stock binary is
+kept and the command says so; ``--self-contained`` also copies the packages the FMUs import at run time (numpy,
+numba, llvmlite) into each FMU.
 Each FMU is then checked:
 
 1. ``fmpy.validation.validate_fmu`` must report no problem;

@@ -60,8 +60,8 @@ ENTRY_BINDINGS = {
     3: EntryBinding("_fmi3", "ehsm_fmi.adopt_resources(__file__)",
                     "from ehsm_fmi.fmi3 import Fmi3Slave, SubsystemSlave3  # noqa: E402\n",
                     "SubsystemSlave3, Fmi3Slave",
-                    "ehsm_fmi.fmi3.SubsystemSlave3. Fmi3Slave is named in the class line because pythonfmu3 finds the slave "
-                    "class by a\nregular expression on the script text."),
+                    "ehsm_fmi.fmi3.SubsystemSlave3. Fmi3Slave is named in the class line because pythonfmu3 finds "
+                    "the slave class by a\nregular expression on the script text."),
 }
 """The entry script's binding per FMI version, for :func:`entry_script`."""
 DECLARED = ("subsystem", "step_size", "expose_states", "author", "license", "version")
