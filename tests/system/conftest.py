@@ -36,7 +36,7 @@ def set_args(overrides: dict) -> list[str]:
 
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory):
-    from ehsm.build import FMU_SRC, build_fmu
+    from ehsm_build.build import FMU_SRC, build_fmu
 
     out = tmp_path_factory.mktemp("bond-fmus")
     return {name: build_fmu(FMU_SRC / f"{name}.py", out) for name in FMU_NAMES}

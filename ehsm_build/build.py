@@ -5,16 +5,18 @@ The output folder is ``dist/`` in the working directory (``--out DIR`` elsewhere
 that is the folder the shipped scenarios name (``fmu = "../dist/HPS.fmu"``); an installed ``ehsm`` reads the
 scripts and the bundled packages from its own installation (package data) and writes only to the output folder.
 
-``--fmi 3`` builds their FMI 3.0 variants with pythonfmu3 into ``dist/fmi3/`` instead (:mod:`ehsm.build3`: same
+``--fmi 3`` builds their FMI 3.0 variants with pythonfmu3 into ``dist/fmi3/`` instead (:mod:`ehsm_build.build3`: same
 scripts, same physics; the checks below in their FMI 3.0 form). The default stays FMI 2.0. What both builds share (the
-capability flags, staging the bundled packages, the checks of both versions) is :mod:`ehsm.staging`.
+capability flags, staging the bundled packages, the checks of both versions) is :mod:`ehsm_build.staging`.
 
-Every FMU is built with pythonfmu's ``FmuBuilder.build_FMU`` from its script, with the packages ``ehsm_physics``,
-``ehsm_fmi`` and ``ehsm_format`` bundled as top-level packages in ``resources/`` (caches left out) and a ``documentation/index.html``
-generated from the subsystem's declarations. Its Linux binary is then replaced by ehsm's build of pythonfmu's export
-wrapper (:mod:`ehsm.wrapper`: links libpython, finds its site-packages by the recorded search order, compiled once
-and cached), or, where that cannot be compiled, pythonfmu's stock binary is kept and the command says so;
-``--self-contained`` also copies the packages the FMUs import at run time (numpy, numba, llvmlite) into each FMU.
+Every FMU is built with pythonfmu's ``FmuBuilder.build_FMU`` from the entry script generated from its declaration
+(the table both versions share, :data:`ehsm_build.staging.ENTRY_BINDINGS`), with the packages ``ehsm_physics``,
+``ehsm_fmi`` and ``ehsm_format`` bundled as top-level packages in ``resources/`` (caches left out) and a
+``documentation/index.html`` generated from the subsystem's declarations. Its Linux binary is then replaced by
+ehsm's build of pythonfmu's export wrapper (:mod:`ehsm_build.wrapper`: links libpython, finds its site-packages by
+the recorded search order, compiled once and cached), or, where that cannot be compiled, pythonfmu's stock binary is
+kept and the command says so; ``--self-contained`` also copies the packages the FMUs import at run time (numpy,
+numba, llvmlite) into each FMU.
 Each FMU is then checked:
 
 1. ``fmpy.validation.validate_fmu`` must report no problem;
@@ -41,7 +43,8 @@ from pathlib import Path
 
 from ehsm_fmi.catalog import fmu_names, source_dir
 
-from .staging import BUILD_OPTIONS, BuildError, common_problems, declared_unitless, make_importable, package_dir, stage_bundle
+from .staging import (BUILD_OPTIONS, BuildError, common_problems, declared_unitless, make_importable, package_dir,
+                      stage_bundle, write_entry)
 
 FMU_SRC = source_dir()
 FMU_NAMES = fmu_names()
@@ -73,7 +76,7 @@ def run(args) -> int:
         if args.fmi == 2:
             binary = fmu_binary(required=args.self_contained)
             print(binary_summary(binary), file=sys.stderr if binary["library"] is None else sys.stdout)
-        paths = build_all(out, names, extra_files={}, smoke=not args.no_smoke, fmi=args.fmi, kernels=kernels,
+        paths = build_all(out, names, smoke=not args.no_smoke, fmi=args.fmi, kernels=kernels,
                           self_contained=args.self_contained)
     except BuildError as exc:
         print(f"ehsm build: FAILED\n{exc}", file=sys.stderr)
@@ -131,23 +134,10 @@ def binary_summary(binary: dict) -> str:
 
 
 def warm_master() -> None:
-    """Compile the master's own numba helpers once (numba's cache): the adaptive step's change measure, the finite
-    check of the outputs, the compiled call batch, the compiled runs of steps and the bond monitor's step, so that a
-    run does not."""
-    import numpy as np
+    """Compile the master's numba helpers now (:mod:`ehsm.warm`), so that the first run does not."""
+    from ehsm.warm import compile_helpers
 
-    from .algorithms.adaptive import relative_change
-    from .call_batch import warm as warm_call_batch
-    from .execution import all_finite
-    from .step_runs import warm as warm_step_runs
-    from .observers.quality import BondMonitor, bond_accounts
-
-    relative_change(np.zeros(1), np.zeros(1, dtype=np.intp), np.zeros(1), np.zeros(1), 1e-6, 1e-4)
-    all_finite(np.zeros(1))
-    warm_call_batch()
-    warm_step_runs()
-    bond_accounts(np.zeros(1), np.zeros((5, 1), dtype=np.intp), np.ones((2, 1)), np.ones(1, dtype=bool), 1e-4,
-                  np.zeros((len(BondMonitor.ACCOUNTS), 1)))
+    compile_helpers()
 
 
 def build_all(out: Path, names, extra_files: dict[str, list[Path]] | None = None, smoke: bool = True,
@@ -188,8 +178,10 @@ def build_all(out: Path, names, extra_files: dict[str, list[Path]] | None = None
 
 
 def build_fmu(script: Path, out: Path, extra_files=(), self_contained: bool = False) -> Path:
-    """Build one FMU from its pythonfmu script, bundling the packages, extra files and its documentation, with the
-    FMU binary of :func:`fmu_binary` (and, ``self_contained``, the run-time packages: :func:`vendored_packages`)."""
+    """Build one FMU from the entry script generated from its declaration (:func:`ehsm_build.staging.entry_script`;
+    pythonfmu's builder finds the class already imported from the declaration, the same class), bundling the
+    packages, extra files and its documentation, with the FMU binary of :func:`fmu_binary` (and,
+    ``self_contained``, the run-time packages: :func:`vendored_packages`)."""
     from pythonfmu.builder import FmuBuilder, get_model_class
 
     script = Path(script)
@@ -199,13 +191,14 @@ def build_fmu(script: Path, out: Path, extra_files=(), self_contained: bool = Fa
     with tempfile.TemporaryDirectory(prefix="ehsm_build_") as tmp:
         tmp = Path(tmp)
         staged = stage_bundle(tmp) + [Path(e) for e in extra_files]
-        model_class = get_model_class(script)
+        declaration = get_model_class(script)
+        entry = write_entry(declaration, script, tmp / "entry", fmi=2)
         doc_dir = tmp / "documentation"
         doc_dir.mkdir()
         from ehsm_fmi.docs import index_html
 
-        (doc_dir / "index.html").write_text(index_html(model_class), encoding="utf-8")
-        path = Path(FmuBuilder.build_FMU(script, dest=out, project_files=staged, documentation_folder=doc_dir,
+        (doc_dir / "index.html").write_text(index_html(declaration), encoding="utf-8")
+        path = Path(FmuBuilder.build_FMU(entry, dest=out, project_files=staged, documentation_folder=doc_dir,
                                          **BUILD_OPTIONS))
     library = fmu_binary(required=self_contained)["library"]
     if library is not None:
@@ -217,7 +210,7 @@ def build_fmu(script: Path, out: Path, extra_files=(), self_contained: bool = Fa
 
 
 def vendored_packages() -> dict[str, Path]:
-    """The folders ``--self-contained`` copies into each FMU: every run-time package (:data:`ehsm.wrapper.
+    """The folders ``--self-contained`` copies into each FMU: every run-time package (:data:`ehsm_build.wrapper.
     RUNTIME_PACKAGES`) with the folder of its bundled shared libraries (``numpy.libs``) where it has one, as the
     build interpreter has them."""
     import importlib.util
@@ -253,9 +246,9 @@ def smoke_run(paths, timeout: float = 600.0, kernels: dict | None = None) -> dic
     env = dict(os.environ)
     env.pop("PYTHONPATH", None)
     with tempfile.TemporaryDirectory(prefix="ehsm_smoke_") as tmp:
-        # this ehsm after the FMUs' resources (pythonfmu puts those first), so the FMUs import their own packages
-        here = str(package_dir("ehsm").parent)
-        code = f"import sys; sys.path.append({here!r}); import ehsm.build as b; b._smoke_main(sys.argv[1:])"
+        # this installation after the FMUs' resources (pythonfmu puts those first): the FMUs import their own packages
+        here = str(package_dir("ehsm_build").parent)
+        code = f"import sys; sys.path.append({here!r}); import ehsm_build.build as b; b._smoke_main(sys.argv[1:])"
         cmd = [sys.executable, "-c", code, *[str(Path(p).resolve()) for p in paths]]
         proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=timeout)
     names = [Path(p).stem for p in paths]
@@ -307,7 +300,7 @@ class _Smoke:
 
 def _count_compilations():
     """numba's compilations in this process from now on (``.count``, ``.seconds``), as the progress line counts."""
-    from .observers.progress import Compilations
+    from ehsm.observers.progress import Compilations
 
     return Compilations(lambda: None)
 
