@@ -31,11 +31,10 @@ a third-party host running the same FMUs and parameters reproduces the master bi
 """
 from __future__ import annotations
 
-import difflib
 import math
 from dataclasses import dataclass
 
-from .errors import Problem
+from .errors import Problem, did_you_mean
 
 SEPARATOR = "--"
 
@@ -72,15 +71,6 @@ class PortBond:
 
     def __str__(self) -> str:
         return f"{self.c[0]}.{self.c[1]} -- {self.q[0]}.{self.q[1]}"
-
-
-def did_you_mean(word: str, choices) -> str:
-    """'; did you mean 'X'?' for the choice closest to ``word`` (compared without case: ``kp`` finds ``Kp``), or ''."""
-    folded: dict[str, str] = {}
-    for c in choices:
-        folded.setdefault(str(c).lower(), str(c))
-    close = difflib.get_close_matches(str(word).lower(), list(folded), n=1)
-    return f"; did you mean '{folded[close[0]]}'?" if close and folded[close[0]] != word else ""
 
 
 def _port_ref(r, text: str, key: str, components):
@@ -455,4 +445,4 @@ def _same(a: float, b: float) -> bool:
 
 __all__ = ["Bond", "BondSide", "PortBond", "Problem", "read_bonds", "read_boundaries", "own_line_delays",
            "own_rest_pressures",
-           "check_bonded_parameters", "did_you_mean"]
+           "check_bonded_parameters"]

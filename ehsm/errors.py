@@ -1,6 +1,8 @@
-"""Typed errors of the master. Each one carries what a user needs to fix the cause, never a bare traceback."""
+"""Typed errors of the master, and the "did you mean" hint their messages offer. Each error carries what a user
+needs to fix the cause, never a bare traceback."""
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass, field
 
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -34,6 +36,15 @@ class ScenarioError(EhsmError):
         n = len(self.problems)
         lines = [f"{n} problem{'s' if n != 1 else ''} in the scenario:"] + [f"  {p}" for p in self.problems]
         super().__init__("\n".join(lines))
+
+
+def did_you_mean(word: str, choices) -> str:
+    """'; did you mean 'X'?' for the choice closest to ``word`` (compared without case: ``kp`` finds ``Kp``), or ''."""
+    folded: dict[str, str] = {}
+    for c in choices:
+        folded.setdefault(str(c).lower(), str(c))
+    close = difflib.get_close_matches(str(word).lower(), list(folded), n=1)
+    return f"; did you mean '{folded[close[0]]}'?" if close and folded[close[0]] != word else ""
 
 
 @dataclass

@@ -20,9 +20,9 @@ from pathlib import Path
 from typing import Any, Callable
 
 from . import units as U
-from .bonds import (Bond, PortBond, check_bonded_parameters, did_you_mean, own_line_delays, own_rest_pressures,
+from .bonds import (Bond, PortBond, check_bonded_parameters, own_line_delays, own_rest_pressures,
                     read_bonds, read_boundaries)
-from .errors import Problem, ScenarioError
+from .errors import Problem, ScenarioError, did_you_mean
 from .locate import key_line, key_lines
 from .parameters import constraint_problems, range_problem
 from .scenario import Constant, Event, Ramp, Signal, Sine, Step, StopCondition, Table

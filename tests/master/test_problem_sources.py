@@ -10,9 +10,8 @@ import textwrap
 import pytest
 
 import ehsm.api
-from ehsm.bonds import did_you_mean
 from ehsm.cli import main
-from ehsm.errors import ScenarioError
+from ehsm.errors import ScenarioError, did_you_mean
 from master_helpers import MOCK_AXIS
 
 AXIS = MOCK_AXIS
