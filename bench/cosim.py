@@ -214,7 +214,7 @@ def loop_clock(timer=None):
 
 def load(scenario: Path, overrides: dict, stop: float, record: list[str]):
     from ehsm.algorithms import algorithm_class
-    from ehsm.system import load_system
+    from ehsm.scenario.system import load_system
 
     system = load_system(scenario, {**overrides, "experiment.stop": stop, "recording.variables": record})
     exp = system.experiment

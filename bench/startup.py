@@ -43,7 +43,7 @@ MASTER = """
 import json, sys, time
 from ehsm.execution import Execution
 from ehsm.observers import Observer
-from ehsm.system import load_system
+from ehsm.scenario.system import load_system
 
 class FirstStep(Observer):
     first = None

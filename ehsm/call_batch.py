@@ -171,8 +171,8 @@ class CallBatch:
         self.h = [float(x) for x in h]
         self.driven = tuple([u, slot, signal, math.nan, math.nan] for u, slot, signal in driven)
         """Per input driven by a signal: its buffer, slot, signal and the span [since, until) on which the value set
-        there holds (:meth:`ehsm.scenario.Signal.constant_span`; the batch is the only writer of these slots while it
-        runs, the exchange's Python path having set them last before the first step)."""
+        there holds (:meth:`ehsm.scenario.signals.Signal.constant_span`; the batch is the only writer of these slots
+        while it runs, the exchange's Python path having set them last before the first step)."""
         self.stepped_at = tuple((slaves[s], self.h[s], k) for k, (op, s) in enumerate(ops.tolist()) if op == STEP)
         head = np.zeros(HEADER, dtype=np.int64)
         head[[N_OPS, N_SLAVES, N_GATHER, CLOCK]] = len(ops), n, len(gather), _clock_address() if timed else 0

@@ -38,7 +38,7 @@ GROWING = 1.25
 def closed_loops(system) -> list[dict]:
     """The closed-loop axes of a system (module docstring): controller, set point, feedback input, response and
     the connection's factor and offset, with the step signal."""
-    from .scenario import Step
+    from .scenario.signals import Step
 
     feeds = {c.dst: c for c in system.connections}
     reach: dict[str, set[str]] = {}

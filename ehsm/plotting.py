@@ -62,7 +62,7 @@ class DisplayUnit:
 
 def unit_dimension(info, unit: str | None) -> U.Dimension | None:
     """The unit as SI exponents, factor and offset: from the FMU's UnitDefinitions, else the unit grammar."""
-    from .system import _dimension
+    from .scenario.system import _dimension
 
     if not unit:
         return U.Dimension((0,) * len(U.BASE))

@@ -20,7 +20,7 @@ checkpoints, interrupts and the observers' Python work (the recorder's streamed 
 When: the algorithm has call batches (:meth:`ehsm.algorithms.fixed.FixedStep.batch_phases`) of a single phase,
 the run has no stop conditions, and every observer with per-step work is the recorder (Real variables), the bond
 monitor or the progress display; :func:`build` says why not otherwise. The signals driving inputs must keep their
-value over a run (:meth:`ehsm.scenario.Signal.constant_span`): a run ends where one may change, so a signal that
+value over a run (:meth:`ehsm.scenario.signals.Signal.constant_span`): a run ends where one may change, so a signal that
 declares no span (a ramp, a sine) makes runs of one step.
 """
 from __future__ import annotations

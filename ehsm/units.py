@@ -4,7 +4,7 @@ Connections are checked by dimension and scale: ``N.m`` and ``J`` are compatible
 have the same dimension but differ in scale (a declared conversion is needed), ``m`` and ``s`` are incompatible.
 ``rad`` is kept as its own base dimension (as in FMI's BaseUnit) so that ``rad/s`` and ``1/s`` are not mixed up.
 The grammar is the project's one, :func:`ehsm_fmi.units.parse_unit` (blanks around the string are ignored here);
-a unit an FMU defines in its UnitDefinitions is taken from there instead (ehsm.system).
+a unit an FMU defines in its UnitDefinitions is taken from there instead (ehsm.scenario.system).
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The scenario's signal laws as plain functions of time: constant, step, ramp, sine and table.
 
-Written once for both places that evaluate a signal: the master (``ehsm.scenario``, an ``[[inputs]]`` entry of a
+Written once for both places that evaluate a signal: the master (``ehsm.scenario.signals``, an ``[[inputs]]`` entry of a
 scenario file) and the SignalSource FMU (``ehsm_physics.signal_source``, the same entry inside an SSP package), so
 that both give the same value to the last bit for the same time. It lives in :mod:`ehsm_format`, the vocabulary
 both sides of the FMI boundary share, because the master imports nothing of the physics. No FMI, no numba: plain

@@ -22,7 +22,7 @@ def _cosim(job: dict) -> dict:
     t0 = time.perf_counter()
     overrides = dict(job.get("overrides") or {})
     if job.get("fmu_dir"):
-        from ehsm.system import fmu_dir_overrides
+        from ehsm.scenario.system import fmu_dir_overrides
 
         overrides = {**fmu_dir_overrides(job["scenario"], job["fmu_dir"]), **overrides}
     res = run_scenario(job["scenario"], job["out"], plot=False, overrides=overrides, progress=False)

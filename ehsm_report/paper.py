@@ -21,8 +21,8 @@ SCENARIO_FILES = ("fig02_hps.toml", "fig06_ehsv.toml", "fig09_motor.toml", "fig1
 
 FMU_SCRIPTS = "FMU scripts"   # the folder ehsm build reads them from (ehsm.build.FMU_SRC)
 RESULT_SOURCES = ("ehsm_physics", "ehsm_fmi", "ehsm_format", "ehsm_report", "ehsm.algorithms", "ehsm.execution",
-                  "ehsm.call_batch", "ehsm.step_runs", "ehsm.bonds", "ehsm.units", "ehsm.scenario", "ehsm.metrics",
-                  FMU_SCRIPTS)
+                  "ehsm.call_batch", "ehsm.step_runs", "ehsm.bonds", "ehsm.units", "ehsm.scenario.signals",
+                  "ehsm.metrics", FMU_SCRIPTS)
 """The code the report's figures depend on besides the scenario files (packages and modules by import name, found
 wherever they are installed, and the FMU scripts), digested into one hash by :func:`source_digest`: the physics,
 its FMI wrappers, the FMU scripts and the vocabulary they share with the master (what the FMUs compute), the report

@@ -2,7 +2,7 @@
 
 - :mod:`ehsm.ssp.export`: a scenario (TOML) -> ``NAME.ssp`` (``SystemStructure.ssd``, the FMUs, the parameter
   set ``resources/NAME.ssv``, the master's experiment in an ``org.ehsm.experiment`` annotation);
-- :mod:`ehsm.ssp.read`: an ``.ssp`` (ours or another tool's) -> the :class:`~ehsm.system.SystemStructure` the
+- :mod:`ehsm.ssp.read`: an ``.ssp`` (ours or another tool's) -> the :class:`~ehsm.scenario.system.SystemStructure` the
   master runs, through the same validation as a scenario file;
 - :mod:`ehsm.ssp.schema`: validation against the normative SSP 1.0 XML schemas;
 - :mod:`ehsm.ssp.command`: ``ehsm export-ssp``.

@@ -92,10 +92,10 @@ def _tag(prefix: str, name: str) -> str:
 
 def export_ssp(scenario, out, overrides: dict | None = None, override_source=None) -> ExportResult:
     """Write the scenario as an SSP package at ``out`` (its stem is the package NAME); problems name the
-    overrides as ``override_source`` says (:func:`ehsm.system.load_system`). Raises
+    overrides as ``override_source`` says (:func:`ehsm.scenario.system.load_system`). Raises
     :class:`~ehsm.errors.ScenarioError` for an invalid scenario or one that cannot be exported (in-process models);
     the file is written atomically and checked against the SSP 1.0 schemas before it replaces ``out``."""
-    from ..system import load_system
+    from ..scenario.system import load_system
 
     system = load_system(scenario, overrides, override_source=override_source)
     out = Path(out)
@@ -198,7 +198,7 @@ class _Plan:
         """Per exported signal, its SignalSource component: name -> (the Input it carries, its signal). Constant
         signals stay parameter values."""
         from ..slave import read_model_info
-        from ..system import Component
+        from ..scenario.system import Component
 
         out: dict[str, tuple] = {}
         inputs = [i for i in self.system.inputs if i.signal.kind != "constant"]
@@ -292,7 +292,7 @@ class _Plan:
 
     def connections(self) -> list:
         """The scenario's connections, then each SignalSource's output to the input it drives."""
-        from ..system import Connection, VarRef
+        from ..scenario.system import Connection, VarRef
 
         return list(self.system.connections) + [Connection(VarRef(cname, "y"), inp.target, "Real")
                                                 for cname, (inp, _) in self.sources.items()]

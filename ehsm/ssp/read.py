@@ -1,13 +1,12 @@
 """An SSP 1.0 package (``.ssp``, ours or another tool's) read into the master's
-:class:`~ehsm.system.SystemStructure`: ``load_ssp("x.ssp", workdir)``.
+:class:`~ehsm.scenario.system.SystemStructure`: ``load_ssp("x.ssp", workdir)``.
 
-The archive is unpacked by :func:`ehsm.archive.extract_archive` (no absolute path, ``..``, link, special file or
-zip bomb; nothing is written outside ``workdir``) and every XML document is parsed by
-:func:`ehsm.archive.parse_xml` (no DTD, no entity, no network). ``SystemStructure.ssd`` must be valid against the
-SSP 1.0 schema. The package is then turned into the tables of a scenario file and validated by
-:func:`ehsm.system.system_from_data`, exactly as a TOML scenario is: types, units, causality, doubly driven inputs,
-algebraic loops. Every problem is reported at once in a :class:`~ehsm.errors.ScenarioError` naming the document
-and the element.
+The archive is unpacked by :func:`ehsm.archive.extract_archive` (no absolute path, ``..``, link, special file or zip
+bomb; nothing is written outside ``workdir``) and every XML document is parsed by :func:`ehsm.archive.parse_xml` (no
+DTD, no entity, no network). ``SystemStructure.ssd`` must be valid against the SSP 1.0 schema. The package is then
+turned into the tables of a scenario file and validated by :func:`ehsm.scenario.system.system_from_data`, exactly as a
+TOML scenario is: types, units, causality, doubly driven inputs, algebraic loops. Every problem is reported at once in a
+:class:`~ehsm.errors.ScenarioError` naming the document and the element.
 
 What is read (docs/ssp.md): one flat ``ssd:System`` of FMU components (``source`` a relative path inside the
 archive); each component's connectors, checked against its FMU (the variable exists, the kind is its causality, the
@@ -77,10 +76,10 @@ def load_ssp(path, workdir, overrides: dict | None = None, models=None, override
     """Extract an SSP package into ``workdir`` and read it into a validated SystemStructure (its ``path`` is the
     package, its ``sha256`` the package's). ``overrides`` are dotted scenario keys, as for a scenario file
     (``experiment.step``, ``components.<c>.parameters.<p>``, ...), named in problems as ``override_source`` says
-    (:func:`ehsm.system.load_system`). Raises :class:`~ehsm.errors.ScenarioError`."""
+    (:func:`ehsm.scenario.system.load_system`). Raises :class:`~ehsm.errors.ScenarioError`."""
     import hashlib
 
-    from ..system import system_from_data
+    from ..scenario.system import system_from_data
 
     path = Path(path)
     if not path.is_file():

@@ -144,7 +144,7 @@ def _prepare(spec: SweepSpec, base: dict | None = None) -> tuple[str, dict, obje
     """Validate the base scenario (with the ``--set`` overrides ``base``) and the first variant's values; make
     sure every metric's variable is recorded. Returns the fingerprint, the overrides added to every variant
     (``base`` included) and the system (for the plots' units)."""
-    from ..system import load_system
+    from ..scenario.system import load_system
 
     base = dict(base or {})
     _check_base(spec, base)

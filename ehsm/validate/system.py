@@ -1,10 +1,10 @@
 """System checks of a scenario file: the master's own pre-run validation, presented as findings.
 
-:func:`ehsm.system.load_system` is the one place that decides whether a scenario can run (causality, types, units,
-unconnected inputs, doubly driven inputs, feedthrough cycles the algorithm cannot iterate, ...). This adapter calls it
-and turns each of its problems into an error finding and each of its warnings into a warning, with rule
-``scenario``, the scenario key as the variable and the line the master's problem names (:mod:`ehsm.locate`, the
-line ``ehsm run`` prints).
+:func:`ehsm.scenario.system.load_system` is the one place that decides whether a scenario can run (causality, types,
+units, unconnected inputs, doubly driven inputs, feedthrough cycles the algorithm cannot iterate, ...). This adapter
+calls it and turns each of its problems into an error finding and each of its warnings into a warning, with rule
+``scenario``, the scenario key as the variable and the line the master's problem names (:mod:`ehsm.locate`, the line
+``ehsm run`` prints).
 """
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from .report import Finding, error, info, warning
 def check_scenario(path: str | Path) -> tuple[list[Finding], dict | None]:
     """Validate a scenario file as the master does before running it; return findings and a short summary."""
     from ehsm.errors import ScenarioError
-    from ehsm.system import load_system
+    from ehsm.scenario.system import load_system
 
     path = Path(path)
     try:

@@ -13,7 +13,7 @@ import time
 from ehsm.execution import Execution
 from ehsm.observers import Recorder
 from ehsm.slave import Binding, ModelInfo, Slave, VariableInfo
-from ehsm.system import load_system
+from ehsm.scenario.system import load_system
 
 
 class Null(Slave):

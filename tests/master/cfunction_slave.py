@@ -11,7 +11,7 @@ from ctypes import CFUNCTYPE, POINTER, c_double, c_int, c_size_t, c_uint, c_void
 from ehsm.errors import SlaveError, SlaveFailure
 from ehsm.mock import LinearSlave
 from ehsm.slave import Binding, Fmi2Calls
-from ehsm.system import load_system
+from ehsm.scenario.system import load_system
 
 SET = CFUNCTYPE(c_int, c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double))
 STEP = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)

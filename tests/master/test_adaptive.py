@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp
 from ehsm.errors import ScenarioError
 from ehsm.execution import Execution
 from ehsm.observers import Recorder
-from ehsm.system import load_system
+from ehsm.scenario.system import load_system
 
 T_FORCE = 10.0
 

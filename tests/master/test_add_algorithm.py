@@ -12,7 +12,7 @@ from ehsm.algorithms import Algorithm, Options
 from ehsm.errors import ScenarioError
 from ehsm.execution import Execution
 from ehsm.observers import Recorder
-from ehsm.system import load_system
+from ehsm.scenario.system import load_system
 
 from master_helpers import oscillator
 

@@ -12,7 +12,7 @@ import pytest
 from ehsm.algorithms import Jacobi
 from ehsm.execution import Execution
 from ehsm.observers import Recorder
-from ehsm.system import load_system
+from ehsm.scenario.system import load_system
 
 from master_helpers import oscillator
 

@@ -9,7 +9,7 @@ import pytest
 import ehsm.call_batch as call_batch
 from ehsm.execution import Execution
 from ehsm.observers import Recorder
-from ehsm.system import load_system
+from ehsm.scenario.system import load_system
 
 from cfunction_slave import CFunctionSlave, scenario
 
@@ -112,7 +112,7 @@ def test_a_signals_constant_span_holds_its_value(signal):
     """The batch evaluates a driven signal again only when t leaves the span constant_span gave: on a fine grid
     around the step (down to the step's rounding allowance of 1e-12 s), every t inside the span of an earlier t has
     that t's value; a signal that declares no span gives the empty one."""
-    from ehsm.scenario import Constant, Ramp, Step
+    from ehsm.scenario.signals import Constant, Ramp, Step
 
     sig = {"step": Step(0.25, 0.5, -1.0), "step at zero": Step(0.0, 2.0), "constant": Constant(3.0),
            "ramp": Ramp(0.1, 0.2, 0.0, 1.0)}[signal]

@@ -10,7 +10,7 @@ import pytest
 
 import ehsm
 from ehsm.control import closed_loops, control_line, limit_cycle
-from ehsm.system import load_system
+from ehsm.scenario.system import load_system
 
 
 def loop(plant: str, step: float = 1e-3, stop: float = 2.0) -> str:

@@ -14,7 +14,7 @@ from ehsm.errors import ScenarioError
 from ehsm.execution import Execution
 from ehsm.observers import Recorder
 from ehsm.runner import run_scenario
-from ehsm.system import load_system
+from ehsm.scenario.system import load_system
 from master_helpers import oscillator
 
 STEPS = (0.02, 0.01, 0.005)

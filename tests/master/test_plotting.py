@@ -13,7 +13,7 @@ from ehsm.errors import ScenarioError
 from ehsm.mock import LinearSlave, linear
 from ehsm.plotting import figure, plot_run
 from ehsm.runner import run_scenario
-from ehsm.system import load_system
+from ehsm.scenario.system import load_system
 
 matplotlib.use("Agg")
 
@@ -142,7 +142,7 @@ def test_no_offset_notation_and_the_chosen_unit(run):
 
 def test_identical_traces_stay_visible(run):
     """The same variable twice: the second line differs in style and width, so it cannot hide the first."""
-    from ehsm.system import Plot
+    from ehsm.scenario.system import Plot
 
     system, rec, _ = run
     p_y = system.plots[0].variables[0]
@@ -201,7 +201,7 @@ def test_the_plots_line_up(run):
 def test_titles_are_in_display_units(run):
     """A quantity in the title (or a label) in another unit of a panel's dimension gets its value in the panel's
     unit; a quantity of no panel's dimension, or a number followed by a word that is no unit, is left alone."""
-    from ehsm.system import Plot
+    from ehsm.scenario.system import Plot
 
     system, rec, _ = run
     title = "2e5 Pa step of 1 line at 0.05 s, 2 mm"

@@ -128,7 +128,7 @@ def test_fmu_calls_in_a_compiled_batch_match_the_python_calls(fmus, scenario, mo
     from ehsm.execution import Execution
     from ehsm.observers import Recorder
     from ehsm.slave import timed_calls
-    from ehsm.system import load_system
+    from ehsm.scenario.system import load_system
 
     system = load_system(scenario(fmu_oscillator(fmus, algorithm, '["a.x", "b.x"]')))
     got = []
@@ -150,7 +150,7 @@ def test_fmu_calls_in_a_compiled_batch_match_the_python_calls(fmus, scenario, mo
 
 def test_an_integer_output_keeps_the_fmu_calls_in_python(fmus, scenario):
     from ehsm.execution import Execution
-    from ehsm.system import load_system
+    from ehsm.scenario.system import load_system
 
     ex = Execution(load_system(scenario(f"""
     [experiment]

@@ -7,7 +7,7 @@ import pytest
 
 from ehsm.cli import main
 from ehsm.errors import ScenarioError
-from ehsm.system import load_system
+from ehsm.scenario.system import load_system
 
 from master_helpers import oscillator
 

@@ -1,5 +1,6 @@
-"""The signal source (ehsm_physics.signal_source): the same value as the master's scenario signal (ehsm.scenario) to
-the last bit, for every kind, at the grid points start + k H of a run; its table file; refused parameters."""
+"""The signal source (ehsm_physics.signal_source): the same value as the master's scenario signal
+(ehsm.scenario.signals) to the last bit, for every kind, at the grid points start + k H of a run; its table file;
+refused parameters."""
 from __future__ import annotations
 
 import math
@@ -7,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from ehsm.scenario import Constant, Ramp, Sine, Step, Table
+from ehsm.scenario.signals import Constant, Ramp, Sine, Step, Table
 from ehsm_format import signals
 from ehsm_physics.params import ParameterError
 from ehsm_format.signals import table_member

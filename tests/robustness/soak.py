@@ -73,7 +73,7 @@ def cycles(n: int, paths: list[str]) -> dict:
 def loop(scenario: str, stop: float, out_dir: str) -> dict:
     from ehsm.execution import Execution
     from ehsm.observers import Observer, Recorder
-    from ehsm.system import load_system
+    from ehsm.scenario.system import load_system
 
     class Sampler(Observer):
         def __init__(self):

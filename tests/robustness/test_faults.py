@@ -132,7 +132,7 @@ def test_call_timeout_is_validated(tmp_path):
     scen = mock_scenario(tmp_path)
     scen.write_text(scen.read_text().replace("[experiment]", "[experiment]\ncall_timeout = -1.0"))
     from ehsm.errors import ScenarioError
-    from ehsm.system import load_system
+    from ehsm.scenario.system import load_system
 
     with pytest.raises(ScenarioError, match=r"experiment.call_timeout\] expected a positive number"):
         load_system(scen)

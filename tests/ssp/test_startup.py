@@ -65,7 +65,7 @@ def _state_at_start(path, overrides):
     """The variables of AT_T0 at t = 0, as the master records the start point of a run of one step."""
     from ehsm.execution import Execution
     from ehsm.observers import Recorder
-    from ehsm.system import VarRef, load_system
+    from ehsm.scenario.system import VarRef, load_system
 
     system = load_system(path, {"experiment.stop": 1e-5, **overrides})
     refs = [VarRef(*v.split(".", 1)) for v in AT_T0]
@@ -132,7 +132,7 @@ def test_the_initialisation_exchange_changes_nothing(axis, tmp_path):
     """The master with its three exchange passes in initialisation mode, without them, and with no exchange at all
     before the first step (every connected input 0.0, fmpy's simulate_ssp): bit for bit the same run."""
     from ehsm.execution import Execution
-    from ehsm.system import load_system
+    from ehsm.scenario.system import load_system
 
     runs = {label: run_recorded(load_system(axis), execution, RUN)
             for label, execution in (("master", Execution), ("no passes", _NoPasses),
@@ -173,7 +173,7 @@ def test_inputs_set_at_the_start_are_not_used_by_the_hydraulic_ports():
 
 def test_a_bond_whose_ends_disagree_is_refused(axis):
     from ehsm.errors import ScenarioError
-    from ehsm.system import load_system
+    from ehsm.scenario.system import load_system
 
     with pytest.raises(ScenarioError) as exc:
         load_system(axis, {"components.valve1.parameters.P_p0": 10e5})
@@ -186,7 +186,7 @@ def test_a_bond_whose_ends_disagree_is_refused(axis):
 
 
 def test_the_master_writes_the_stated_rest_pressure_to_both_ends(axis):
-    from ehsm.system import load_system
+    from ehsm.scenario.system import load_system
 
     system = load_system(axis)
     params = {name: comp.parameters for name, comp in system.components.items()}

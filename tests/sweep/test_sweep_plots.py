@@ -8,7 +8,7 @@ import pytest
 from ehsm.mock import LinearSlave, linear
 from ehsm.sweep import load_sweep
 from ehsm.sweep.plots import factor_scale, metric_scale, plot_sweep
-from ehsm.system import load_system
+from ehsm.scenario.system import load_system
 from sweep_helpers import lag
 
 SWEEP = """

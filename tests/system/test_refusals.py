@@ -113,7 +113,7 @@ def _delays(system, name: str) -> dict:
 
 
 def test_the_master_sets_the_delay_for_every_schedule(fmus, tmp_path):
-    from ehsm.system import load_system
+    from ehsm.scenario.system import load_system
 
     path = scenario(tmp_path, fmus, GOOD, experiment='algorithm = "gauss-seidel"')
     system = load_system(path, {"experiment.step": 2e-5, "experiment.stop": 2e-4})

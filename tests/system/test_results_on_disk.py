@@ -92,7 +92,7 @@ def test_a_huge_run_states_its_estimate_and_needs_yes(fmus, tmp_path, capsys):
 
 def test_scale_estimate_of_the_default_scenario_is_modest(fmus):
     from ehsm.runner import LIMITS, scale_estimate
-    from ehsm.system import load_system
+    from ehsm.scenario.system import load_system
 
     est = scale_estimate(load_system(SCENARIOS / "default.toml", fmu_overrides(SCENARIOS / "default.toml", fmus)))
     assert est["steps"] == 35000 and est["wall_s"] < LIMITS["wall_s"] and est["result_bytes"] < 2 ** 20 * 10

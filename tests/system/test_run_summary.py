@@ -52,7 +52,7 @@ def default(fmus, tmp_path_factory):
 @pytest.fixture(scope="module")
 def figures(fmus, default):
     from ehsm.plotting import figure
-    from ehsm.system import load_system
+    from ehsm.scenario.system import load_system
 
     out, _ = default
     system = load_system(SCENARIOS / "default.toml", {**fmu_overrides(SCENARIOS / "default.toml", fmus),

@@ -19,16 +19,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from . import units as U
-from .bonds import (Bond, PortBond, check_bonded_parameters, own_line_delays, own_rest_pressures,
+from .. import units as U
+from ..bonds import (Bond, PortBond, check_bonded_parameters, own_line_delays, own_rest_pressures,
                     read_bonds, read_boundaries)
-from .errors import Problem, ScenarioError, did_you_mean
-from .locate import key_line, key_lines
-from .parameters import constraint_problems, range_problem
-from .scenario import Constant, Event, Ramp, Signal, Sine, Step, StopCondition, Table
-from .shipped import BUILD_HINT
-from .slave import ModelInfo, Slave, fmu_slave, read_model_info
-from .varref import VarRef
+from ..errors import Problem, ScenarioError, did_you_mean
+from ..locate import key_line, key_lines
+from ..parameters import constraint_problems, range_problem
+from .signals import Constant, Event, Ramp, Signal, Sine, Step, StopCondition, Table
+from ..shipped import BUILD_HINT
+from ..slave import ModelInfo, Slave, fmu_slave, read_model_info
+from ..varref import VarRef
 
 TOP_KEYS = ("title", "description", "experiment", "components", "connections", "inputs", "events", "recording",
             "plots", "bonds", "quality", "sweep")  # [sweep] is read by ehsm.sweep; a single run ignores it
@@ -392,7 +392,7 @@ def system_from_data(data: dict, path: Path, sha256: str, base: Path, overrides:
     experiment = None
     line_delays: list[str] = []
     if exp.get("ok"):
-        from .algorithms import REGISTRY
+        from ..algorithms import REGISTRY
 
         algorithm = REGISTRY[exp["algorithm"]]
         experiment = Experiment(exp["start"], exp["stop"], exp["step"], exp["algorithm"], exp["options"],
@@ -415,7 +415,7 @@ def system_from_data(data: dict, path: Path, sha256: str, base: Path, overrides:
 def _output_interval(data: dict) -> tuple[float, int] | None:
     """(step, decimation) the scenario file itself gives, before overrides; None if they are not numbers or its
     algorithm has a variable step (its decimation counts the steps taken: no fixed interval)."""
-    from .algorithms import REGISTRY
+    from ..algorithms import REGISTRY
 
     exp, rec = data.get("experiment"), data.get("recording", {})
     step = exp.get("step") if isinstance(exp, dict) else None
@@ -502,7 +502,7 @@ def _read_experiment(r: _Reader, data: dict) -> dict:
         r.error("experiment.call_timeout", f"expected a positive number of seconds, got {call_timeout}")
         call_timeout = None
     ok = None not in (start, stop, step, alg, options) and stop_when is not None
-    from .algorithms import REGISTRY
+    from ..algorithms import REGISTRY
 
     if alg is not None and alg not in REGISTRY:
         r.error("experiment.algorithm", f"unknown algorithm '{alg}'; expected one of: {', '.join(REGISTRY)}"
@@ -1013,7 +1013,7 @@ def _find_loops(components: dict[str, Component], connections: list[Connection])
 def _check_algorithm(r: _Reader, exp: Experiment, algorithm, components: dict[str, Component], loops) -> None:
     """What the system asks of the algorithm (loops, step multiples, the stepping order), then the algorithm's own
     checks of its options (``Options.validate``)."""
-    from .algorithms import REGISTRY
+    from ..algorithms import REGISTRY
 
     for loop in loops:
         if not algorithm.solves_loops:
