@@ -156,7 +156,7 @@ def simulate(scenario: str | Path | None, *, overrides: dict | None = None, step
         scenario, fmu_dir = resolve(scenario, fmu_dir)
     if fmu_dir is not None and scenario is not None:
         from .shipped import fmu_dir_source
-        from .scenario.system import fmu_dir_overrides
+        from .scenario.reader import fmu_dir_overrides
 
         moved = fmu_dir_overrides(scenario, fmu_dir)
         label = names.get("fmu_dir", f"fmu_dir={str(given_dir)!r}") if given_dir is not None else fmu_dir_source()

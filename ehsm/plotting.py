@@ -62,12 +62,12 @@ class DisplayUnit:
 
 def unit_dimension(info, unit: str | None) -> U.Dimension | None:
     """The unit as SI exponents, factor and offset: from the FMU's UnitDefinitions, else the unit grammar."""
-    from .scenario.system import _dimension
+    from .scenario.connections import dimension
 
     if not unit:
         return U.Dimension((0,) * len(U.BASE))
     try:
-        return _dimension(info, unit)
+        return dimension(info, unit)
     except U.UnitSyntaxError:
         return None
 

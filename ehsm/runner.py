@@ -241,7 +241,7 @@ def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None 
     checkpoint's scenario), bit for bit; ``start_from`` runs a branch from it with ``overrides`` applied at its time
     (tunable parameters and input signals only). Both raise :class:`~ehsm.checkpoint.CheckpointError` for a
     checkpoint they refuse. ``override_sources`` names each override in problems (key -> label, such as ``--set
-    KEY=VALUE``; :func:`ehsm.scenario.system.override_labels`)."""
+    KEY=VALUE``; :func:`ehsm.scenario.reader.override_labels`)."""
     from .checkpoint import CheckpointError
     from .observers import Progress
 

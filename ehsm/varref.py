@@ -1,9 +1,9 @@
 """A reference to one variable of one component (``component.variable``): the key of connections, recording,
 bonds and the exchange.
 
-Its own module, importing nothing of the master, so that the algorithms (which name the variables they monitor) and the
-system (which asks the algorithm registry while validating) do not import each other; :mod:`ehsm.scenario.system`
-re-exports it.
+Its own module, importing nothing of the master, so that the algorithms (which name the variables they monitor)
+and the scenario package (which asks the algorithm registry while validating, :mod:`ehsm.scenario`) do not import
+each other.
 """
 from __future__ import annotations
 

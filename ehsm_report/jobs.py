@@ -12,7 +12,7 @@ from .paper import (DT_OUT, FIG17_I, FIG17_PS, FLOW_DROPS, FLOW_STOP, HALVING_ST
 
 def step_overrides(path: Path, H: float) -> dict:
     """Overrides for communication step H: the step and the decimation that keeps the recorded interval at DT_OUT
-    (the master sets the TLM line delays from the step, ehsm.bonds)."""
+    (the master sets the TLM line delays from the step, ehsm.scenario.delays)."""
     return {"experiment.step": H, "recording.decimation": max(1, int(round(DT_OUT / H)))}
 
 
@@ -22,7 +22,7 @@ def _cosim(job: dict) -> dict:
     t0 = time.perf_counter()
     overrides = dict(job.get("overrides") or {})
     if job.get("fmu_dir"):
-        from ehsm.scenario.system import fmu_dir_overrides
+        from ehsm.scenario.reader import fmu_dir_overrides
 
         overrides = {**fmu_dir_overrides(job["scenario"], job["fmu_dir"]), **overrides}
     res = run_scenario(job["scenario"], job["out"], plot=False, overrides=overrides, progress=False)

@@ -21,16 +21,16 @@ SCENARIO_FILES = ("fig02_hps.toml", "fig06_ehsv.toml", "fig09_motor.toml", "fig1
 
 FMU_SCRIPTS = "FMU scripts"   # the folder ehsm build reads them from (ehsm.build.FMU_SRC)
 RESULT_SOURCES = ("ehsm_physics", "ehsm_fmi", "ehsm_format", "ehsm_report", "ehsm.algorithms", "ehsm.execution",
-                  "ehsm.call_batch", "ehsm.step_runs", "ehsm.bonds", "ehsm.units", "ehsm.scenario.signals",
-                  "ehsm.metrics", FMU_SCRIPTS)
+                  "ehsm.call_batch", "ehsm.step_runs", "ehsm.bonds", "ehsm.scenario.delays", "ehsm.units",
+                  "ehsm.scenario.signals", "ehsm.metrics", FMU_SCRIPTS)
 """The code the report's figures depend on besides the scenario files (packages and modules by import name, found
-wherever they are installed, and the FMU scripts), digested into one hash by :func:`source_digest`: the physics,
-its FMI wrappers, the FMU scripts and the vocabulary they share with the master (what the FMUs compute), the report
-itself (its runs, metrics and text), and the master's code that changes numbers: the algorithms and the execution
-loop (the schedule), the compiled call batch and runs of steps (the schedule's calls, the conversion they apply,
-the recorded rows and bond accounts of a run), the bonds (the line delays the master sets), the unit conversion on
-connections, the input signals and the step metrics. The rest of the master (CLI, validation, the recorder's
-files, SSP) moves values without changing them and is left out, so that editing it does not mark the document
+wherever they are installed, and the FMU scripts), digested into one hash by :func:`source_digest`: the physics, its FMI
+wrappers, the FMU scripts and the vocabulary they share with the master (what the FMUs compute), the report itself (its
+runs, metrics and text), and the master's code that changes numbers: the algorithms and the execution loop (the
+schedule), the compiled call batch and runs of steps (the schedule's calls, the conversion they apply, the recorded rows
+and bond accounts of a run), the bonds and line delays (the rest pressures and delays the master sets), the unit
+conversion on connections, the input signals and the step metrics. The rest of the master (CLI, validation, the
+recorder's files, SSP) moves values without changing them and is left out, so that editing it does not mark the document
 stale."""
 
 P_C0 = 67.54e5          # settled null line pressure at 200 bar (scenarios' p_c0)

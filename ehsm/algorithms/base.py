@@ -372,7 +372,7 @@ class Algorithm:
         """Communication steps from a slave publishing an output to the answer of a partner without feedthrough
         reaching its next step: 2 when every slave steps on the previous communication point's outputs (Jacobi),
         1 when one of the two steps on the other's outputs of the same step (Gauss-Seidel). A TLM line carries
-        its volume when its delay is half of that (:mod:`ehsm.bonds`)."""
+        its volume when its delay is half of that (:mod:`ehsm.scenario.delays`)."""
         return 2
 
     def __init__(self, options: Options | dict | None = None):

@@ -11,10 +11,10 @@ effect of the varying one, chosen per connection from what the consumer declares
 - no direct feedthrough (the input only drives states, as a valve's current its spool): the value at the middle of
   the step, t + h/2, which makes the integral of the input over the step second order (the midpoint rule);
 - a member of a TLM port (``c``, ``Zc``, ``q``, ``p``; :mod:`ehsm.ports`): held. The wave crossing a line is
-  the line's delayed state, not a sampled signal: the line's delay (half the exchange round trip, :mod:`ehsm.bonds`)
-  is what makes the held wave carry the line's volume, and a wave moved along the step changes that volume (on the
-  benchmark axis, moving c, q and p as well undoes the scheme's gain and leaves the error above that of holding
-  everything: docs/performance.md, "Higher-order coupling");
+  the line's delayed state, not a sampled signal: the line's delay (half the exchange round trip,
+  :mod:`ehsm.scenario.delays`) is what makes the held wave carry the line's volume, and a wave moved along the step
+  changes that volume (on the benchmark axis, moving c, q and p as well undoes the scheme's gain and leaves the error
+  above that of holding everything: docs/performance.md, "Higher-order coupling");
 - a source declared with variability other than continuous (it changes only at communication points): held;
 - a source that published fewer than two points since the start or since the last input breakpoint: held, so no line
   is drawn across a jump of an input.

@@ -197,8 +197,8 @@ class _Plan:
     def _sources(self) -> dict[str, tuple]:
         """Per exported signal, its SignalSource component: name -> (the Input it carries, its signal). Constant
         signals stay parameter values."""
+        from ..scenario.components import Component
         from ..slave import read_model_info
-        from ..scenario.system import Component
 
         out: dict[str, tuple] = {}
         inputs = [i for i in self.system.inputs if i.signal.kind != "constant"]
@@ -292,7 +292,8 @@ class _Plan:
 
     def connections(self) -> list:
         """The scenario's connections, then each SignalSource's output to the input it drives."""
-        from ..scenario.system import Connection, VarRef
+        from ..scenario.connections import Connection
+        from ..varref import VarRef
 
         return list(self.system.connections) + [Connection(VarRef(cname, "y"), inp.target, "Real")
                                                 for cname, (inp, _) in self.sources.items()]
@@ -539,6 +540,6 @@ def _write_archive(out: Path, ssd, ssvs: dict, fmus: dict[str, Path], blobs: dic
 
 
 def _line_delay_parameters(component) -> set[str]:
-    """The line-delay-in-steps parameter of a component's C-type ports: the master sets it from the schedule it
-    runs (ehsm.bonds), and the FMUs' default follows any host's step (Jacobi), so the package leaves it out."""
+    """The line-delay-in-steps parameter of a component's C-type ports: the master sets it from the schedule it runs
+    (ehsm.scenario.delays), and the FMUs' default follows any host's step (Jacobi), so the package leaves it out."""
     return {port.delay_steps for port in component.info.ports.values() if port.role == "C" and port.delay_steps}

@@ -156,7 +156,7 @@ class EcosScheduleExecution(Execution):
 def run_recorded(system, execution_class, variables) -> np.ndarray:
     """Run ``system`` under ``execution_class`` recording ``variables`` (``comp.var``) at every step; the
     (steps, variables) array of the values after each step."""
-    from ehsm.scenario.system import VarRef
+    from ehsm.varref import VarRef
 
     refs = [VarRef(*v.split(".", 1)) for v in variables]
     system.recording.variables = refs

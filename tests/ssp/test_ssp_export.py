@@ -34,7 +34,7 @@ def test_exported_package_is_valid_ssp_and_holds_the_system(axes_package, axes_s
     # connectors: both ends of the connections, the parameters set, the recorded outputs; kind = causality
     kinds = {c.get("name"): c.get("kind") for c in comps["motor1"].iterfind("ssd:Connectors/ssd:Connector", NS)}
     assert kinds["A_c"] == "output" and kinds["A_q"] == "input" and kinds["T_line"] == "parameter"
-    assert "line_delay_steps" not in kinds   # set by the master from its schedule (ehsm.bonds)
+    assert "line_delay_steps" not in kinds   # set by the master from its schedule (ehsm.scenario.delays)
     assert kinds["theta"] == "output" and kinds["Q_A"] == "output"  # recorded / in a bond
     valve_kinds = {c.get("name") for c in comps["valve2"].iterfind("ssd:Connectors/ssd:Connector", NS)}
     assert "i" not in valve_kinds and "P_c" not in valve_kinds  # unconnected inputs: parameter set only

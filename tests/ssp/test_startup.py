@@ -65,7 +65,8 @@ def _state_at_start(path, overrides):
     """The variables of AT_T0 at t = 0, as the master records the start point of a run of one step."""
     from ehsm.execution import Execution
     from ehsm.observers import Recorder
-    from ehsm.scenario.system import VarRef, load_system
+    from ehsm.scenario.system import load_system
+    from ehsm.varref import VarRef
 
     system = load_system(path, {"experiment.stop": 1e-5, **overrides})
     refs = [VarRef(*v.split(".", 1)) for v in AT_T0]
