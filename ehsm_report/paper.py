@@ -109,9 +109,9 @@ def source_digest() -> str:
 
 def fig17_stop() -> float:
     """The horizon of the Fig. 17 runs, as written in fig17_supply.toml (the reference runs take the same)."""
-    import tomllib
+    from ehsm.scenario.reader import read_document
 
-    return float(tomllib.loads((SCEN / "fig17_supply.toml").read_text())["experiment"]["stop"])
+    return float(read_document(SCEN / "fig17_supply.toml").data["experiment"]["stop"])
 
 
 def steady_speed(t, omega) -> tuple[float, float]:
@@ -163,7 +163,7 @@ def land_key(controller: str, e_c: float, r_e: float) -> str:
 
 def pdpi_gains() -> dict:
     """The PD-PI gains as written in fig15_pdpi.toml (the scenario is the source of truth)."""
-    import tomllib
+    from ehsm.scenario.reader import read_document
 
-    data = tomllib.loads((SCEN / "fig15_pdpi.toml").read_text())
+    data = read_document(SCEN / "fig15_pdpi.toml").data
     return dict(data["components"]["pdpi"]["parameters"])

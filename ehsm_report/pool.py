@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import signal
 import time
-from pathlib import Path
 
 from .jobs import run_job
 
@@ -38,9 +37,9 @@ def job_cost(job: dict) -> float:
     the reference solution for a reference (the two are calibrated separately, :class:`Eta`)."""
     if job["kind"] != "cosim":
         return job["t_end"] / job["dt"]
-    import tomllib
+    from ehsm.scenario.reader import read_document
 
-    data = tomllib.loads(Path(job["scenario"]).read_text())
+    data = read_document(job["scenario"]).data
     ov = job.get("overrides") or {}
     exp = data.get("experiment", {})
     stop = ov.get("experiment.stop", exp.get("stop", 1.0))

@@ -132,12 +132,12 @@ def stale_fmus(J: list[dict], fmu_dir: Path) -> list[str]:
 
 
 def _needed(J: list[dict]) -> set[str]:
-    import tomllib
+    from ehsm.scenario.reader import read_document
 
     needed = set()
     for job in J:
         if job["kind"] == "cosim":
-            components = tomllib.loads(Path(job["scenario"]).read_text())["components"].values()
+            components = read_document(job["scenario"]).data["components"].values()
             needed |= {Path(c["fmu"]).name for c in components if "fmu" in c}
     return needed
 

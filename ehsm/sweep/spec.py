@@ -12,13 +12,13 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import Problem, ScenarioError
+from ..scenario.reader import read_document
 from .summary import METRIC_KINDS, Metric
 
 METHODS = ("grid", "random", "lhs")
@@ -277,12 +277,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     """Read and check the ``[sweep]`` section of a scenario file and expand it into variants."""
     path = Path(path)
     file = str(path)
-    if not path.is_file():
-        raise ScenarioError([Problem(file, "-", "scenario file not found")])
-    try:
-        data = tomllib.loads(path.read_text("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ScenarioError([Problem(file, "-", f"not valid TOML: {exc}")]) from None
+    data = read_document(path).data
     problems: list[Problem] = []
     s = data.get("sweep")
     if not isinstance(s, dict):
