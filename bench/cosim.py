@@ -67,6 +67,9 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
+
+from ehsm.scenario.reader import read_document
+
 from doc_block import replace_block
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -179,7 +182,7 @@ def best_schedule(options: dict) -> dict:
 def plain_schedule(scenario: Path, step: float) -> dict:
     """Overrides of (c0): Gauss-Seidel at ``step`` in the scenario's order, inputs held, every component every step
     (the lines follow the step as the scenario says: T_line = H / 2 under Gauss-Seidel)."""
-    data = tomllib.loads(scenario.read_text())
+    data = read_document(scenario).data
     exp = data["experiment"]
     ov = {"experiment.algorithm": "gauss-seidel", "experiment.step": step,
           "experiment.options": {"order": list(exp.get("options", {}).get("order") or data["components"])}}
@@ -354,7 +357,7 @@ def axes_scenario(n: int, directory: Path) -> Path:
     drawing alike each one sees the single-axis supply (tests/scenarios/test_adaptive_axis.py checks two axes)."""
     from ehsm_physics.supply import HPS_PARAMETERS
 
-    base = tomllib.loads(SCENARIO.read_text())
+    base = read_document(SCENARIO).data
     comps = base["components"]
     rename = {"valve1": "valve{k}", "motor1": "motor{k}", "pid": "pid{k}"}
     order = []

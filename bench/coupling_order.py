@@ -147,9 +147,9 @@ def analysis(stop: float, theta_ref) -> list[dict]:
 
 
 def adaptive(stop: float, theta_ref, repeats: int) -> dict:
-    import tomllib
+    from ehsm.scenario.reader import read_document
 
-    opts = tomllib.loads(SCENARIO.read_text())["experiment"]
+    opts = read_document(SCENARIO).data["experiment"]
     shipped = {"step": opts["step"], **{k: opts["options"][k] for k in ("max_step", "rtol", "inputs")}}
     cases = {"before (hold)": TODAY, "shipped (linear)": {}}
     run(cases["shipped (linear)"], 0.02, None)                      # warm-up: kernels loaded, FMUs extracted

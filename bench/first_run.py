@@ -21,8 +21,10 @@ import sys
 import tempfile
 import textwrap
 import time
-import tomllib
 from pathlib import Path
+
+from ehsm.scenario.reader import read_document
+
 from doc_block import replace_block
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -48,7 +50,7 @@ def measure(work: Path, log=print) -> dict:
     run = _timed(["run", str(SCENARIO.relative_to(ROOT)), "--out", str(work / "run"), "--plot", "--progress",
                   "--fmu-dir", str(work / "dist")], env, log)
     manifest = json.loads((work / "run" / "manifest.json").read_text())
-    exp = tomllib.loads(SCENARIO.read_text())
+    exp = read_document(SCENARIO).data
     sim = exp["experiment"]["stop"] - exp["experiment"].get("start", 0.0)
     return {"build_s": build, "run_s": run, "stepping_s": manifest["wall_time_s"], "steps": manifest["steps"],
             "simulated_s": sim, "step": exp["experiment"]["step"], "components": len(exp["components"]),

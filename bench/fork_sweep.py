@@ -88,10 +88,11 @@ variable = "motor1.theta"
 
 def default_scenario(stop: float, runs: int, fork: str) -> str:
     """scenarios/default.toml with absolute FMU paths, stopped at ``stop``, with a sweep of the PID set point."""
-    import tomllib
+    from ehsm.scenario.reader import read_document
 
-    text = (ROOT / "scenarios" / "default.toml").read_text()
-    for name in {Path(c["fmu"]).name for c in tomllib.loads(text)["components"].values()}:
+    doc = read_document(ROOT / "scenarios" / "default.toml")
+    text = doc.text
+    for name in {Path(c["fmu"]).name for c in doc.data["components"].values()}:
         text = text.replace(f'"../dist/{name}"', f'"{ROOT / "dist" / name}"')
     text = text.replace("stop = 0.35", f"stop = {stop}")
     assert f"stop = {stop}" in text

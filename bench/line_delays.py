@@ -12,10 +12,11 @@ from __future__ import annotations
 import argparse
 import json
 import tempfile
-import tomllib
 from pathlib import Path
 
 import numpy as np
+
+from ehsm.scenario.reader import read_document
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "scenarios" / "default.toml"
@@ -26,7 +27,7 @@ AXES = {"motor1.theta": ("PID", "pid"), "motor2.theta": ("PDPI", "pdpi")}
 def references(stop: float) -> dict:
     from ehsm_physics.reference import ReferenceModel
 
-    data = tomllib.loads(SCENARIO.read_text())["components"]
+    data = read_document(SCENARIO).data["components"]
     out = {}
     for var, (controller, comp) in AXES.items():
         m = ReferenceModel(controller=controller, supply="hps", hps_params=data["hps1"]["parameters"],

@@ -27,13 +27,13 @@ from __future__ import annotations
 import argparse
 import math
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
 from scipy.optimize import brentq
 
 from ehsm.metrics import step_metrics
+from ehsm.scenario.reader import read_document
 from ehsm_physics import motor as mot
 from ehsm_physics import servo_valve as sv
 from ehsm_physics.reference import ReferenceModel
@@ -154,7 +154,7 @@ def main(argv=None) -> int:
 
     if args.skip_closed_loop:
         return 0
-    scen = tomllib.loads(DEFAULT.read_text())
+    scen = read_document(DEFAULT).data
     comp = scen["components"]
     gains = {"PID": dict(comp["pid"]["parameters"]), "PDPI": dict(comp["pdpi"]["parameters"])}
     print(f"4. closed loop, reference model (Radau rtol {args.rtol:g}); gains from {DEFAULT.name}: {gains}")

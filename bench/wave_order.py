@@ -28,10 +28,12 @@ import json
 import os
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
+
+from ehsm.scenario.reader import read_document
+
 from doc_block import emit, stamp
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,7 +60,7 @@ def references(stop: float) -> dict:
     PID axis): parameters from the scenario file."""
     from ehsm_physics.reference import ReferenceModel
 
-    comps = tomllib.loads((SCENARIOS / "default.toml").read_text())["components"]
+    comps = read_document(SCENARIOS / "default.toml").data["components"]
     out = {}
     for ctrl, name in (("PID", "pid"), ("PDPI", "pdpi")):
         m = ReferenceModel(controller=ctrl, supply="hps", hps_params=comps["hps1"]["parameters"],
@@ -71,7 +73,7 @@ def references(stop: float) -> dict:
 
 def overrides(scenario: str, algorithm: str, config: dict, step: float | None = None) -> dict:
     """The scenario put on ``algorithm`` with ``config``'s coupling (and a fixed ``step``)."""
-    data = tomllib.loads((SCENARIOS / f"{scenario}.toml").read_text())
+    data = read_document(SCENARIOS / f"{scenario}.toml").data
     comps = data["components"]
     ov = {}
     if step is not None:
@@ -127,7 +129,7 @@ def fits(rows: list[dict], key: str) -> dict:
 
 def default_study(refs) -> dict:
     out = {}
-    stop = tomllib.loads((SCENARIOS / "default.toml").read_text())["experiment"]["stop"]
+    stop = read_document(SCENARIOS / "default.toml").data["experiment"]["stop"]
     for algorithm in ("jacobi", "gauss-seidel"):
         for cname, config in CONFIGS.items():
             rows = []
@@ -228,7 +230,7 @@ def main(argv=None) -> int:
         r = json.loads(Path(a.saved).read_text())
     else:
         t0 = time.perf_counter()
-        refs = references(tomllib.loads((SCENARIOS / "default.toml").read_text())["experiment"]["stop"])
+        refs = references(read_document(SCENARIOS / "default.toml").data["experiment"]["stop"])
         r = {"default": default_study(refs), "axis": axis_study(refs), "adaptive": adaptive_study(refs)}
         stamp(r, t0)
         r["commit"] = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=ROOT, capture_output=True,
