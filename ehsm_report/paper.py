@@ -21,16 +21,16 @@ SCENARIO_FILES = ("fig02_hps.toml", "fig06_ehsv.toml", "fig09_motor.toml", "fig1
 
 FMU_SCRIPTS = "FMU scripts"   # the folder ehsm build reads them from (ehsm_build.build.FMU_SRC)
 RESULT_SOURCES = ("ehsm_physics", "ehsm_fmi", "ehsm_format", "ehsm_report", "ehsm.algorithms", "ehsm.execution",
-                  "ehsm.call_batch", "ehsm.step_runs", "ehsm.bonds", "ehsm.units", "ehsm.scenario", "ehsm.metrics",
-                  FMU_SCRIPTS)
+                  "ehsm.call_batch", "ehsm.step_runs", "ehsm.bonds", "ehsm.scenario.delays", "ehsm.units",
+                  "ehsm.scenario.signals", "ehsm.metrics", FMU_SCRIPTS)
 """The code the report's figures depend on besides the scenario files (packages and modules by import name, found
-wherever they are installed, and the FMU scripts), digested into one hash by :func:`source_digest`: the physics,
-its FMI wrappers, the FMU scripts and the vocabulary they share with the master (what the FMUs compute), the report
-itself (its runs, metrics and text), and the master's code that changes numbers: the algorithms and the execution
-loop (the schedule), the compiled call batch and runs of steps (the schedule's calls, the conversion they apply,
-the recorded rows and bond accounts of a run), the bonds (the line delays the master sets), the unit conversion on
-connections, the input signals and the step metrics. The rest of the master (CLI, validation, the recorder's
-files, SSP) moves values without changing them and is left out, so that editing it does not mark the document
+wherever they are installed, and the FMU scripts), digested into one hash by :func:`source_digest`: the physics, its FMI
+wrappers, the FMU scripts and the vocabulary they share with the master (what the FMUs compute), the report itself (its
+runs, metrics and text), and the master's code that changes numbers: the algorithms and the execution loop (the
+schedule), the compiled call batch and runs of steps (the schedule's calls, the conversion they apply, the recorded rows
+and bond accounts of a run), the bonds and line delays (the rest pressures and delays the master sets), the unit
+conversion on connections, the input signals and the step metrics. The rest of the master (CLI, validation, the
+recorder's files, SSP) moves values without changing them and is left out, so that editing it does not mark the document
 stale."""
 
 P_C0 = 67.54e5          # settled null line pressure at 200 bar (scenarios' p_c0)
@@ -109,9 +109,9 @@ def source_digest() -> str:
 
 def fig17_stop() -> float:
     """The horizon of the Fig. 17 runs, as written in fig17_supply.toml (the reference runs take the same)."""
-    import tomllib
+    from ehsm.scenario.reader import read_document
 
-    return float(tomllib.loads((SCEN / "fig17_supply.toml").read_text())["experiment"]["stop"])
+    return float(read_document(SCEN / "fig17_supply.toml").data["experiment"]["stop"])
 
 
 def steady_speed(t, omega) -> tuple[float, float]:
@@ -163,7 +163,7 @@ def land_key(controller: str, e_c: float, r_e: float) -> str:
 
 def pdpi_gains() -> dict:
     """The PD-PI gains as written in fig15_pdpi.toml (the scenario is the source of truth)."""
-    import tomllib
+    from ehsm.scenario.reader import read_document
 
-    data = tomllib.loads((SCEN / "fig15_pdpi.toml").read_text())
+    data = read_document(SCEN / "fig15_pdpi.toml").data
     return dict(data["components"]["pdpi"]["parameters"])

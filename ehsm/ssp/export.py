@@ -92,10 +92,10 @@ def _tag(prefix: str, name: str) -> str:
 
 def export_ssp(scenario, out, overrides: dict | None = None, override_source=None) -> ExportResult:
     """Write the scenario as an SSP package at ``out`` (its stem is the package NAME); problems name the
-    overrides as ``override_source`` says (:func:`ehsm.system.load_system`). Raises
+    overrides as ``override_source`` says (:func:`ehsm.scenario.system.load_system`). Raises
     :class:`~ehsm.errors.ScenarioError` for an invalid scenario or one that cannot be exported (in-process models);
     the file is written atomically and checked against the SSP 1.0 schemas before it replaces ``out``."""
-    from ..system import load_system
+    from ..scenario.system import load_system
 
     system = load_system(scenario, overrides, override_source=override_source)
     out = Path(out)
@@ -197,8 +197,8 @@ class _Plan:
     def _sources(self) -> dict[str, tuple]:
         """Per exported signal, its SignalSource component: name -> (the Input it carries, its signal). Constant
         signals stay parameter values."""
+        from ..scenario.components import Component
         from ..slave import read_model_info
-        from ..system import Component
 
         out: dict[str, tuple] = {}
         inputs = [i for i in self.system.inputs if i.signal.kind != "constant"]
@@ -297,7 +297,8 @@ class _Plan:
 
     def connections(self) -> list:
         """The scenario's connections, then each SignalSource's output to the input it drives."""
-        from ..system import Connection, VarRef
+        from ..scenario.connections import Connection
+        from ..varref import VarRef
 
         return list(self.system.connections) + [Connection(VarRef(cname, "y"), inp.target, "Real")
                                                 for cname, (inp, _) in self.sources.items()]
@@ -544,6 +545,6 @@ def _write_archive(out: Path, ssd, ssvs: dict, fmus: dict[str, Path], blobs: dic
 
 
 def _line_delay_parameters(component) -> set[str]:
-    """The line-delay-in-steps parameter of a component's C-type ports: the master sets it from the schedule it
-    runs (ehsm.bonds), and the FMUs' default follows any host's step (Jacobi), so the package leaves it out."""
+    """The line-delay-in-steps parameter of a component's C-type ports: the master sets it from the schedule it runs
+    (ehsm.scenario.delays), and the FMUs' default follows any host's step (Jacobi), so the package leaves it out."""
     return {port.delay_steps for port in component.info.ports.values() if port.role == "C" and port.delay_steps}

@@ -12,7 +12,7 @@ import pytest
 from conftest import HELD, SCENARIOS, fmu_overrides, set_args
 from ehsm.cli import main
 from ehsm.errors import ScenarioError
-from ehsm.system import load_system
+from ehsm.scenario.system import load_system
 
 
 STOP = 0.1
