@@ -32,7 +32,7 @@ import math
 
 from numba import njit
 
-from .params import Param, ParameterSet, positive
+from .params import Param, positive
 
 P_ATM = 1.01325e5
 """Atmospheric pressure, Pa; gauge pressure + P_ATM = absolute pressure."""
@@ -56,10 +56,6 @@ FLUID_PARAMETERS = (
              hi=1e4),
 )
 """Fluid parameters every hydraulic subsystem declares (each FMU carries its own copy)."""
-
-
-def fluid_parameter_set(subsystem: str) -> ParameterSet:
-    return ParameterSet(subsystem, FLUID_PARAMETERS)
 
 
 def fluid_params(extra: tuple[Param, ...]) -> tuple[Param, ...]:

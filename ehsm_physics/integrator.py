@@ -17,7 +17,7 @@ package, whose sources key the cache; a rhs defined elsewhere (a test, a benchma
 Where the cache lies, how to clear it and the measured start-up with and without it: docs/performance.md, "Start-up
 and the kernel cache".
 
-:func:`advance_sdirk2`, :func:`advance_sdirk2_work`, :func:`advance_euler` and :func:`fd_jacobian` keep the
+:func:`advance_sdirk2`, :func:`advance_euler` and :func:`fd_jacobian` keep the
 signature with the rhs first: plain Python functions that call the specialisation of their rhs (compiled on first
 use, then memoised). A subsystem calls its stepper directly through its ``kernel`` (:func:`sdirk2_stepper`), so
 that a call from Python types plain arrays and floats only.
@@ -78,7 +78,7 @@ H_MIN_FRACTION = 1e-12
 N_WORK_ROWS = 11
 JAC_REUSE_MAX_ITER = 4
 """Newton iterations (both stages) above which an accepted substep drops its Jacobian."""
-"""Vectors of length n in the work array of :func:`advance_sdirk2_work` (then the Jacobian and its LU)."""
+"""Vectors of length n in the work array of :func:`sdirk2_stepper`'s kernel (then the Jacobian and its LU)."""
 
 
 @njit(cache=True)
@@ -219,7 +219,7 @@ def _finish(x, x0, h, H, hwork):
 
 
 def workspace(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Work arrays of :func:`advance_sdirk2_work` for n states: float64 of length N_WORK_ROWS n + 2 n^2, int64 n."""
+    """Work arrays of :func:`sdirk2_stepper`'s kernel for n states: float64 of length N_WORK_ROWS n + 2 n^2, int64 n."""
     return np.zeros(N_WORK_ROWS * n + 2 * n * n), np.zeros(n, dtype=np.int64)
 
 
@@ -485,19 +485,15 @@ def _bind(rhs, jacobian=None) -> Steppers:
 
 
 def sdirk2_stepper(rhs, jacobian=None) -> Callable:
-    """``kernel(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork) -> code``: :func:`advance_sdirk2_work`
-    specialised on ``rhs`` (and the subsystem's ``jacobian``, :func:`specialise`), for a subsystem's ``kernel``."""
+    """``kernel(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork) -> code``: :func:`advance_sdirk2` on
+    caller-owned work arrays (:func:`workspace`, the same result bit for bit), specialised on ``rhs`` (and the
+    subsystem's ``jacobian``, :func:`specialise`), for a subsystem's ``kernel``."""
     return specialise(rhs, jacobian).sdirk2_work
 
 
 def advance_sdirk2(rhs, x, t0, H, u, p, atol, rtol, hwork, stats, jacobian=None):
     """Advance x from t0 to t0 + H with inputs u held (see the module docstring); allocates its work arrays."""
     return specialise(rhs, jacobian).sdirk2(x, t0, H, u, p, atol, rtol, hwork, stats)
-
-
-def advance_sdirk2_work(rhs, x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork, jacobian=None):
-    """:func:`advance_sdirk2` on caller-owned work arrays (:func:`workspace`); the same result bit for bit."""
-    return specialise(rhs, jacobian).sdirk2_work(x, t0, H, u, p, atol, rtol, hwork, stats, work, iwork)
 
 
 def advance_euler(rhs, x, t0, H, u, p, atol, rtol, hwork, stats, jacobian=None):

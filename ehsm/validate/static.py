@@ -121,7 +121,6 @@ class FmuModel:
     exports: set[str] | None
     """Names the binary for this platform exports, if read."""
     platforms: list[str] = field(default_factory=list)
-    unit_names: set[str] = field(default_factory=set)
 
     def summary(self) -> dict:
         ports = []
@@ -281,10 +280,8 @@ def _read_model(path: Path, root: Path, md, findings: list[Finding]) -> FmuModel
                 default_experiment[k] = x
     bin_dir = root / "binaries"
     platforms = sorted(p.name for p in bin_dir.iterdir() if p.is_dir()) if bin_dir.is_dir() else []
-    units = {u.get("name") for u in md.iterfind("UnitDefinitions/Unit")}
     return FmuModel(path, root, "2.0", md.get("modelName", ""), md.get("guid", ""), ident, flags, variables,
-                    default_experiment, md.get("generationTool"), md.get("description"), None, None, platforms,
-                    units)
+                    default_experiment, md.get("generationTool"), md.get("description"), None, None, platforms)
 
 
 # --- model variables (2.2.7) ------------------------------------------------------------------------------------
