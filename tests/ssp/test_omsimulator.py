@@ -15,16 +15,16 @@ whose 3rdParty submodule pin, 1168b8e, matches the available OMSimulator-3rdPart
   the valve at t, one step earlier than under the master's Jacobi ("one step late under Jacobi",
   docs/performance.md). Its time is a running sum of steps (``t += H``, the step passed is the difference of two
   such sums) and a run whose sum ends short of the stop time closes with a sliver (6.1e-15 s for fig13_open_loop).
-- The master made to follow that call sequence (:class:`OmsScheduleExecution`) reproduces OMSimulator's run to the
-  last bit on fig13_open_loop (0) and to 7.4e-16 of a peak on default, at every communication point before the
-  sliver: :data:`SCHEDULE_AGREEMENT` = 1e-12 leaves room for nothing but rounding.
-- Against the master's own Jacobi (``ehsm run`` of the package): fig13_open_loop (no controller) agrees to 9.0e-9
-  of a peak (valve.x; the running-sum time stamps: with a binary step, 2**-17 s, the two runs are identical), held
-  to the other hosts' 1e-6 (test_ssp_shipped_hosts.py). default differs by up to 1.31e-2 of a peak (valve2.x at
-  51 ms; 4.9e-3 motor2.omega, 1.5e-3 motor2.theta), the controllers' one-step lead right after the set-point step:
-  a spool rising to its peak in about a millisecond moves about 1 % of its peak in one 10 us step.
-  :data:`JACOBI_AGREEMENT` for default is 3e-2, a little above twice the measured figure; the schedule test above
-  is the tight one.
+- The master made to follow that call sequence (:class:`OmsScheduleExecution`, its inputs held as OMSimulator
+  holds them) reproduces OMSimulator's run to the last bit on both packages (0), at every communication point
+  before the sliver: :data:`SCHEDULE_AGREEMENT` = 1e-12 leaves room for nothing but rounding.
+- Against the master's own Jacobi (``ehsm run`` of the package, inputs held): fig13_open_loop (no controller)
+  agrees to 9.0e-9 of a peak (valve.x; the running-sum time stamps: with a binary step, 2**-17 s, the two runs are
+  identical), held to the other hosts' 1e-6 (test_ssp_shipped_hosts.py). default (at its step, 1e-4 s) differs by
+  up to 0.131 of a peak (valve2.x at 51 ms; 4.95e-2 motor2.omega, 1.48e-2 motor2.theta), the controllers'
+  one-step lead right after the set-point step: a spool rising to its peak in about a millisecond moves about a
+  tenth of its peak in one 100 us step. :data:`JACOBI_AGREEMENT` for default is 0.3, a little above twice the
+  measured figure; the schedule test above is the tight one.
 - The sliver moves the hydraulic exchange one more round: OMSimulator's last row (after it) differs from the
   master's final values by 5.5e-5 of a peak in fig13_open_loop's line pressures (angle and speed 2e-12); the
   comparisons use OMSimulator's first row at each communication point and check the last row separately.
@@ -48,9 +48,9 @@ from ssp_schedules import _ToolJacobi, run_recorded
 from test_ssp_shipped_hosts import CASES, HELD_INPUTS, ROOT, _export, _worst
 
 SCHEDULE_AGREEMENT = 1e-12
-"""OMSimulator against the master following OMSimulator's call sequence (measured: 0 and 7.4e-16)."""
-JACOBI_AGREEMENT = {"fig13_open_loop": 1e-6, "default": 3e-2}
-"""OMSimulator against the master's Jacobi (measured: 9.0e-9 and 1.31e-2; see the module doc)."""
+"""OMSimulator against the master following OMSimulator's call sequence (measured: 0 on both)."""
+JACOBI_AGREEMENT = {"fig13_open_loop": 1e-6, "default": 0.3}
+"""OMSimulator against the master's Jacobi (measured: 9.0e-9 and 0.131; see the module doc)."""
 RUNS = {name: (name, None) for name in CASES} | {
     "fig13_loaded": ("fig13_open_loop", {"components.motor.parameters.T_load": 1.0})}
 """The packages run in OMSimulator: both shipped scenarios, and fig13 with a parameter changed in its package."""
