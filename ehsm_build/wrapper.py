@@ -19,6 +19,10 @@ interpreter's compiler and flags into a library (``binaries/linux64/ehsm-pythonf
 - keeps its interpreter state in a plain pointer released once, by an exit handler (the stock binary's static
   ``shared_ptr`` was released twice at exit: the heap corruption ``ehsm_fmi.bundle`` works around for the stock
   binary), and pins itself in memory (an interpreter with numpy cannot be started twice);
+- keeps one Python thread state per host thread, made at its first call (upstream built and destroyed one in every
+  FMI call of a C or C++ host: an mmap, a munmap and a gettid each; tests/fmu/test_syscalls.py), released when the
+  last instance on that thread is freed (the interpreter imports ``threading`` on its own thread first, so that
+  finalisation does not wait for a host thread's kept state);
 - fixes two upstream faults on error paths (a double release of the model after an exception, ``Py_Finalize`` on a
   script that does not compile).
 

@@ -94,8 +94,11 @@ def test_scale_estimate_of_the_default_scenario_is_modest(fmus):
     from ehsm.runner import LIMITS, scale_estimate
     from ehsm.scenario.system import load_system
 
-    est = scale_estimate(load_system(SCENARIOS / "default.toml", fmu_overrides(SCENARIOS / "default.toml", fmus)))
-    assert est["steps"] == 35000 and est["wall_s"] < LIMITS["wall_s"] and est["result_bytes"] < 2 ** 20 * 10
+    system = load_system(SCENARIOS / "default.toml", fmu_overrides(SCENARIOS / "default.toml", fmus))
+    est = scale_estimate(system)
+    exp = system.experiment
+    assert est["steps"] == round((exp.stop - exp.start) / exp.step) == 3500
+    assert est["wall_s"] < LIMITS["wall_s"] and est["result_bytes"] < 2 ** 20 * 10
 
 
 def test_progress_into_a_file_writes_whole_lines():

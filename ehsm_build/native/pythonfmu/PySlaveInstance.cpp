@@ -5,6 +5,7 @@
 #include "pythonfmu/PyState.hpp"
 #include "pythonfmu/SlaveInstance.hpp"
 
+#include <atomic>
 #include <cstdlib>
 #include <dlfcn.h>
 #include <filesystem>
@@ -118,8 +119,34 @@ PyObject* findClass(const std::string& resources, const std::string& moduleName)
     return pyClass;
 }
 
+// ehsm: one Python thread state per host thread, made at its first call and kept (its gilstate counter held at
+// one), so that every later call only takes and releases the GIL. Upstream's PyGILState_Ensure on a thread without a
+// state built one and PyGILState_Release destroyed it again: an mmap, a munmap and a gettid per FMI call in a C or
+// C++ host. A thread that has a state of its own (a Python host's) keeps nothing. The kept state is released when
+// the last instance is freed on its thread (releaseKeptThreadState), else by the interpreter's finalisation.
+thread_local bool keptThreadState = false;
+std::atomic<int> liveInstances{0};
+
+void keepThreadState()
+{
+    if (keptThreadState || PyGILState_GetThisThreadState() != nullptr) return;
+    PyGILState_Ensure();
+    PyEval_SaveThread();
+    keptThreadState = true;
+}
+
+void releaseKeptThreadState()
+{
+    if (!keptThreadState) return;
+    PyGILState_Ensure();
+    PyGILState_Release(PyGILState_LOCKED);
+    PyGILState_Release(PyGILState_UNLOCKED);
+    keptThreadState = false;
+}
+
 void py_safe_run(const std::function<void(PyGILState_STATE gilState)>& f)
 {
+    keepThreadState();
     PyGILState_STATE gil_state = PyGILState_Ensure();
     f(gil_state);
     PyGILState_Release(gil_state);
@@ -197,6 +224,7 @@ public:
 
             initialize(gilState);
         });
+        ++liveInstances;
     }
 
     void clearLogBuffer() const
@@ -627,6 +655,7 @@ public:
         py_safe_run([this](PyGILState_STATE) {
             cleanPyObject();
         });
+        if (--liveInstances == 0) releaseKeptThreadState();
     }
 
 private:

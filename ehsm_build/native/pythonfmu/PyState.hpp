@@ -101,6 +101,13 @@ namespace pythonfmu
                         return nullptr;
                     }
                     ownsInterpreter_ = true;
+                    // ehsm: threading imported on this thread, the one that finalises, so that its main thread is
+                    // this one. Imported first on a host thread (the model's import), that thread would be its main
+                    // thread, and Py_Finalize would wait for its thread state to end: a state kept for a host
+                    // thread (PySlaveInstance.cpp, keepThreadState) never ends before, a deadlock at exit.
+                    PyObject* threading = PyImport_ImportModule("threading");
+                    if (threading == nullptr) PyErr_Clear();
+                    Py_XDECREF(threading);
                     return PyEval_SaveThread();
                 }
                 return nullptr;
