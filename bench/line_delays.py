@@ -46,8 +46,8 @@ def errors(stop: float, step: float, algorithm: str, refs: dict, work: Path) -> 
                                   "recording.decimation": max(1, int(round(1e-4 / step)))})
     if res.status != "completed":
         raise RuntimeError(f"{algorithm} at {step:g} s: {res.reason}")
-    t = res.column("time")
-    return {var: float(np.abs(np.interp(ref.t, t, res.column(var)) - ref["theta"]).max())
+    t = res["time"]
+    return {var: float(np.abs(np.interp(ref.t, t, res[var]) - ref["theta"]).max())
             for var, ref in refs.items()}
 
 

@@ -24,9 +24,10 @@ from __future__ import annotations
 import datetime
 import hashlib
 import json
+import math
 import os
 import struct
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -253,24 +254,61 @@ def metadata(system, overrides, tick: int, t: float, reason: str) -> dict:
             "identity": identity(system, overrides)}
 
 
-@dataclass
+@dataclass(frozen=True)
 class Schedule:
     """When a run writes checkpoints: at the first communication point at or after each of ``at`` (simulated
     seconds), every ``every`` simulated seconds, every ``every_wall`` seconds of wall time, and on SIGINT when
-    ``on_interrupt``. Files go to ``folder``; a periodic checkpoint replaces the previous periodic one. With
-    ``halt_after_last`` (and no periodic checkpoints) the run ends, status ``stopped``, once the last ``at``
-    checkpoint is written: the shared prefix of a forked sweep."""
+    ``on_interrupt``; a periodic checkpoint replaces the previous periodic one. With ``halt_after_last`` (and no
+    periodic checkpoints) the run ends, status ``stopped``, once the last ``at`` checkpoint is written: the shared
+    prefix of a forked sweep. The values are checked here (finite times, positive periods); whether the times lie
+    inside the run is checked against its scenario when it starts. ``folder`` is where the files go: the run's
+    ``<out>/checkpoints``, which the run sets (:meth:`into`)."""
 
-    folder: Path
     at: tuple[float, ...] = ()
     every: float | None = None
     every_wall: float | None = None
     on_interrupt: bool = False
     halt_after_last: bool = False
+    folder: Path | None = field(default=None, init=False, compare=False)
+
+    def __post_init__(self):
+        try:
+            at = tuple(sorted(float(t) for t in self.at))
+        except (TypeError, ValueError):
+            raise ValueError(f"checkpoint times: expected simulated times in s, got {self.at!r}") from None
+        bad = [t for t in at if not math.isfinite(t)]
+        if bad:
+            raise ValueError(f"checkpoint times: expected finite times in s, got {bad[0]!r}")
+        object.__setattr__(self, "at", at)
+        for name in ("every", "every_wall"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (value > 0 and math.isfinite(value)):
+                raise ValueError(f"checkpoint {name}: expected a positive number of seconds, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        for name in ("on_interrupt", "halt_after_last"):
+            object.__setattr__(self, name, bool(getattr(self, name)))
+
+    @classmethod
+    def from_options(cls, options: dict) -> "Schedule":
+        """The schedule of ``{"at": [t, ...], "every": s, "every_wall": s, "on_interrupt": bool}``, the form
+        :func:`ehsm.simulate` documents; an unknown key is refused."""
+        unknown = sorted(set(options) - {"at", "every", "every_wall", "on_interrupt", "halt_after_last"})
+        if unknown:
+            raise ValueError(f"checkpoints: unknown option(s) {', '.join(map(repr, unknown))} (expected at, every, "
+                             "every_wall, on_interrupt, halt_after_last)")
+        return cls(**{k: v for k, v in options.items() if v is not None})
 
     @property
     def active(self) -> bool:
         return bool(self.at) or self.every is not None or self.every_wall is not None or self.on_interrupt
+
+    def into(self, folder: Path) -> "Schedule":
+        """This schedule writing into ``folder``."""
+        placed = replace(self)
+        object.__setattr__(placed, "folder", Path(folder))
+        return placed
 
 
 __all__ = ["Checkpoint", "CheckpointError", "FORMAT", "MAGIC", "Schedule", "check_identity", "decode", "encode",

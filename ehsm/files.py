@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 
@@ -19,4 +20,15 @@ def write_atomic(path: Path, write) -> Path:
     return path
 
 
-__all__ = ["write_atomic"]
+def check_writable(folder: Path) -> None:
+    """Create ``folder`` and probe it before running, so a long run never ends unable to write."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-probe-", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise OSError(exc.errno, f"the output folder {folder} is not writable: {exc.strerror or exc}") from None
+
+
+__all__ = ["check_writable", "write_atomic"]

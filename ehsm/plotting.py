@@ -123,7 +123,7 @@ class _Trace:
         return float(np.max(np.abs(finite))) if finite.size else 0.0
 
 
-def _traces(system, recorder, plot, t: np.ndarray) -> list[_Trace]:
+def _traces(system, timeseries: np.ndarray, plot, t: np.ndarray) -> list[_Trace]:
     labels = list(getattr(plot, "labels", None) or [])
     out, plotted = [], set()
     for k, ref in enumerate(plot.variables):
@@ -133,7 +133,7 @@ def _traces(system, recorder, plot, t: np.ndarray) -> list[_Trace]:
                                                     else str(ref))
         dim = unit_dimension(comp.info, var.unit)
         key = dim.exponents if dim is not None else ("unit", var.unit)
-        out.append(_Trace(label, to_si(comp.info, var, recorder.column(str(ref))), comp.info, var, False, key))
+        out.append(_Trace(label, to_si(comp.info, var, timeseries[str(ref)]), comp.info, var, False, key))
         plotted.add(ref)
     keys = {tr.key for tr in out}
     for inp in system.inputs:
@@ -266,14 +266,15 @@ def _ylabel(panel: list[_Trace], unit: str) -> str:
     return f"{name} [{unit}]" if unit else name
 
 
-def figure(system, recorder, plot):
-    """The matplotlib figure of one ``[[plots]]`` entry (None when it has nothing to draw); the caller closes it."""
+def figure(system, timeseries: np.ndarray, plot):
+    """The matplotlib figure of one ``[[plots]]`` entry drawn from a run's time series (:attr:`Result.timeseries
+    <ehsm.runner.Result.timeseries>`; None when it has nothing to draw); the caller closes it."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    t = recorder.column("time")
-    panels = _panels(_traces(system, recorder, plot, t))
+    t = timeseries["time"]
+    panels = _panels(_traces(system, timeseries, plot, t))
     if not panels:
         return None
     preferred = tuple(getattr(plot, "units", None) or ())
@@ -316,7 +317,7 @@ def figure(system, recorder, plot):
     return fig
 
 
-def plot_run(system, recorder, out_dir: Path) -> list[Path]:
+def plot_run(system, timeseries: np.ndarray, out_dir: Path) -> list[Path]:
     """Write one PNG per ``[[plots]]`` entry of ``system`` into ``out_dir`` (atomically); returns the files."""
     import matplotlib.pyplot as plt
 
@@ -324,7 +325,7 @@ def plot_run(system, recorder, out_dir: Path) -> list[Path]:
 
     files = []
     for plot in system.plots:
-        fig = figure(system, recorder, plot)
+        fig = figure(system, timeseries, plot)
         if fig is None:
             continue
         try:

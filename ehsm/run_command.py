@@ -1,10 +1,10 @@
 """``ehsm run SCENARIO [--out DIR] [--plot] [--set KEY=VALUE ...]``: the command line of :func:`ehsm.simulate`.
 
-Reads the arguments, runs the scenario through the Python API (:mod:`ehsm.api`, which wraps
-:func:`ehsm.runner.run_scenario`) and prints the outcome: status, FMU warnings, coupling quality (with advice when
-it is not ok), the control summary of each closed-loop axis (:mod:`ehsm.control`), input schemes, checkpoints
-written and the output folder. The output files and exit statuses are those of
-:mod:`ehsm.runner`. Its own module so that the runner, which the API wraps, does not import the API back.
+Reads the arguments, runs the scenario through the Python API (:mod:`ehsm.api`, which runs
+:func:`ehsm.runner.run` into a folder) and prints the outcome: status, FMU warnings, coupling quality (with advice
+when it is not ok), the control summary of each closed-loop axis (:mod:`ehsm.control`), input schemes, checkpoints
+written and the output folder. The output files and exit statuses are those of :mod:`ehsm.runner` and
+:mod:`ehsm.output`. Its own module so that the runner, which the API wraps, does not import the API back.
 """
 from __future__ import annotations
 
@@ -14,10 +14,28 @@ import sys
 def _times(text: str) -> list[float]:
     import argparse
 
+    import math
+
     try:
-        return [float(x) for x in text.split(",") if x.strip()]
+        times = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
+        times = [math.nan]
+    if not all(math.isfinite(t) for t in times):
         raise argparse.ArgumentTypeError(f"expected times in s separated by commas, e.g. 0.05,0.1; got {text!r}")
+    return times
+
+
+def _period(text: str) -> float:
+    import argparse
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    return value
 
 
 def add_arguments(parser) -> None:
@@ -44,9 +62,9 @@ def add_arguments(parser) -> None:
     ck.add_argument("--checkpoint-at", metavar="T[,T...]", type=_times, action="extend", default=[],
                     help="write a checkpoint at the first communication point at or after each simulated time T "
                          "(s) into <out>/checkpoints/t<T>.ckpt")
-    ck.add_argument("--checkpoint-every", metavar="S", type=float,
+    ck.add_argument("--checkpoint-every", metavar="S", type=_period,
                     help="write a checkpoint every S seconds of simulated time (each replaces the previous one)")
-    ck.add_argument("--checkpoint-every-wall", metavar="S", type=float,
+    ck.add_argument("--checkpoint-every-wall", metavar="S", type=_period,
                     help="write a checkpoint every S seconds of wall time (each replaces the previous one)")
     ck.add_argument("--checkpoint-on-interrupt", action="store_true",
                     help="on SIGINT (Ctrl-C), write a checkpoint at the last complete step before exiting")
@@ -96,9 +114,11 @@ def run(args) -> int:
             what = args.scenario or f"the scenario of {args.resume}"
             print(f"ehsm run: running {what} (no terminal: add --progress for progress lines)",
                   file=sys.stderr, flush=True)
-        checkpoints = {"at": args.checkpoint_at, "every": args.checkpoint_every,
-                       "every_wall": args.checkpoint_every_wall, "on_interrupt": args.checkpoint_on_interrupt}
         from .api import DEFAULT_OUT, simulate
+        from .checkpoint import Schedule
+
+        checkpoints = Schedule(at=tuple(args.checkpoint_at), every=args.checkpoint_every,
+                               every_wall=args.checkpoint_every_wall, on_interrupt=args.checkpoint_on_interrupt)
 
         res = simulate(args.scenario, overrides=overrides, step=args.step, out=args.out or DEFAULT_OUT,
                        fmu_dir=getattr(args, "fmu_dir", None) or None, plot=args.plot,

@@ -1,59 +1,92 @@
-""":func:`run_scenario`: run a scenario and write everything (what ``ehsm run SCENARIO [--out DIR] [--plot]`` does;
-the command line itself is :mod:`ehsm.run_command`). SCENARIO is a scenario file (TOML) or an SSP package
+""":func:`run`: the one flow every run of a scenario goes through (``ehsm run``, :func:`ehsm.simulate`,
+:func:`run_scenario`, each run of a sweep, the report's): load and check the scenario, build the execution and run
+it, gather the outcome (the master's and the FMUs' warnings, the coupling quality with the step-halving estimate
+and the accuracy verdict, the manifest) into one :class:`Result`, and hand the outputs to a sink (:mod:`ehsm.output`:
+kept in memory, or a folder staged and published whole). SCENARIO is a scenario file (TOML) or an SSP package
 (``.ssp``, read by :mod:`ehsm.ssp.read`, docs/ssp.md).
-
-The run writes into ``<out>.partial`` (the CSV streamed there while it goes, readable after a kill) and then puts
-that folder in place whole: a completed run replaces ``<out>`` (no file of an earlier run is left beside the new
-ones) and removes the ``<out>.failed`` of an earlier run; a failed or interrupted run always goes to
-``<out>.failed``, and ``<out>`` stays byte for byte as it was. So ``<out>`` only ever holds a completed run. The
-``<out>.partial`` a killed run leaves is kept as ``<out>.failed`` by the next run into ``<out>``, which says so.
 
 Output folder: ``results.csv`` / ``results.mat`` (recorded variables), ``manifest.json`` (provenance),
 ``quality.json`` (coupling quality), ``warnings.txt`` (the master's), ``fmu_warnings.txt`` (every message of
 status Warning or worse the FMUs logged, counted in the manifest and summarised by ``ehsm run``), ``error.json`` on
-failure, ``<plot>.png`` with
-``--plot``, ``checkpoints/*.ckpt`` with the checkpoint options. Exit status: 0 completed or stopped by a stop
-condition, 1 the run failed (the partial results are on disk), 2 the scenario is invalid or a checkpoint is refused,
-130 interrupted (SIGINT; the partial results are on disk, and a checkpoint with ``--checkpoint-on-interrupt``).
+failure, ``<plot>.png`` with ``--plot``, ``checkpoints/*.ckpt`` with a checkpoint schedule. Exit status: 0 completed
+or stopped by a stop condition, 1 the run failed (the partial results are on disk), 2 the scenario is invalid or a
+checkpoint is refused, 130 interrupted (SIGINT; the partial results are on disk, and a checkpoint with
+``--checkpoint-on-interrupt``).
 
-Checkpoints (docs/checkpoints.md): ``--checkpoint-at``, ``--checkpoint-every``, ``--checkpoint-every-wall`` and
-``--checkpoint-on-interrupt`` write them; ``--resume CHECKPOINT`` continues a run bit for bit; ``SCENARIO --from
-CHECKPOINT --set ...`` runs a branch with tunable parameters or input signals changed at the checkpoint's time.
+Checkpoints (docs/checkpoints.md): a :class:`~ehsm.checkpoint.Schedule` writes them; ``resume`` continues a run bit
+for bit; ``start_from`` runs a branch with tunable parameters or input signals changed at the checkpoint's time.
 """
 from __future__ import annotations
 
 import json
-import math
-import os
-import shutil
 import signal
 import sys
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from .files import write_atomic as _atomic
+import numpy as np
+
+if TYPE_CHECKING:
+    from .checkpoint import Schedule
 
 EXIT = {"completed": 0, "stopped": 0, "failed": 1, "interrupted": 130}
 
 
 @dataclass
-class RunResult:
+class Result:
+    """The outcome of a run (:func:`run`, :func:`ehsm.simulate`).
+
+    ``status``: ``completed``, ``stopped`` (a stop condition), ``failed`` (a slave or the algorithm failed, or the
+    results could not all be written; the time series up to the failure is kept) or ``interrupted``; ``reason``
+    and ``message`` say why, ``error`` holds the failing call's details. ``timeseries``: a numpy structured array
+    with a field ``time`` and one per recorded variable (``r.timeseries["motor.theta"]``, or ``r["motor.theta"]``;
+    ``pandas.DataFrame(r.timeseries)`` takes it as it is). ``quality``: the coupling-quality report
+    (``quality.json``; ``verdict`` is its worst bond verdict, ``ok`` when there is no bond). ``manifest``: the
+    provenance (``manifest.json``: FMU hashes, settings, line delays, versions, steps, wall time). ``warnings``:
+    the master's; ``fmu_warnings``: per component, how many messages of status Warning or worse it logged, and
+    ``fmu_log`` the messages. ``out_dir`` and ``files``: where the results were written (None and {} for a run
+    kept in memory).
+    """
+
     status: str
     reason: str
-    out_dir: Path
-    files: dict[str, Path] = field(default_factory=dict)
-    recorder: object = None
-    quality: dict = field(default_factory=dict)
-    manifest: dict = field(default_factory=dict)
+    timeseries: np.ndarray
+    quality: dict
+    manifest: dict
+    warnings: list[str] = field(default_factory=list)
+    fmu_warnings: dict[str, int] = field(default_factory=dict)
+    fmu_log: list[str] = field(default_factory=list)
     error: dict | None = None
     message: str = ""
-    fmu_warnings: dict[str, int] = field(default_factory=dict)
-    """Messages of status Warning or worse each FMU logged during the run (all kept in fmu_warnings.txt)."""
-    warnings: list[str] = field(default_factory=list)
-    """The master's warnings (warnings.txt)."""
-    fmu_log: list[str] = field(default_factory=list)
-    """Every message of status Warning or worse the FMUs logged, "component: message" (fmu_warnings.txt)."""
+    out_dir: Path | None = None
+    files: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def verdict(self) -> str:
+        return self.quality.get("verdict", "ok")
+
+    @property
+    def ok(self) -> bool:
+        """True for a run that reached its stop time or a stop condition."""
+        return self.status in ("completed", "stopped")
+
+    @property
+    def exit_code(self) -> int:
+        """The status of ``ehsm run``: 0 completed or stopped, 1 failed, 130 interrupted."""
+        return EXIT.get(self.status, 1)
+
+    @property
+    def steps(self) -> int:
+        return self.manifest.get("steps", 0)
+
+    @property
+    def wall_time(self) -> float:
+        """Seconds the execution took (loading and writing excluded)."""
+        return self.manifest.get("wall_time_s", 0.0)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.timeseries[name]
 
     def warning_summary(self) -> str:
         """One line: how many warnings the FMUs logged, by component, and where they are kept."""
@@ -61,79 +94,16 @@ class RunResult:
             return ""
         total = sum(self.fmu_warnings.values())
         by = ", ".join(f"{n}: {c}" for n, c in sorted(self.fmu_warnings.items()))
-        return f"{total} FMU warning(s) logged ({by}); all in {self.out_dir / 'fmu_warnings.txt'}"
-
-    @property
-    def exit_code(self) -> int:
-        return EXIT.get(self.status, 1)
-
-    def column(self, name: str):
-        return self.recorder.column(name)
+        where = self.out_dir / "fmu_warnings.txt" if self.out_dir is not None else "Result.fmu_log"
+        return f"{total} FMU warning(s) logged ({by}); all in {where}"
 
 
-PARTIAL, FAILED = ".partial", ".failed"
-OUTPUT_FILES = {"mat": "results.mat", "error": "error.json", "manifest": "manifest.json", "quality": "quality.json",
-                "warnings": "warnings.txt", "fmu_log": "fmu_warnings.txt"}
-
-
-def _stage(out: Path) -> tuple[Path, bool]:
-    """A fresh folder ``<out>.partial`` beside the target, written while the run goes (the streamed CSV is there
-    after a kill), and whether a ``.partial`` left by a run that was killed was kept as ``<out>.failed``; one that a
-    live run is writing makes this run refuse."""
-    stage = out.with_name(out.name + PARTIAL)
-    marker = stage / ".ehsm-run-pid"
-    killed = stage.exists()
-    if killed:
-        try:
-            pid = int(marker.read_text())
-        except (OSError, ValueError):
-            pid = None
-        if pid is not None and pid != os.getpid() and _alive(pid):
-            raise OSError(f"another run (process {pid}) is writing {stage}; wait for it or choose another --out")
-        _replace(stage, out.with_name(out.name + FAILED))
-    _check_writable(stage)
-    marker.write_text(str(os.getpid()))
-    return stage, killed
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def _replace(src: Path, dst: Path) -> None:
-    """Move folder ``src`` to ``dst``, removing what was at ``dst`` only once ``src`` is in place."""
-    old = None
-    if dst.exists():
-        old = dst.with_name(f".{dst.name}.old-{os.getpid()}")
-        if old.exists():
-            shutil.rmtree(old)
-        os.replace(dst, old)
-    os.replace(src, dst)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
-def _publish(stage: Path, out: Path, completed: bool, keep_failed: bool = False) -> Path:
-    """Put a finished run's folder in place: a completed (or stopped) run replaces ``out`` whole, so no file of an
-    earlier run is left beside the new ones, and removes ``<out>.failed`` (unless ``keep_failed``: the rows of a
-    killed run this run has just kept there); a failed or interrupted run goes to ``<out>.failed`` (replacing an
-    earlier failed run), and ``out`` stays as it was."""
-    try:
-        (stage / ".ehsm-run-pid").unlink()
-    except OSError:
-        pass
-    failed = out.with_name(out.name + FAILED)
-    target = out if completed else failed
-    _replace(stage, target)
-    if completed and not keep_failed and failed.exists():
-        shutil.rmtree(failed, ignore_errors=True)
-    return target
+def _timeseries(recorder) -> np.ndarray:
+    """A recorder's rows as a structured array: ``time`` and one float64 field per recorded variable (a copy)."""
+    names = ["time", *recorder.variables]
+    data = (np.ascontiguousarray(recorder.data, dtype=np.float64) if hasattr(recorder, "buf")  # started
+            else np.zeros((0, len(names))))
+    return data.view(np.dtype([(n, np.float64) for n in names])).reshape(len(data)).copy()
 
 
 FMU_STEP_SECONDS = 60e-6
@@ -181,22 +151,6 @@ def _check_scale(system) -> None:
                                              "recording.variables"))])
 
 
-def _check_writable(out: Path) -> None:
-    """Create the output folder and probe it before running, so a long run never ends unable to write."""
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(prefix=".write-probe-", dir=out)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise OSError(exc.errno, f"the output folder {out} is not writable: {exc.strerror or exc}") from None
-
-
-def _json(path: Path, data) -> Path:
-    text = json.dumps(data, indent=2, default=str) + "\n"
-    return _atomic(path, lambda tmp: tmp.write_text(text))
-
-
 def _execute(system, progress, handle_sigint: bool, stream: Path | None = None, checkpoints=None,
              checkpoint_meta=None, resume=None, fork=None):
     """Run the system; ``progress``: False, True, or the Progress observer that already reported earlier phases;
@@ -227,26 +181,27 @@ def _execute(system, progress, handle_sigint: bool, stream: Path | None = None, 
     return ex, result, rec, bonds
 
 
-def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None = None, models=None,
-                 progress: bool | None = None, step_halving: bool | None = None,
-                 handle_sigint: bool = False, yes: bool = False, checkpoints: dict | None = None,
-                 resume=None, start_from=None, override_sources: dict[str, str] | None = None) -> RunResult:
-    """Validate and run a scenario, write results, manifest, quality report (and plots) into ``out_dir``
-    (default ``results/<scenario name>``). Raises :class:`~ehsm.errors.ScenarioError` for an invalid scenario;
-    a run that fails returns a RunResult with status ``failed`` and everything up to the failure on disk.
+def run(scenario: str | Path | None, sink, *, overrides: dict | None = None, labels: dict[str, str] | None = None,
+        models: dict | None = None, progress=False, step_halving: bool | None = None, yes: bool = False,
+        handle_sigint: bool = False, checkpoints: Schedule | None = None, resume=None, start_from=None) -> Result:
+    """Validate and run a scenario, gather its outcome and hand it to ``sink`` (:mod:`ehsm.output`); the same
+    scenario and options give the same time series, bit for bit, whatever the sink.
 
-    Checkpoints (docs/checkpoints.md): ``checkpoints`` = {"at": times, "every": s, "every_wall": s,
-    "on_interrupt": bool, "halt_after_last": bool} writes them into ``<out>/checkpoints``; ``resume`` (a checkpoint
-    file or :class:`~ehsm.checkpoint.Checkpoint`) continues the run it was taken from (``path`` may be None: the
-    checkpoint's scenario), bit for bit; ``start_from`` runs a branch from it with ``overrides`` applied at its time
-    (tunable parameters and input signals only). Both raise :class:`~ehsm.checkpoint.CheckpointError` for a
-    checkpoint they refuse. ``override_sources`` names each override in problems (key -> label, such as ``--set
-    KEY=VALUE``; :func:`ehsm.scenario.reader.override_labels`)."""
-    from .checkpoint import CheckpointError
+    ``labels`` name each override in problems (key -> label, such as ``--set KEY=VALUE``;
+    :func:`ehsm.scenario.reader.override_labels`); ``progress``: False, True, or None for when stderr is a terminal;
+    ``step_halving``: None for the scenario's ``quality.step_halving``; ``yes``: run even beyond :data:`LIMITS`;
+    ``handle_sigint``: SIGINT ends the run with status ``interrupted`` at the next step. ``resume`` (a checkpoint
+    file, :class:`~ehsm.checkpoint.Checkpoint` or its bytes) continues the run it was taken from (``scenario`` may
+    be None: the checkpoint's), bit for bit; ``start_from`` runs a branch from it with ``overrides`` applied at its
+    time (tunable parameters and input signals only). Raises :class:`~ehsm.errors.ScenarioError` for an invalid
+    scenario and :class:`~ehsm.checkpoint.CheckpointError` for a checkpoint refused, before anything runs; a run
+    that fails returns a Result with status ``failed`` and everything up to the failure."""
+    from .checkpoint import CheckpointError, metadata
+    from .errors import Problem, ScenarioError
     from .observers import Progress
 
     ckpt, ckpt_source, new_overrides = None, None, None
-    labels = dict(override_sources or {})
+    path, labels = scenario, dict(labels or {})
     if resume is not None and start_from is not None:
         raise CheckpointError("--resume continues a run and --from branches from one: give one of them")
     if resume is not None or start_from is not None:
@@ -265,15 +220,10 @@ def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None 
         labels = {**{k: f"override {k} = {v!r} of the run checkpointed in {ckpt_source}" for k, v in before.items()},
                   **labels}
     if path is None:
-        from .errors import Problem, ScenarioError
         raise ScenarioError([Problem("ehsm run", "SCENARIO", "no scenario given (a scenario file, or --resume "
                                                              "CHECKPOINT)")])
-
-    out = Path(out_dir) if out_dir is not None else Path("results") / Path(path).stem
-    if out.exists() and not out.is_dir():
-        raise OSError(f"--out {out} is a file, not a folder: name a folder for the results")
+    sink.resolve(path)
     if not Path(path).is_file():
-        from .errors import Problem, ScenarioError
         raise ScenarioError([Problem(str(path), "-", "no such file" if not Path(path).exists()
                                      else "not a file (a scenario .toml or an .ssp package)")])
     if progress is None:
@@ -281,106 +231,62 @@ def run_scenario(path, out_dir=None, plot: bool = False, overrides: dict | None 
     if progress:
         progress = Progress()
         progress.phase(f"reading {path}")
-    had_results = out.is_dir() and any(out.iterdir())
-    stage, killed = _stage(out)
-    fork, fork_info = None, None
+    scratch = sink.open()
     try:
-        system = _load_system(path, overrides, models, stage, labels)
-        if not yes:
-            _check_scale(system)
-        schedule = _schedule(checkpoints, system, stage, ckpt)
-        if ckpt is not None:
-            from .checkpoint import check_identity
-            check_identity(ckpt, system, ckpt_source, overrides if resume is not None else None)
-            _check_restorable(system, f"{ckpt_source}: refused")
-            if start_from is not None:
-                fork, fork_info = _fork_changes(ckpt, ckpt_source, system, new_overrides, path, models, stage,
-                                                labels)
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        if progress:
-            progress.finish(None)   # stops listening to numba's compilations
-        raise
-    csv_stream = stage / "results.csv" if "csv" in system.recording.formats else None
-    from .checkpoint import metadata
-
-    try:
-        ex, result, rec, bonds = _execute(system, progress, handle_sigint, csv_stream, schedule,
-                                          lambda tick, t, why: metadata(system, overrides, tick, t, why), ckpt, fork)
-    except CheckpointError as exc:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise CheckpointError(f"{ckpt_source}: refused: {exc}") from None
-    for ref, value in ex.fork_before.items():
-        fork_info["changed_parameters"][str(ref)]["before"] = value
-    out_final = out
-    out = stage
-    files: dict[str, Path] = {}
-    write_errors: list[str] = []
-
-    def save(key: str, write) -> None:
-        """Write one output file atomically; a failure (disk full, folder not writable) is recorded and the
-        other files are still attempted, smallest first after the results."""
+        fork, fork_info = None, None
         try:
-            files[key] = write()
-        except OSError as exc:
-            write_errors.append(f"cannot write {OUTPUT_FILES.get(key, key)}: {exc.strerror or exc}")
-
-    if csv_stream is not None:
-        if rec.write_error is None:
-            files["csv"] = csv_stream
-        else:
-            exc = rec.write_error
-            write_errors.append(f"cannot write {exc.filename or csv_stream.name}: {exc.strerror or exc} (it holds "
-                                f"the rows written before; the run went on)")
-    if "mat" in system.recording.formats:
-        save("mat", lambda: _atomic(out / "results.mat", rec.write_mat))
-    warnings, fmu_warnings, quality, manifest = _outcome(path, system, overrides, models, ex, result, rec, bonds,
-                                                         step_halving, out)
-    manifest["checkpoints"] = {"written": [str(Path(p).relative_to(stage)) for p in ex.checkpoints_written],
-                               "resumed_from": None if ckpt is None else {
-                                   "file": ckpt_source, "time": ckpt.time, "tick": ckpt.tick,
-                                   "mode": "resume" if resume is not None else "branch", "branch": fork_info}}
-    status, reason, message = result.status, result.reason, result.message
-    if write_errors:
-        manifest["write_errors"] = list(write_errors)
-    if result.error is not None or result.status == "failed" or write_errors:
-        save("error", lambda: _json(out / "error.json", {
-            "status": result.status, "reason": result.reason, "error": result.error, "message": result.message,
-            "last_good_time": rec.data[-1, 0] if rec.n else None, "write_errors": write_errors}))
-    save("manifest", lambda: _json(out / "manifest.json", manifest))
-    save("quality", lambda: _json(out / "quality.json", quality))
-    text = "\n".join(warnings) + ("\n" if warnings else "")
-    save("warnings", lambda: _atomic(out / "warnings.txt", lambda tmp: tmp.write_text(text)))
-    log_text = "".join(f"{name}: {line}\n" for name, (_, lines) in fmu_warnings.items() for line in lines)
-    save("fmu_log", lambda: _atomic(out / "fmu_warnings.txt", lambda tmp: tmp.write_text(log_text)))
-    if plot and system.plots and rec.n:
+            system = _load_system(path, overrides, models, scratch, labels)
+            if not yes:
+                _check_scale(system)
+            schedule = _schedule(checkpoints, system, scratch, ckpt)
+            if ckpt is not None:
+                from .checkpoint import check_identity
+                check_identity(ckpt, system, ckpt_source, overrides if resume is not None else None)
+                _check_restorable(system, f"{ckpt_source}: refused")
+                if start_from is not None:
+                    fork, fork_info = _fork_changes(ckpt, ckpt_source, system, new_overrides, path, models, scratch,
+                                                    labels)
+        except BaseException:
+            sink.discard()
+            if progress:
+                progress.finish(None)   # stops listening to numba's compilations
+            raise
         try:
-            from .plotting import plot_run
+            ex, result, rec, bonds = _execute(system, progress, handle_sigint, sink.stream(system.recording.formats),
+                                              schedule, lambda tick, t, why: metadata(system, overrides, tick, t, why),
+                                              ckpt, fork)
+        except CheckpointError as exc:
+            sink.discard()
+            raise CheckpointError(f"{ckpt_source}: refused: {exc}") from None
+        for ref, value in ex.fork_before.items():
+            fork_info["changed_parameters"][str(ref)]["before"] = value
+        sink.record(system, rec)
+        warnings, fmu_warnings, quality, manifest = _outcome(path, system, overrides, models, ex, result, rec, bonds,
+                                                             step_halving, scratch)
+        manifest["checkpoints"] = {"written": [str(Path(p).relative_to(scratch)) for p in ex.checkpoints_written],
+                                   "resumed_from": None if ckpt is None else {
+                                       "file": ckpt_source, "time": ckpt.time, "tick": ckpt.tick,
+                                       "mode": "resume" if resume is not None else "branch", "branch": fork_info}}
+        outcome = Result(result.status, result.reason, _timeseries(rec), quality, manifest, warnings,
+                         {name: count for name, (count, _) in fmu_warnings.items()},
+                         [f"{name}: {line}" for name, (_, lines) in fmu_warnings.items() for line in lines],
+                         result.error, result.message)
+        return sink.deliver(outcome, system, ex.checkpoints_written)
+    finally:
+        sink.close()
 
-            for k, f in enumerate(plot_run(system, rec, out)):
-                files[f"plot{k}"] = f
-        except OSError as exc:
-            write_errors.append(f"cannot write a plot: {exc.strerror or exc}")
-    if write_errors:
-        message = (message + "\n" if message else "") + "\n".join(write_errors)
-        if status != "interrupted":
-            status = "failed"
-            reason = (f"{reason}; " if result.status == "failed" else "") + \
-                f"the results could not all be written ({write_errors[0]})"
-    final = _publish(stage, out_final, status in ("completed", "stopped"), killed)
-    files = {k: final / Path(f).name for k, f in files.items()}
-    for k, p in enumerate(ex.checkpoints_written):
-        files[f"checkpoint{k}"] = final / Path(p).relative_to(stage)
-    notes = []
-    if final != out_final and had_results:
-        notes.append(f"the earlier results in {out_final} are kept; this run's are in {final}")
-    if killed and final == out_final:
-        notes.append(f"the rows of a run killed before this one (left in {out_final.name}{PARTIAL}) are kept in "
-                     f"{out_final}{FAILED}")
-    message = "\n".join(([message] if message else []) + notes)
-    return RunResult(status, reason, final, files, rec, quality, manifest, result.error, message,
-                     {name: count for name, (count, _) in fmu_warnings.items()}, warnings,
-                     [f"{name}: {line}" for name, (_, lines) in fmu_warnings.items() for line in lines])
+
+def run_scenario(path, out_dir=None, *, plot: bool = False, overrides: dict | None = None, models=None,
+                 progress: bool | None = None, step_halving: bool | None = None, handle_sigint: bool = False,
+                 yes: bool = False, checkpoints: Schedule | None = None, resume=None, start_from=None,
+                 override_sources: dict[str, str] | None = None) -> Result:
+    """:func:`run` into the folder ``out_dir`` (default ``results/<scenario name>``; :class:`~ehsm.output.FolderSink`):
+    results, manifest, quality report, warnings, checkpoints (and plots with ``plot``)."""
+    from .output import FolderSink
+
+    return run(path, FolderSink(out_dir, plot=plot), overrides=overrides, labels=override_sources, models=models,
+               progress=progress, step_halving=step_halving, yes=yes, handle_sigint=handle_sigint,
+               checkpoints=checkpoints, resume=resume, start_from=start_from)
 
 
 def _outcome(path, system, overrides, models, ex, result, rec, bonds, step_halving, scratch: Path):
@@ -444,32 +350,22 @@ def _check_restorable(system, what: str) -> None:
         raise CheckpointError(f"{what}: " + "; ".join(bad))
 
 
-def _schedule(options: dict | None, system, stage: Path, ckpt):
-    """The checkpoint schedule of ``options`` (None when no checkpoint is asked for), checked against the run:
-    times inside it, positive periods, every component able to serialize its state."""
-    from .checkpoint import Schedule
+def _schedule(schedule: Schedule | None, system, scratch: Path, ckpt) -> Schedule | None:
+    """``schedule`` writing into ``scratch/checkpoints`` (None when it asks for no checkpoint), checked against the
+    run: its times inside it, every component able to serialize its state."""
     from .errors import Problem, ScenarioError
 
-    if not options:
+    if schedule is None or not schedule.active:
         return None
     exp = system.experiment
     begin = ckpt.time if ckpt is not None else exp.start
-    at = tuple(sorted(float(t) for t in options.get("at") or ()))
     problems = [Problem("--checkpoint-at", f"{t:g}", f"not inside the run ({begin:g} s, {exp.stop:g} s): a checkpoint "
                         "is written at the first communication point at or after it and before the stop time")
-                for t in at if not begin < t < exp.stop]
-    for key, name in (("every", "--checkpoint-every"), ("every_wall", "--checkpoint-every-wall")):
-        v = options.get(key)
-        if v is not None and not (v > 0 and math.isfinite(v)):
-            problems.append(Problem(name, f"{v}", "expected a positive number of seconds"))
+                for t in schedule.at if not begin < t < exp.stop]
     if problems:
         raise ScenarioError(problems)
-    sch = Schedule(stage / "checkpoints", at, options.get("every"), options.get("every_wall"),
-                   bool(options.get("on_interrupt")), bool(options.get("halt_after_last")))
-    if not sch.active:
-        return None
     _check_restorable(system, "no checkpoint can be written")
-    return sch
+    return schedule.into(scratch / "checkpoints")
 
 
 FORKABLE = "tunable parameters (causality parameter, variability tunable), inputs no connection or signal drives, " \
@@ -533,9 +429,10 @@ def _load_system(path, overrides, models, out: Path, labels: dict[str, str] | No
     """A scenario file (TOML), or an SSP package (``.ssp``, docs/ssp.md) unpacked into ``out/ssp``; ``labels``
     name the overrides in problems."""
     if Path(path).suffix.lower() == ".ssp":
+        from .files import check_writable
         from .ssp.read import load_ssp
 
-        _check_writable(out)
+        check_writable(out)
         return load_ssp(path, out / "ssp", overrides, models, labels)
     from .scenario.system import load_system
 

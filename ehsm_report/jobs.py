@@ -26,10 +26,7 @@ def _cosim(job: dict) -> dict:
 
         overrides = {**fmu_dir_overrides(job["scenario"], job["fmu_dir"]), **overrides}
     res = run_scenario(job["scenario"], job["out"], plot=False, overrides=overrides, progress=False)
-    rec = res.recorder
-    cols = {"time": rec.column("time").copy()}
-    for v in rec.variables:
-        cols[v] = rec.column(v).copy()
+    cols = {name: res[name].copy() for name in res.timeseries.dtype.names}
     fmus = {c.get("model", k): c.get("sha256") for k, c in res.manifest.get("components", {}).items()}
     return {"status": res.status, "reason": res.reason, "wall": time.perf_counter() - t0, "columns": cols,
             "fmus": fmus}

@@ -22,7 +22,6 @@ from numpy.lib import recfunctions
 
 STATUS_FILE = "status.json"
 FINAL = ("completed", "stopped", "failed", "invalid")  # finished: skipped by a rerun
-RETRIED = ("error", "lost")  # the run did not finish for a reason outside the scenario: a rerun retries it
 
 _PROCESS_LOCK = threading.Lock()
 
@@ -69,11 +68,14 @@ def run_variant(task: dict, checkpoint: bytes | None = None) -> dict:
 def run_prefix(task: dict) -> dict:
     """Run a forked sweep's shared prefix: the base scenario up to ``task["fork_at"]``, ending with a checkpoint
     there (status ``stopped``, ``checkpoint``: its path)."""
+    from ..checkpoint import Schedule
+
     with _PROCESS_LOCK:
-        return _run(task, None, {"at": [task["fork_at"]], "halt_after_last": True})
+        return _run(task, None, Schedule(at=(task["fork_at"],), halt_after_last=True))
 
 
-def _run(task: dict, checkpoint: bytes | None = None, checkpoints: dict | None = None) -> dict:
+def _run(task: dict, checkpoint: bytes | None = None, checkpoints=None) -> dict:
+    """One run into ``task["folder"]``, with ``checkpoints`` (a :class:`~ehsm.checkpoint.Schedule`) written."""
     from ..api import simulate
     from ..checkpoint import CheckpointError
     from ..errors import ScenarioError

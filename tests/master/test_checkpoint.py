@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import scipy.io
 
-from ehsm.checkpoint import CheckpointError, decode, encode, read, unpack, write
+from ehsm.checkpoint import CheckpointError, Schedule, decode, encode, read, unpack, write
 from ehsm.cli import main
 from ehsm.runner import run_scenario
 from master_helpers import oscillator
@@ -51,7 +51,7 @@ def _alg_state(path: Path) -> dict:
                                              ("variable", ""), ("adaptive", ADAPTIVE)])
 def test_resume_is_bit_identical_for_every_algorithm(scenario, tmp_path, algorithm, extra):
     path = _osc(scenario, algorithm, extra=extra)
-    whole = run_scenario(path, tmp_path / "whole", checkpoints={"at": [0.4137]})
+    whole = run_scenario(path, tmp_path / "whole", checkpoints=Schedule(at=(0.4137,)))
     assert whole.status == "completed"
     ckpt = whole.files["checkpoint0"]
     assert ckpt.parent == whole.out_dir / "checkpoints" and ckpt.is_file()
@@ -67,7 +67,7 @@ def test_resumed_mat_is_byte_for_byte_on_another_day(scenario, tmp_path, monkeyp
     when the clock differs (scipy writes its creation time into the header; the recorder writes none)."""
     path = _osc(scenario, "jacobi", stop=0.2)
     monkeypatch.setattr(scipy.io.matlab._mio5.time, "asctime", lambda *a: "Mon Jan  1 00:00:00 2001")
-    whole = run_scenario(path, tmp_path / "whole", checkpoints={"at": [0.1]})
+    whole = run_scenario(path, tmp_path / "whole", checkpoints=Schedule(at=(0.1,)))
     monkeypatch.setattr(scipy.io.matlab._mio5.time, "asctime", lambda *a: "Tue Jan  2 12:34:56 2001")
     resumed = run_scenario(None, tmp_path / "resumed", resume=whole.files["checkpoint0"])
     a, b = (whole.out_dir / "results.mat").read_bytes(), (resumed.out_dir / "results.mat").read_bytes()
@@ -81,7 +81,7 @@ def test_multirate_resume_between_the_steps_of_a_slow_slave(scenario, tmp_path, 
     path = scenario(oscillator(algorithm, 0.001, 0.3).replace(
         "[components.b]", "[components.b]\n    step_multiple = 3") + '\n[recording]\nvariables = ["a.y", "b.y"]\n'
         'formats = ["csv", "mat"]\n')
-    whole = run_scenario(path, tmp_path / "whole", checkpoints={"at": [0.1005]})
+    whole = run_scenario(path, tmp_path / "whole", checkpoints=Schedule(at=(0.1005,)))
     assert read(whole.files["checkpoint0"]).tick % 3 != 0
     resumed = run_scenario(None, tmp_path / "resumed", resume=whole.files["checkpoint0"])
     _same_results(whole.out_dir, resumed.out_dir)
@@ -91,7 +91,7 @@ def test_adaptive_resume_mid_step_sequence(scenario, tmp_path):
     """The checkpoint falls where the adaptive step has grown: it is taken at the first communication point at or
     after the time asked for (the schedule is never changed), and the resumed run takes the same steps."""
     path = _osc(scenario, "adaptive", stop=2.0, extra=ADAPTIVE)
-    whole = run_scenario(path, tmp_path / "whole", checkpoints={"at": [0.9001]})
+    whole = run_scenario(path, tmp_path / "whole", checkpoints=Schedule(at=(0.9001,)))
     state = _alg_state(whole.files["checkpoint0"])
     assert state["h"] > 1 and read(whole.files["checkpoint0"]).time > 0.9001
     assert whole.quality["counters"]["largest_step"] > whole.quality["counters"]["smallest_step"]
@@ -101,7 +101,7 @@ def test_adaptive_resume_mid_step_sequence(scenario, tmp_path):
 
 def test_periodic_checkpoints_keep_the_latest(scenario, tmp_path):
     path = _osc(scenario, "jacobi")
-    res = run_scenario(path, tmp_path / "out", checkpoints={"at": [0.25], "every": 0.3})
+    res = run_scenario(path, tmp_path / "out", checkpoints=Schedule(at=(0.25,), every=0.3))
     names = sorted(p.name for p in (res.out_dir / "checkpoints").iterdir())
     assert names == ["t0.25.ckpt", "t0.9.ckpt"], names    # 0.3 and 0.6 were replaced by 0.9
     resumed = run_scenario(None, tmp_path / "resumed", resume=res.out_dir / "checkpoints" / "t0.9.ckpt")
@@ -110,7 +110,7 @@ def test_periodic_checkpoints_keep_the_latest(scenario, tmp_path):
 
 def test_wall_time_checkpoints(scenario, tmp_path):
     path = _osc(scenario, "jacobi", stop=5.0)
-    res = run_scenario(path, tmp_path / "out", checkpoints={"every_wall": 0.05})
+    res = run_scenario(path, tmp_path / "out", checkpoints=Schedule(every_wall=0.05))
     written = [k for k in res.files if k.startswith("checkpoint")]
     assert len(written) == 1 and res.manifest["checkpoints"]["written"][0].startswith("checkpoints/t")
     resumed = run_scenario(None, tmp_path / "resumed", resume=res.files[written[0]])
@@ -187,7 +187,7 @@ def _refused(argv, *expected):
 def test_refusals(scenario, tmp_path):
     """Each checkpoint a run cannot continue from is refused, exit 2, with the reason."""
     path = _osc(scenario, "jacobi", stop=0.2)
-    first = run_scenario(path, tmp_path / "first", checkpoints={"at": [0.1]})
+    first = run_scenario(path, tmp_path / "first", checkpoints=Schedule(at=(0.1,)))
     ck = first.files["checkpoint0"]
     data = ck.read_bytes()
     out = ["--out", str(tmp_path / "refused")]
@@ -250,7 +250,20 @@ def test_a_checkpoint_that_cannot_be_written_does_not_stop_the_run(scenario, tmp
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(checkpoint, "write", full)
-    res = run_scenario(_osc(scenario, "jacobi", stop=0.2), tmp_path / "out", checkpoints={"at": [0.1]})
+    res = run_scenario(_osc(scenario, "jacobi", stop=0.2), tmp_path / "out", checkpoints=Schedule(at=(0.1,)))
     assert res.status == "completed" and not [k for k in res.files if k.startswith("checkpoint")]
     assert "cannot write a checkpoint: No space left on device" in (res.out_dir / "warnings.txt").read_text()
     assert not (res.out_dir / "checkpoints").exists() or not any((res.out_dir / "checkpoints").iterdir())
+
+
+def test_the_schedule_checks_its_values():
+    """A checkpoint schedule refuses, when it is made, times that are not finite and periods that are not positive;
+    the dict form of ``ehsm.simulate(checkpoints=...)`` gives the same schedule and refuses an unknown key."""
+    assert Schedule(at=[0.3, 0.1]).at == (0.1, 0.3) and not Schedule().active
+    for bad in ({"at": [float("nan")]}, {"every": 0.0}, {"every_wall": -1.0}, {"every": float("inf")}):
+        with pytest.raises(ValueError, match="checkpoint"):
+            Schedule(**bad)
+    assert Schedule.from_options({"at": [0.5], "every": None, "on_interrupt": True}) == Schedule(at=(0.5,),
+                                                                                                  on_interrupt=True)
+    with pytest.raises(ValueError, match="'evry'"):
+        Schedule.from_options({"evry": 1.0})

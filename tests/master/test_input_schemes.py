@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ehsm.checkpoint import read, unpack
+from ehsm.checkpoint import Schedule, read, unpack
 from ehsm.errors import ScenarioError
 from ehsm.execution import Execution
 from ehsm.observers import Recorder
@@ -85,7 +85,7 @@ def test_resume_keeps_the_history_bit_for_bit(scenario, tmp_path, algorithm):
     text = oscillator(algorithm, 0.001, 0.6, _options(algorithm, "linear", 0.001)) + \
         '\n[recording]\nvariables = ["a.y", "b.y"]\nformats = ["csv"]\n'
     path = scenario(text)
-    whole = run_scenario(path, tmp_path / "whole", checkpoints={"at": [0.3137]})
+    whole = run_scenario(path, tmp_path / "whole", checkpoints=Schedule(at=(0.3137,)))
     assert whole.status == "completed"
     ck = read(whole.files["checkpoint0"])
     state = unpack(ck.meta["master"]["algorithm"]["state"], ck.arrays)["inputs"]
@@ -104,7 +104,7 @@ def test_a_branch_restarts_the_history_as_an_event_does(scenario, tmp_path):
     text = oscillator("gauss-seidel", 0.001, 0.6, 'options = { inputs = "linear" }') + \
         '\n[recording]\nvariables = ["a.y", "b.y"]\nformats = ["csv"]\n'
     path = scenario(text)
-    first = run_scenario(path, tmp_path / "first", checkpoints={"at": [0.3137]})
+    first = run_scenario(path, tmp_path / "first", checkpoints=Schedule(at=(0.3137,)))
     ck = first.files["checkpoint0"]
     branch = run_scenario(path, tmp_path / "branch", overrides={"components.a.parameters.bias_x0": 0.5},
                           start_from=ck)

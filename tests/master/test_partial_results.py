@@ -9,6 +9,7 @@ import re
 from pathlib import Path
 
 from ehsm.cli import main
+from ehsm.checkpoint import Schedule
 from ehsm.runner import run_scenario
 
 from master_helpers import oscillator
@@ -69,7 +70,7 @@ def test_a_branch_records_the_value_each_parameter_had_at_the_checkpoint(scenari
     checkpoint: the branch's manifest names those values as "before"."""
     path = scenario(GOOD.replace('algorithm = "jacobi"', 'algorithm = "jacobi"\n    [[events]]\n    time = 0.2\n'
                                  '    set = { "b.bias_y" = 0.25 }'))
-    first = run_scenario(path, tmp_path / "first", checkpoints={"at": [0.5]})
+    first = run_scenario(path, tmp_path / "first", checkpoints=Schedule(at=(0.5,)))
     ck = first.files["checkpoint0"]
     code, err = _run(path, tmp_path / "branch", capsys, "--from", str(ck), "--set",
                      "components.a.parameters.bias_y=0.5", "--set", "components.b.parameters.bias_y=-0.5")
@@ -81,7 +82,7 @@ def test_a_branch_records_the_value_each_parameter_had_at_the_checkpoint(scenari
 
 def test_a_branch_refusal_names_the_set_that_caused_it(scenario, tmp_path, capsys):
     path = scenario(GOOD)
-    ck = run_scenario(path, tmp_path / "first", checkpoints={"at": [0.5]}).files["checkpoint0"]
+    ck = run_scenario(path, tmp_path / "first", checkpoints=Schedule(at=(0.5,))).files["checkpoint0"]
     code, err = _run(path, tmp_path / "branch", capsys, "--from", str(ck), "--set", "experiment.step=0.05")
     assert code == 2
     assert re.search(r"^  --set experiment\.step=0\.05: \[experiment\.step\] fixed at the checkpoint's time "

@@ -90,12 +90,12 @@ def run(tmp_path_factory):
     path.write_text(SCENARIO)
     res = run_scenario(path, folder / "out", models={"shown": shown})
     assert res.status == "completed", res.reason
-    return load_system(path, models={"shown": shown}), res.recorder, folder / "out"
+    return load_system(path, models={"shown": shown}), res.timeseries, folder / "out"
 
 
 def _figure(run, k):
-    system, rec, _ = run
-    fig = figure(system, rec, system.plots[k])
+    system, ts, _ = run
+    fig = figure(system, ts, system.plots[k])
     fig.canvas.draw()
     return fig
 
@@ -144,9 +144,9 @@ def test_identical_traces_stay_visible(run):
     """The same variable twice: the second line differs in style and width, so it cannot hide the first."""
     from ehsm.scenario.system import Plot
 
-    system, rec, _ = run
+    system, ts, _ = run
     p_y = system.plots[0].variables[0]
-    fig = figure(system, rec, Plot("twice", [p_y, p_y], "twice.png", ["first", "second"]))
+    fig = figure(system, ts, Plot("twice", [p_y, p_y], "twice.png", ["first", "second"]))
     lines = _lines(fig.axes[0])
     first, second = lines["first"], lines["second"]
     assert first.get_linestyle() != second.get_linestyle() and first.get_linewidth() > second.get_linewidth()
@@ -156,8 +156,8 @@ def test_identical_traces_stay_visible(run):
 
 
 def test_plot_run_writes_the_files(run):
-    system, rec, out = run
-    files = plot_run(system, rec, out)
+    system, ts, out = run
+    files = plot_run(system, ts, out)
     assert [f.name for f in files] == ["dims.png", "split.png", "ripple.png"]
     assert all(f.stat().st_size > 1000 for f in files)
 
@@ -184,8 +184,8 @@ def test_the_plots_line_up(run):
     """Fixed figure width and margins: every panel of every plot has the same left and right edges and height,
     the one-panel plots the same box, and nothing drawn (tick labels, y labels, legends, title) leaves the
     figure."""
-    system, rec, _ = run
-    figs = [figure(system, rec, p) for p in system.plots]
+    system, ts, _ = run
+    figs = [figure(system, ts, p) for p in system.plots]
     boxes = [_boxes(f) for f in figs]
     assert len({b for panels in boxes for b in panels}) == 1, boxes
     singles = [f for f in figs if len(f.axes) == 1]
@@ -203,9 +203,9 @@ def test_titles_are_in_display_units(run):
     unit; a quantity of no panel's dimension, or a number followed by a word that is no unit, is left alone."""
     from ehsm.scenario.system import Plot
 
-    system, rec, _ = run
+    system, ts, _ = run
     title = "2e5 Pa step of 1 line at 0.05 s, 2 mm"
-    fig = figure(system, rec, Plot(title, list(system.plots[0].variables), "t.png", ["p at 2e5 Pa", "l of 0.002 m"]))
+    fig = figure(system, ts, Plot(title, list(system.plots[0].variables), "t.png", ["p at 2e5 Pa", "l of 0.002 m"]))
     assert fig._suptitle.get_text().replace("\n", " ") == "2e5 Pa = 2 bar step of 1 line at 0.05 s, 2 mm"
     # legend labels too, each in its own panel's unit
     assert "p at 2e5 Pa = 2 bar" in _lines(fig.axes[0]) and "l of 0.002 m = 2 mm" in _lines(fig.axes[1])
@@ -219,13 +219,13 @@ def test_a_step_is_drawn_at_its_time_as_held(tmp_path):
     path.write_text(SCENARIO + "\n[recording]\ndecimation = 4\n")
     res = run_scenario(path, tmp_path / "out", models={"shown": shown})
     system = load_system(path, models={"shown": shown})
-    lines = _lines(figure(system, res.recorder, system.plots[0]).axes[0])
+    lines = _lines(figure(system, res.timeseries, system.plots[0]).axes[0])
     step = next(v for k, v in lines.items() if "input to p.u" in k)
     assert step.get_drawstyle() == "steps-post"
     x, y = np.asarray(step.get_xdata()), np.asarray(step.get_ydata())
     assert 0.05 in np.round(x, 12) and 0.04 in np.round(x, 12)
     assert y[np.isclose(x, 0.04)][0] == 0.0 and y[np.isclose(x, 0.05)][0] == pytest.approx(2.0)
-    sine = next(v for k, v in _lines(figure(system, res.recorder, system.plots[1]).axes[1]).items()
+    sine = next(v for k, v in _lines(figure(system, res.timeseries, system.plots[1]).axes[1]).items()
                 if "input to s.u" in k)
     assert sine.get_drawstyle() == "steps-post"
     assert np.allclose(sine.get_xdata(), np.arange(11) * 0.01)

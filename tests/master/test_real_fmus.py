@@ -66,15 +66,15 @@ def test_fmu_oscillator_matches_the_mock_run(fmus, scenario, tmp_path, algorithm
     res = run_scenario(scenario(text), tmp_path / "fmu")
     mock = run_scenario(scenario(oscillator(algorithm, 0.01), "mock.toml"), tmp_path / "mock")
     assert res.status == "completed"
-    assert np.allclose(res.column("a.x"), mock.column("a.y"), atol=1e-12)
-    assert np.allclose(res.column("b.x"), mock.column("b.y"), atol=1e-12)
-    assert res.column("a.steps")[-1] == 100
+    assert np.allclose(res["a.x"], mock["a.y"], atol=1e-12)
+    assert np.allclose(res["b.x"], mock["b.y"], atol=1e-12)
+    assert res["a.steps"][-1] == 100
     manifest = json.loads((tmp_path / "fmu" / "manifest.json").read_text())
     assert manifest["components"]["a"]["sha256"] == read_model_info(fmus["int1"]).sha256
     assert manifest["components"]["a"]["guid"] == read_model_info(fmus["int1"]).guid
     from scipy.io import loadmat
     mat = loadmat(tmp_path / "fmu" / "results.mat")
-    assert np.allclose(mat["a_x"].ravel(), res.column("a.x"))
+    assert np.allclose(mat["a_x"].ravel(), res["a.x"])
 
 
 def test_iterative_with_fmu_rollback(fmus, scenario, tmp_path):
@@ -96,7 +96,7 @@ def test_iterative_with_fmu_rollback(fmus, scenario, tmp_path):
     """
     res = run_scenario(scenario(text), tmp_path / "it")
     assert res.status == "completed", res.message
-    assert np.allclose(res.column("g1.y")[1:], (0.8 * 2 + 1) / 0.6, rtol=1e-8)
+    assert np.allclose(res["g1.y"][1:], (0.8 * 2 + 1) / 0.6, rtol=1e-8)
     assert res.quality["counters"]["rollbacks"] > 0
 
 

@@ -36,8 +36,8 @@ def test_quality_report_and_plots(scenario, tmp_path):
     bond = q["bonds"][0]
     assert abs(bond["side_a"]["energy_J"] + np.sin(1.0) ** 2 / 2) < 4.5e-4   # measured 2.18e-4 J
     assert 0 < abs(bond["energy_residual_J"]) < 9.5e-4                       # measured 4.55e-4 J
-    t = res.column("time")
-    true_err = np.max(np.abs(res.column("a.y") - np.cos(t)))
+    t = res["time"]
+    true_err = np.max(np.abs(res["a.y"] - np.cos(t)))
     est = q["step_halving"]["variables"]["a.y"]["estimated_error"]
     print(f"step-halving estimate {est:.4e} against the true error {true_err:.4e}: {est / true_err - 1:+.4f}; "
           f"energy {bond['side_a']['energy_J'] + np.sin(1.0) ** 2 / 2:+.3e} J, "

@@ -107,7 +107,7 @@ def test_declared_unit_conversion_is_applied(scenario, tmp_path):
                      'connections = [{ from = "a.y", to = "b.u", convert = true }, "b.y -> a.u"]'))
     from ehsm.runner import run_scenario
     res = run_scenario(scenario(text), tmp_path / "o", overrides={"experiment.stop": 0.1})
-    assert res.column("b.y")[1] == pytest.approx(-1e5 * 0.1, rel=1e-12)
+    assert res["b.y"][1] == pytest.approx(-1e5 * 0.1, rel=1e-12)
 
 
 def test_set_override_on_the_command_line(scenario, tmp_path, capsys):

@@ -200,7 +200,7 @@ def test_disk_full_while_writing_results(tmp_path, monkeypatch):
         assert "No space left on device" in res.message
         rows = (out / "results.csv").read_text().splitlines()
         assert 1 < len(rows) < 2002 and all(len(r.split(",")) == len(rows[0].split(",")) for r in rows)
-        assert res.recorder.n == 2001                        # the run went on to the end
+        assert len(res.timeseries) == 2001                        # the run went on to the end
         # the rows kept may leave no room for the small files on a really full disk: each is written or named
         for name in ("manifest.json", "error.json"):
             if (out / name).exists():

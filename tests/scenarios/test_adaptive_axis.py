@@ -19,8 +19,8 @@ def test_adaptive_axis_meets_the_accuracy_target_with_fewer_steps(run):
     step, max_step = exp["step"], exp["options"]["max_step"]
     ref = reference_angle(1.0)
     res = run("bench_axis", {"experiment.stop": STOP})
-    t = res.column("time")
-    theta = np.interp(ref.t, t, res.column("motor1.theta"))
+    t = res["time"]
+    theta = np.interp(ref.t, t, res["motor1.theta"])
     err = np.max(np.abs(theta - ref["theta"])) / abs(ref["theta"][-1])
     h = np.diff(t)
     settled = h[:-1][t[1:-1] > 0.3]  # the last step ends at the stop time
@@ -48,17 +48,17 @@ def test_two_planes_on_one_supply_against_the_reference(run):
     # (measured 0.433 % and 0.415 %, about the co-simulation's own error on one axis; the axes now also share the
     # supply pressure, which sags less than 1 bar while both move).
     res = run("launcher_two_planes", {"experiment.stop": STOP})
-    t = res.column("time")
+    t = res["time"]
     for axis, set_point in (("motor1", 1.0), ("motor2", 0.5)):
         ref = reference_angle(set_point)
-        theta = np.interp(ref.t, t, res.column(f"{axis}.theta"))
+        theta = np.interp(ref.t, t, res[f"{axis}.theta"])
         err = np.max(np.abs(theta - ref["theta"])) / abs(ref["theta"][-1])
         print(f"two planes: {axis} error {err:.4%} of its final angle")
         assert err < 0.009, axis
     # Continuity of the supply at the end: pump = relief + what the valves draw from it (measured to 3.8e-10, the
     # settled supply's residual).
-    q_pump, q_relief = res.column("hps.Q_pump")[-1], res.column("hps.Q_relief")[-1]
-    q_valves = -(res.column("valve1.P_q")[-1] + res.column("valve2.P_q")[-1])
+    q_pump, q_relief = res["hps.Q_pump"][-1], res["hps.Q_relief"][-1]
+    q_valves = -(res["valve1.P_q"][-1] + res["valve2.P_q"][-1])
     print(f"two planes: continuity {q_pump / (q_relief + q_valves) - 1:.3g}")
     assert q_pump == pytest.approx(q_relief + q_valves, rel=8e-10)
 
@@ -75,9 +75,9 @@ def test_identical_axes_on_a_shared_supply_are_independent_axes(run):
         "experiment.options": {"order": pair_order},
         "inputs": [{"to": "pid1.theta_ref", "signal": "step", "time": STEP_TIME, "after": 1.0},
                    {"to": "pid2.theta_ref", "signal": "step", "time": STEP_TIME, "after": 1.0}]}, out="pair")
-    assert np.array_equal(res.column("motor1.theta"), res.column("motor2.theta"))
+    assert np.array_equal(res["motor1.theta"], res["motor2.theta"])
     single = run("bench_axis", {"experiment.stop": stop, "experiment.step": 1e-4, "experiment.algorithm": "gauss-seidel",
                                 "experiment.options": {"order": ["motor1", "pid", "valve1", "hps1"]}}, out="single")
-    assert np.array_equal(single.column("time"), res.column("time"))
-    assert np.max(np.abs(res.column("motor1.theta") - single.column("motor1.theta"))) < 1e-9
-    assert single.column("motor1.theta")[-1] > 0.9
+    assert np.array_equal(single["time"], res["time"])
+    assert np.max(np.abs(res["motor1.theta"] - single["motor1.theta"])) < 1e-9
+    assert single["motor1.theta"][-1] > 0.9

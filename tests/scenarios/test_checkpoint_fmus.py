@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import scipy.io
 
-from ehsm.checkpoint import read, unpack, write
+from ehsm.checkpoint import Schedule, read, unpack, write
 from ehsm.cli import main
 from ehsm.errors import ScenarioError
 from ehsm.runner import run_scenario
@@ -53,7 +53,7 @@ def test_default_scenario_resume_bit_identical(fmus, tmp_path):
     """The default scenario (8 FMUs, TLM lines, bonds in quality.json) over its first 30 steps."""
     ov = {**_fmu_overrides(fmus, "default"), "experiment.stop": 0.003}
     whole = run_scenario(SCENARIOS / "default.toml", tmp_path / "whole", overrides=ov,
-                         checkpoints={"at": [0.00123]})
+                         checkpoints=Schedule(at=(0.00123,)))
     assert whole.status == "completed" and whole.quality["bonds"]
     resumed = run_scenario(None, tmp_path / "resumed", resume=whole.files["checkpoint0"])
     assert resumed.status == "completed"
@@ -72,7 +72,7 @@ def test_adaptive_scenario_resume_mid_step_sequence(fmus, tmp_path):
     time is not a tick the sequence must hit: at 0.04 s the motor's Jacobian decided whether it lands on one.)"""
     ov = {**_fmu_overrides(fmus, "launcher_two_planes"), "experiment.stop": 0.05, "experiment.options.rtol": 0.2}
     whole = run_scenario(SCENARIOS / "launcher_two_planes.toml", tmp_path / "whole", overrides=ov,
-                         checkpoints={"at": [0.0401]})
+                         checkpoints=Schedule(at=(0.0401,)))
     ck = read(whole.files["checkpoint0"])
     assert unpack(ck.meta["master"]["algorithm"]["state"], ck.arrays)["h"] > 1 and ck.time > 0.0401
     resumed = run_scenario(None, tmp_path / "resumed", resume=whole.files["checkpoint0"])
@@ -83,7 +83,7 @@ def test_linear_inputs_resume_bit_identical_in_motion(fmus, tmp_path):
     """scenarios/bench_axis.toml (adaptive step, linear inputs): the checkpoint falls while the axis moves, where the
     controller's and the valve's inputs are drawn through the history the checkpoint keeps."""
     ov = {**_fmu_overrides(fmus, "bench_axis"), "experiment.stop": 0.1}
-    whole = run_scenario(SCENARIOS / "bench_axis.toml", tmp_path / "whole", overrides=ov, checkpoints={"at": [0.07]})
+    whole = run_scenario(SCENARIOS / "bench_axis.toml", tmp_path / "whole", overrides=ov, checkpoints=Schedule(at=(0.07,)))
     ck = read(whole.files["checkpoint0"])
     assert unpack(ck.meta["master"]["algorithm"]["state"], ck.arrays)["inputs"]["points"].min() >= 2
     resumed = run_scenario(None, tmp_path / "resumed", resume=whole.files["checkpoint0"])
@@ -95,7 +95,7 @@ def test_branch_with_a_tunable_parameter_equals_an_event_at_that_time(fmus, tmp_
     checkpoint's time; a fixed parameter is refused naming its variability."""
     scen = SCENARIOS / "default.toml"
     ov = {**_fmu_overrides(fmus, "default"), "experiment.stop": 0.003}
-    first = run_scenario(scen, tmp_path / "first", overrides=ov, checkpoints={"at": [0.001]})
+    first = run_scenario(scen, tmp_path / "first", overrides=ov, checkpoints=Schedule(at=(0.001,)))
     ck = first.files["checkpoint0"]
     branch = run_scenario(scen, tmp_path / "branch", overrides={"components.pid.parameters.Kp": 30.0},
                           start_from=ck)
@@ -132,7 +132,7 @@ def test_fmu_refusals(fmus, tmp_path):
         [recording]
         variables = ["pid.i"]
     """))
-    first = run_scenario(scen, tmp_path / "first", checkpoints={"at": [0.001]})
+    first = run_scenario(scen, tmp_path / "first", checkpoints=Schedule(at=(0.001,)))
     ckpt = read(first.files["checkpoint0"])
     ckpt.fmu_states["pid"] = b'{"format": 0}'
     write(tmp_path / "foreign.ckpt", ckpt)

@@ -11,13 +11,13 @@ def test_fig02_hps_pressures_reach_the_papers_values(run):
     # (physics notes), so this checks that the coupled HPS and throttle FMUs reach the calibrated static points;
     # the dead-headed supply must stay above the loaded one throughout the settled part.
     res = run("fig02_hps")
-    p1, p2 = res.column("hps1.p"), res.column("hps2.p")
+    p1, p2 = res["hps1.p"], res["hps2.p"]
     assert abs(p1[-1] - 91.4 * BAR) < 0.2 * BAR
     assert abs(p2[-1] - 90.5 * BAR) < 0.2 * BAR
-    t = res.column("time")
+    t = res["time"]
     assert np.all(p1[t > 0.05] > p2[t > 0.05])
     # the loaded supply passes the orifice flow Cd A sqrt(2 p / rho) of its 1e-6 m2 throttle, to 0.5 %
-    q = res.column("thr2.q")[-1]
+    q = res["thr2.q"][-1]
     assert abs(q / (0.61 * 1e-6 * math.sqrt(2 * p2[-1] / 867.0)) - 1) < 5e-3
 
 
@@ -26,8 +26,8 @@ def test_fig06_pilot_pressures_symmetric_at_null_and_split_with_current(run):
     pos = run("fig06_ehsv")
     neg = run("fig06_ehsv", {"inputs": [{"to": "valve.i", "signal": "step", "time": 0.005, "after": -0.01}]},
               out="neg")
-    t = pos.column("time")
-    P1, P2, x = pos.column("valve.P1"), pos.column("valve.P2"), pos.column("valve.x")
+    t = pos["time"]
+    P1, P2, x = pos["valve.P1"], pos["valve.P2"], pos["valve.x"]
     before = t < 0.005
     # null: P1 = P2 to rounding (1e-9 relative of about 105 bar) and the spool centred
     assert np.abs(P1[before] - P2[before]).max() < 1e-9 * P1[0]
@@ -39,10 +39,10 @@ def test_fig06_pilot_pressures_symmetric_at_null_and_split_with_current(run):
     assert abs(x[-1] / (0.556 * 0.01 / (900 * 0.03)) - 1) < 0.02
     # odd symmetry in the current: the -10 mA run mirrors the +10 mA run (1e-6 relative: same arithmetic up to
     # the rounding of the opposite flows)
-    assert np.allclose(neg.column("valve.x"), -x, atol=1e-6 * abs(x[-1]))
-    assert np.allclose(neg.column("valve.P1") - neg.column("valve.P2"), P2 - P1, atol=1e-6 * BAR)
+    assert np.allclose(neg["valve.x"], -x, atol=1e-6 * abs(x[-1]))
+    assert np.allclose(neg["valve.P1"] - neg["valve.P2"], P2 - P1, atol=1e-6 * BAR)
     # the port flows: into A what leaves B (zero load pressure), about 16 L/min at the 200 bar valve drop
-    qa, qb = pos.column("valve.A_q")[-1], pos.column("valve.B_q")[-1]
+    qa, qb = pos["valve.A_q"][-1], pos["valve.B_q"][-1]
     assert abs(qa + qb) < 1e-3 * qa
     assert 14e-3 / 60 < qa < 18e-3 / 60
 
@@ -50,8 +50,8 @@ def test_fig06_pilot_pressures_symmetric_at_null_and_split_with_current(run):
 def test_fig09_motor_speed_rises_to_the_throttle_flow_over_displacement(run):
     # Shortened to 0.1 s (60 ms after the throttle step; the speed is within 1 % of its final value by then).
     res = run("fig09_motor", {"experiment.stop": 0.1})
-    t, w = res.column("time"), res.column("motor.omega")
-    q, q_leak = res.column("thr.q"), res.column("motor.Q_leak")
+    t, w = res["time"], res["motor.omega"]
+    q, q_leak = res["thr.q"], res["motor.Q_leak"]
     D_m = 9 * math.pi / 4 * 6e-3 ** 2 * 28e-3 * math.sin(math.radians(25.0))
     assert np.all(w[t < 0.04] == 0.0)
     # flow continuity at the end: omega = 2 pi (Q - Q_leak) / D_m to 1 % (the speed still creeps up by about 0.5 %

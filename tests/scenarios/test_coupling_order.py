@@ -25,7 +25,7 @@ def error_pct(run, theta_ref, H, inputs):
                              "experiment.options": {"order": ["motor1", "pid", "valve1", "hps1"], "inputs": inputs}},
               out=f"{inputs}-{H:g}")
     t_ref, th_ref = theta_ref
-    theta = np.interp(t_ref, res.column("time"), res.column("motor1.theta"))
+    theta = np.interp(t_ref, res["time"], res["motor1.theta"])
     return float(np.max(np.abs(theta - th_ref)) / abs(th_ref[-1]) * 100), res
 
 

@@ -22,7 +22,7 @@ def test_fig13_open_loop_angle_grows_while_the_current_is_held(run):
     # speed (553.0 rad/s, settled in a 0.6 s run): measured 473.6 rad/s at 50 ms (bounded to +-5 %), the smallest
     # speed change per 0.1 ms +0.48 rad/s.
     res = run("fig13_open_loop", {"experiment.stop": 0.05})
-    t, th, w = res.column("time"), res.column("motor.theta"), res.column("motor.omega")
+    t, th, w = res["time"], res["motor.theta"], res["motor.omega"]
     after = t > 0.015
     print(f"fig13: |theta| before {np.abs(th[t < 0.01]).max():.3g}, omega end {w[-1]:.5g}, "
           f"min d omega {np.diff(w[after]).min():.3g}")
@@ -37,9 +37,9 @@ def test_fig14_pid_settles_on_the_set_point_open_loop_runs_away(run):
     # never saturated (measured peak 2.1 mA of 10). Open-loop axis: still turning at full speed (measured 552.6 rad/s),
     # far past the set point (measured 54.1 rad).
     res = run("fig14_pid", {"experiment.stop": 0.14})
-    t, th, i = res.column("time"), res.column("motor2.theta"), res.column("valve2.i")
+    t, th, i = res["time"], res["motor2.theta"], res["valve2.i"]
     late = t > 0.10
-    w1, th1 = res.column("motor1.omega")[-1], res.column("motor1.theta")[-1]
+    w1, th1 = res["motor1.omega"][-1], res["motor1.theta"][-1]
     print(f"fig14: late error {np.abs(th[late] - 1.0).max():.3g} rad, current ptp {np.ptp(i[t > 0.12]):.3g} A, "
           f"peak {np.abs(i).max():.3g} A; open loop {th1:.4g} rad, {w1:.4g} rad/s")
     assert np.abs(th[late] - 1.0).max() < 0.025
@@ -53,8 +53,8 @@ def test_fig14_literal_gains_limit_cycle(run):
     # overshoots the 1 rad set point by more than 100 % (measured peak 2.099 rad) and a line falls to the vapour
     # limit (measured -1.0132e5 Pa gauge: absolute zero pressure).
     res = run("fig14_pid_literal", {"experiment.stop": 0.045})
-    i, th = res.column("pid.i"), res.column("motor.theta")
-    p_min = min(res.column("motor.p_A").min(), res.column("motor.p_B").min())
+    i, th = res["pid.i"], res["motor.theta"]
+    p_min = min(res["motor.p_A"].min(), res["motor.p_B"].min())
     print(f"fig14 literal: peak {th.max():.4g} rad, lowest line pressure {p_min:.5g} Pa")
     assert i.max() == 10 * MA and i.min() == -10 * MA
     assert th.max() > 2.05
@@ -67,8 +67,8 @@ def test_fig15_pdpi_beats_pid(run):
     # 1.36 %); PID: overshoot of 16 % (measured 16.2 %, bounded below at 8 %), so the PD-PI's is smaller, and a
     # larger error at the end (measured 6.0e-3 against 1.2e-5 rad).
     res = run("fig15_pdpi", {"experiment.stop": 0.12})
-    t = res.column("time")
-    pid, pdpi = res.column("motor1.theta"), res.column("motor2.theta")
+    t = res["time"]
+    pid, pdpi = res["motor1.theta"], res["motor2.theta"]
     late = t > 0.10
     print(f"fig15: PD-PI late error {np.abs(pdpi[late] - 1.0).max():.3g}, overshoot PD-PI {pdpi.max() - 1:.3g} "
           f"PID {pid.max() - 1:.3g}, end error PD-PI {pdpi[-1] - 1:.3g} PID {pid[-1] - 1:.3g}")
@@ -91,8 +91,8 @@ def test_fig17_speed_rises_with_current_and_supply_pressure(run):
             res = run("fig17_supply", {"experiment.stop": 0.1, "components.valve.ports.P.pressure": ps,
                                        "components.valve.parameters.i": i,
                                        "components.motor.parameters.p_c0": 0.3377 * ps}, out=f"p{ps:g}_i{i:g}")
-            t = res.column("time")
-            w[ps, i] = float(np.mean(res.column("motor.omega")[t > 0.09]))
+            t = res["time"]
+            w[ps, i] = float(np.mean(res["motor.omega"][t > 0.09]))
     doubling = {ps: w[ps, 10 * MA] / w[ps, 5 * MA] - 2.0 for ps in (100e5, 200e5)}
     root = {i: w[200e5, i] / w[100e5, i] / math.sqrt(2.0) - 1 for i in (5 * MA, 10 * MA)}
     print(f"fig17: speeds {w}, doubling departures {doubling}, sqrt(p_s) departures {root}")
@@ -108,8 +108,8 @@ def test_default_scenario_runs_both_axes(run):
     # setting (measured peak 4.3 % above 195 bar, bounded at 8.5 %: it sags while the valves draw).
     res = run("default", {"experiment.stop": 0.09, "components.motor1.parameters.p_c0": 67.54e5,
                           "components.motor2.parameters.p_c0": 67.54e5})
-    ends = [res.column(f"{axis}.theta")[-1] for axis in ("motor1", "motor2")]
-    peak = res.column("hps1.p").max() / 195e5 - 1
+    ends = [res[f"{axis}.theta"][-1] for axis in ("motor1", "motor2")]
+    peak = res["hps1.p"].max() / 195e5 - 1
     print(f"default: final angles {ends}, supply peak {peak:+.4f} of 195 bar")
     assert all(abs(th - 1.0) < 0.09 for th in ends)
     assert 0 < peak < 0.085

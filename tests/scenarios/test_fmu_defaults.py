@@ -21,11 +21,11 @@ def test_a_loop_wired_with_every_default_settles_within_a_tenth_of_a_second(run)
     assert all("parameters" not in spec for spec in data["components"].values())  # really no parameter set
     assert data["inputs"] == [{"to": "pid.theta_ref", "signal": "step", "time": STEP_TIME, "after": STEP}]
     res = run("fmu_defaults")
-    t, theta = res.recorder.column("time"), res.recorder.column("motor.theta")
+    t, theta = res["time"], res["motor.theta"]
     m = step_metrics(t, theta, STEP, STEP_TIME, band=0.02)
     assert m.settling_time < 0.1, f"settles {m.settling_time:.3g} s after the step (2 % band)"
     assert abs(theta[-1] - STEP) < 0.02 * STEP
-    assert np.max(res.recorder.column("hps.p")) < 250e5       # a supply at the working pressure, not cavitating
+    assert np.max(res["hps.p"]) < 250e5       # a supply at the working pressure, not cavitating
 
 
 def test_the_pdpi_defaults_are_the_tuned_gains_the_scenarios_use():

@@ -27,7 +27,7 @@ def test_closed_loop_angle_converges_to_the_reference(run):
                                         "components.motor.parameters.T_line": H,
                                         "recording.decimation": int(round(1e-4 / H)),
                                         "components.pid.parameters.K_fb": 0.1}, out=f"H{H:g}")
-        th = np.interp(ref.t, res.column("time"), res.column("motor.theta"))
+        th = np.interp(ref.t, res["time"], res["motor.theta"])
         errors[H] = np.abs(th - ref["theta"]).max()
     print(f"step halving: max |theta - reference| {errors}")
     assert errors[1e-5] < 2e-3                                    # measured 9.25e-4 rad (1 % would be 1e-2)

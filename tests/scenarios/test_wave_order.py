@@ -47,10 +47,10 @@ def references():
 def errors(run, references, H, overrides):
     res = run("default", {"experiment.step": H, "experiment.stop": STOP, "recording.decimation": max(1, round(DT / H)),
                           **overrides}, out=f"H{H:g}-{len(overrides)}")
-    t = res.column("time")
+    t = res["time"]
     k = np.rint(t / DT).astype(int)
     on = np.abs(t - k * DT) < 1e-9          # the recorded points on the reference's grid
-    return {var: float(np.max(np.abs(res.column(var)[on] - ref[k[on]]))) for var, ref in references.items()}
+    return {var: float(np.max(np.abs(res[var][on] - ref[k[on]]))) for var, ref in references.items()}
 
 
 def test_interpolated_bonds_are_second_order_on_both_axes(run, references):

@@ -3,13 +3,14 @@ the package (SHA-256) and the FMUs it holds, the resumed run's results are the u
 from __future__ import annotations
 
 from ehsm.cli import main
+from ehsm.checkpoint import Schedule
 from ehsm.runner import run_scenario
 from ssp_hand_written import hand_written_package
 
 
 def test_package_resume_bit_identical(ssp_fmus, tmp_path, capsys):
     package = hand_written_package(tmp_path / "hand.ssp", ssp_fmus)
-    whole = run_scenario(package, tmp_path / "whole", checkpoints={"at": [0.0025]})
+    whole = run_scenario(package, tmp_path / "whole", checkpoints=Schedule(at=(0.0025,)))
     assert whole.status == "completed"
     ckpt = whole.files["checkpoint0"]
     assert main(["run", "--resume", str(ckpt), "--out", str(tmp_path / "resumed")]) == 0

@@ -60,12 +60,12 @@ def test_grid_table_equals_runs_made_one_by_one(scenario, tmp_path, client):
         st = json.loads((folder / "status.json").read_text())
         pids.add(st["pid"])
         one = run_scenario(path, tmp_path / "one" / v.run_id, overrides=st["overrides"], progress=False)
-        t = one.column("time")
+        t = one["time"]
         assert row["u"] == v.values["u"] and row["experiment.algorithm"] == v.values["experiment.algorithm"]
         for m in spec.metrics:
-            assert row[m.name] == m.evaluate(t, one.column(m.variable))
+            assert row[m.name] == m.evaluate(t, one[m.variable])
         for name in ("lag.y", "acc.z"):
-            y = one.column(name)
+            y = one[name]
             assert row[f"final({name})"] == y[-1]
             assert row[f"max({name})"] == np.max(y) and row[f"min({name})"] == np.min(y)
         assert (folder / "results.csv").read_bytes() == (one.out_dir / "results.csv").read_bytes()

@@ -38,7 +38,7 @@ def references():
 
 
 def max_error(res, var, ref) -> float:
-    return float(np.abs(np.interp(ref.t, res.column("time"), res.column(var)) - ref["theta"]).max())
+    return float(np.abs(np.interp(ref.t, res["time"], res[var]) - ref["theta"]).max())
 
 
 def test_step_alone_converges_at_first_order_on_both_axes(run, references):

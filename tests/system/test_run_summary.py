@@ -28,17 +28,12 @@ def _cli(fmus, scenario: str, out, *extra: str) -> tuple[int, str]:
     return code, printed.getvalue()
 
 
-class _Rows:
-    """results.csv as the plots read a recorder."""
-
-    def __init__(self, path):
-        with open(path, newline="") as f:
-            rows = list(csv.reader(f))
-        self.variables = rows[0][1:]
-        self.data = np.array([[float(x) for x in r] for r in rows[1:]])
-
-    def column(self, name):
-        return self.data[:, 0] if name == "time" else self.data[:, self.variables.index(name) + 1]
+def _rows(path) -> np.ndarray:
+    """results.csv as a run's time series (:attr:`ehsm.runner.Result.timeseries`), which the plots read."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    data = np.array([[float(x) for x in r] for r in rows[1:]])
+    return data.view(np.dtype([(n, np.float64) for n in rows[0]])).reshape(len(data))
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +52,7 @@ def figures(fmus, default):
     out, _ = default
     system = load_system(SCENARIOS / "default.toml", {**fmu_overrides(SCENARIOS / "default.toml", fmus),
                                                       "experiment.stop": 0.15})
-    rows = _Rows(out / "results.csv")
+    rows = _rows(out / "results.csv")
     figs = {p.file: figure(system, rows, p) for p in system.plots}
     for f in figs.values():
         f.canvas.draw()
@@ -120,7 +115,7 @@ def test_step_keeps_the_output_interval(fmus, tmp_path):
     """The scenario records every 1e-4 s (its step): so does --step 2e-5 (decimation 5)."""
     code, printed = _cli(fmus, "default.toml", tmp_path / "run", "--step", "2e-5", "--set", "experiment.stop=0.01")
     assert code == 0, printed
-    t = _Rows(tmp_path / "run" / "results.csv").column("time")
+    t = _rows(tmp_path / "run" / "results.csv")["time"]
     assert np.allclose(t, np.arange(101) * 1e-4, rtol=0, atol=1e-12)
 
 
