@@ -2,9 +2,10 @@
 
 With ``stream`` set, the CSV is written while the run goes: the header at the start, then the committed rows at
 least every ``flush_seconds`` of wall time and at the end, each batch flushed to the operating system, so a process
-killed at any moment (SIGKILL, a native crash of an FMU) leaves a readable CSV with every row up to the last flush.
-The streamed file is the same, byte for byte, as :meth:`Recorder.write_csv` writes at the end. The MAT file's
-header carries no time stamp (:data:`MAT_HEADER`), so the same rows give the same bytes.
+killed at any moment (SIGKILL, a native crash of an FMU) leaves a readable CSV with every row up to the last flush:
+a header line, then one line per row, each value the ``repr`` of its double (it reads back exactly), lines ended by
+CRLF as the csv module writes them. The MAT file's header carries no time stamp (:data:`MAT_HEADER`), so the same rows
+give the same bytes.
 """
 from __future__ import annotations
 
@@ -127,9 +128,9 @@ class Recorder(Observer):
         self.committed()
 
     def _flush(self) -> None:
-        """Write the rows committed since the last flush (lines as :meth:`write_csv` writes them) and hand them to
-        the operating system. On a write error the file is cut back to the end of the last complete batch and
-        streaming stops (``write_error``): the file never ends in a cut line."""
+        """Write the rows committed since the last flush and hand them to the operating system. On a write error
+        the file is cut back to the end of the last complete batch and streaming stops (``write_error``): the file
+        never ends in a cut line."""
         data = self._pending + "".join(",".join(repr(float(x)) for x in row) + "\r\n"
                                        for row in self.buf[self._written:self.n]).encode("ascii")
         try:
@@ -180,13 +181,6 @@ class Recorder(Observer):
 
     def column(self, name: str) -> np.ndarray:
         return self.data[:, 0] if name == "time" else self.data[:, self.variables.index(name) + 1]
-
-    def write_csv(self, path: Path) -> None:
-        with open(path, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(["time"] + self.variables)
-            for row in self.data:
-                w.writerow([repr(float(x)) for x in row])
 
     def write_mat(self, path: Path) -> None:
         from scipy.io import savemat
