@@ -50,9 +50,9 @@ def figure_style():
 
 def write_atomic(path: Path, write) -> None:
     """``write(tmp)`` then rename into place: a file of the report is complete or as it was before."""
-    from ehsm.runner import _atomic
+    from ehsm.files import write_atomic as atomic
 
-    _atomic(path, write)
+    atomic(path, write)
 
 
 def save_figure(fig, figdir: Path, name: str) -> str:
