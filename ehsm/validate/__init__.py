@@ -18,11 +18,11 @@ from .report import Finding, Report
 __all__ = ["Finding", "Report", "validate_fmu", "validate_scenario", "validate_path"]
 
 
-def validate_fmu(path: str | Path, dynamic: bool = True, steps: int = 50, timeout: float = 30.0,
-                 strict: bool = False) -> Report:
+def validate_fmu(path: str | Path, dynamic: bool = True, steps: int = 50, timeout: float = 30.0) -> Report:
     """Check one FMU: statically, then (if it is a loadable FMI 2.0 Co-Simulation FMU) dynamically. An FMI 3.0 FMU
     gets fmpy's validation and a few checks of its own (:mod:`.fmi3`; the report says what was not checked).
-    ``strict`` makes the findings that are errors only under ``--strict`` errors (else they are warnings)."""
+    Severities: error (the standard forbids it), warning (a defect the standard does not forbid outright: what
+    ``--strict`` also fails on), info (a note: a measurement, or a usage the standard's own examples make)."""
     from .dynamic import check_dynamic
     from .fmi3 import check_fmu3, fmi_version
     from .ports import check_ports
@@ -37,7 +37,7 @@ def validate_fmu(path: str | Path, dynamic: bool = True, steps: int = 50, timeou
             report.findings += more
         return report
     with tempfile.TemporaryDirectory(prefix="ehsm-fmu-") as tmp:
-        findings, model = check_fmu(path, tmp, strict)
+        findings, model = check_fmu(path, tmp)
         report.findings += findings
         if model is None:
             return report

@@ -17,8 +17,8 @@ def add_arguments(parser) -> None:
                         help="FMU (.fmu) or scenario (.toml) files, or folders: every .fmu and .toml in them")
     parser.add_argument("--json", action="store_true", help="print the reports as JSON")
     parser.add_argument("--strict", action="store_true",
-                        help="exit non-zero on warnings too; Outputs / Derivatives depending on parameters are "
-                             "errors instead of warnings")
+                        help="exit non-zero on warnings too (defects the standard does not forbid outright); "
+                             "notes (info) never fail")
     parser.add_argument("--static-only", action="store_true",
                         help="skip the dynamic checks (nothing of the FMU is run)")
     parser.add_argument("--timeout", type=float, default=30.0, metavar="S",
@@ -46,8 +46,7 @@ def run(args) -> int:
     from .report import Report, error, to_json, to_text
 
     reports = []
-    options = {"dynamic": not args.static_only, "steps": args.steps, "timeout": args.timeout,
-               "strict": args.strict}
+    options = {"dynamic": not args.static_only, "steps": args.steps, "timeout": args.timeout}
     for path, files in expand(args.paths):
         if not files:
             reports.append(Report(path, "unknown", [error(

@@ -155,11 +155,8 @@ def _float(text: str | None) -> float | None:
         return None
 
 
-def check_fmu(path: str | Path, workdir: str | Path, strict: bool = False) -> tuple[list[Finding], FmuModel | None]:
-    """Check the FMU at ``path`` (extracted into ``workdir``); return the findings and the parsed model.
-
-    ``strict`` turns the findings that are errors only under ``--strict`` (Outputs / Derivatives depending on
-    parameters) into errors; otherwise they are warnings."""
+def check_fmu(path: str | Path, workdir: str | Path) -> tuple[list[Finding], FmuModel | None]:
+    """Check the FMU at ``path`` (extracted into ``workdir``); return the findings and the parsed model."""
     path = Path(path)
     root = Path(workdir)
     findings: list[Finding] = []
@@ -207,7 +204,7 @@ def check_fmu(path: str | Path, workdir: str | Path, strict: bool = False) -> tu
         return findings, None
     findings += _check_variables(md, model)
     findings += _check_units_and_types(md, model)
-    findings += _check_model_structure(md, model, strict)
+    findings += _check_model_structure(md, model)
     findings += _check_naming(md, model)
     findings += _check_default_experiment(md)
     findings += _check_binaries(model)
@@ -417,11 +414,12 @@ def _check_aliases(model: FmuModel) -> list[Finding]:
         if len(constant) > 1:
             out.append(error("FMI2 2.2.7", f"value reference {vr} ({base}) is shared by {names}: a constant may "
                                            "only be an alias of constants", **f))
-        with_start = [v.name for v in vs if v.start is not None]
+        with_start = [v.name for v in vs if v.start is not None and v.variability != "constant"]
         if len(with_start) > 1:
-            out.append(warning("FMI2 2.2.7", f"value reference {vr} ({base}) is shared by {names} (aliases) and "
-                                             f"{len(with_start)} of them give a start value ({', '.join(with_start)}); "
-                                             "at most one alias should", **f))
+            out.append(error("FMI2 2.2.7", f"value reference {vr} ({base}) is shared by {names} (aliases) and "
+                                           f"{len(with_start)} of them with variability other than constant give "
+                                           f"a start value ({', '.join(with_start)}): at most one may (2.2.7, "
+                                           "valueReference)", **f))
         inputs = [v.name for v in vs if v.causality == "input"]
         outputs = [v.name for v in vs if v.causality == "output"]
         if inputs and outputs:
@@ -503,7 +501,7 @@ def _check_unit_ref(unit, display, units: dict[str, set[str]], rule: str, f: dic
 
 
 # --- model structure (2.2.8) ------------------------------------------------------------------------------------
-def _check_model_structure(md, model: FmuModel, strict: bool = False) -> list[Finding]:
+def _check_model_structure(md, model: FmuModel) -> list[Finding]:
     out: list[Finding] = []
     rule = "FMI2 2.2.8"
     vs = model.variables
@@ -572,8 +570,8 @@ def _check_model_structure(md, model: FmuModel, strict: bool = False) -> list[Fi
     run_known = {v.index for v in vs if v.causality in ("input", "independent")} | state_index
     init_known = {v.index for v in vs if v.causality in ("input", "independent") or v.initial == "exact"}
     # A dependency of an output or a derivative on a parameter is outside the letter of 2.2.8 but accepted by fmpy
-    # and the FMI Library and used by the standard's own examples (BouncingBall's der(v) on g): a warning, an error
-    # under --strict.
+    # and the FMI Library and used by the standard's own examples (BouncingBall's der(v) on g): a note (info), which
+    # --strict does not raise (it raises warnings, the defects that are not errors).
     parameters = {v.index for v in vs if v.causality in ("parameter", "calculatedParameter")}
     for tag, items, known, tolerated, desc in (
             ("Outputs", outputs, run_known, parameters,
@@ -583,7 +581,7 @@ def _check_model_structure(md, model: FmuModel, strict: bool = False) -> list[Fi
             ("InitialUnknowns", initial, init_known, set(),
              "inputs, variables with initial exact or the independent variable")):
         for u, v in items:
-            out += _check_dependencies(u, v, tag, known, tolerated, desc, vs, strict)
+            out += _check_dependencies(u, v, tag, known, tolerated, desc, vs)
     return out
 
 
@@ -610,7 +608,7 @@ def _exact_list(out: list[Finding], tag: str, listed: list[Variable], expected: 
 
 
 def _check_dependencies(u, v: Variable | None, tag: str, known: set[int], tolerated: set[int], desc: str,
-                        vs: list[Variable], strict: bool = False) -> list[Finding]:
+                        vs: list[Variable]) -> list[Finding]:
     rule = "FMI2 2.2.8"
     out: list[Finding] = []
     name = v.name if v is not None else None
@@ -635,11 +633,9 @@ def _check_dependencies(u, v: Variable | None, tag: str, known: set[int], tolera
             out.append(error(rule, f"{tag}: dependency {k} is not a ScalarVariable index (1..{len(vs)})", **f))
         elif k in tolerated and k not in known:
             d = vs[k - 1]
-            severity = error if strict else warning
-            out.append(severity(rule, f"{tag}: {name} depends on the {d.causality} {d.name} (index {k}); the standard "
-                                      f"lists only {desc} as knowns here, but fmpy and the FMI Library accept "
-                                      "parameters and the standard's own examples use them (an error with "
-                                      "--strict)", **f))
+            out.append(info(rule, f"{tag}: {name} depends on the {d.causality} {d.name} (index {k}); the standard "
+                                  f"lists only {desc} as knowns here, but fmpy and the FMI Library accept "
+                                  "parameters and the standard's own examples use them (a note, not a defect)", **f))
         elif k not in known:
             d = vs[k - 1]
             out.append(error(rule, f"{tag}: {name} depends on {d.name} (index {k}, causality {d.causality}, "

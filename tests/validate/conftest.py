@@ -332,6 +332,7 @@ def zoo(tmp_path_factory) -> dict[str, Path]:
         "misnamed_binary": _sub(r'modelIdentifier="VzClean"', 'modelIdentifier="VzOther"'),
         "schema": _sub(r"<ModelVariables>", "<ModelVariables bogus=\"1\">"),
         "warning_only": _sub(r'name="flag"', 'name="the flag"'),
+        "aliased_starts": _sub(r'(name="y0" valueReference=")3"', r'\g<1>1"'),
     }
     for name, edit in edits.items():
         fmus[name] = edit_xml(clean, folder / f"{name}.fmu", edit)

@@ -4,8 +4,8 @@ no error on any of them, and the three behaviours that used to be false alarms r
 - ``Counter`` asks the master to stop (doStep Discard with fmi2Terminated = true): an info, not a lifecycle error.
 - ``Feedthrough`` and ``Sampler`` pass NaN and infinite inputs on to their outputs: infos ("propagated"), kept
   apart from non-finite outputs produced from finite inputs (the zoo's ``c_overflow``, an error).
-- ``BouncingBall`` lets der(v) depend on the parameter g (as the standard's example does): a warning, an error only
-  under ``--strict``.
+- ``BouncingBall`` lets der(v) depend on the parameter g (as the standard's example does): a note (info), which
+  ``--strict`` does not raise either.
 
 The models' behaviour is checked as well (a validator run on FMUs that compute nonsense would prove little): the
 counter's count and stop time, the ball's first impact at sqrt(2 h0 / g) and the restitution of its speed, the
@@ -63,16 +63,15 @@ def test_propagated_non_finite_inputs_are_information(corpus_reports, name, inp,
         assert all(f"{y} = " in f.message for y in outputs), f.message
 
 
-def test_parameter_dependency_is_a_warning_and_an_error_under_strict(corpus, corpus_reports):
-    from ehsm.validate import validate_fmu
-
-    warnings = corpus_reports["BouncingBall"].warnings
-    assert [(f.rule, f.variable) for f in warnings] == [("FMI2 2.2.8", "der(v)")], _show(corpus_reports["BouncingBall"])
-    assert "depends on the parameter g" in warnings[0].message
-    strict = validate_fmu(corpus["BouncingBall"], dynamic=False, strict=True)
-    assert [(f.rule, f.variable) for f in strict.errors] == [("FMI2 2.2.8", "der(v)")]
-    assert main(["validate", "--static-only", str(corpus["BouncingBall"])]) == 0
-    assert main(["validate", "--static-only", "--strict", str(corpus["BouncingBall"])]) == 1
+def test_parameter_dependency_is_a_note_that_strict_does_not_raise(corpus, corpus_reports):
+    """BouncingBall's der(v) depends on the parameter g, as the standard's own example does: a note, and the
+    conforming corpus passes --strict (Feedthrough's outputs on its parameters likewise)."""
+    report = corpus_reports["BouncingBall"]
+    notes = [f for f in report.findings if f.severity == "info" and f.rule == "FMI2 2.2.8"]
+    assert [f.variable for f in notes] == ["der(v)"] and "depends on the parameter g" in notes[0].message, \
+        _show(report)
+    assert not report.warnings and not report.errors, _show(report)
+    assert main(["validate", "--static-only", "--strict", *[str(p) for p in corpus.values()]]) == 0
 
 
 def test_command_exits_0_on_the_whole_corpus(corpus, capsys):

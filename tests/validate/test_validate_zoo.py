@@ -28,6 +28,7 @@ DEFECTS = {
     "input_output_shared_vr": ("FMI2 2.2.7", "z", "shared by the input u and the output z"),
     "start_above_max": ("FMI2 2.2.7", "T", "above max"),
     "duplicate_name": ("FMI2 2.2.7", "k", "not unique"),
+    "aliased_starts": ("FMI2 2.2.7", "y0", "at most one may"),   # two parameters aliased, each with a start
     "misnamed_binary": ("FMI2 2.3", None, "named after the modelIdentifier"),
     "schema": ("FMI2 2.2", None, "bogus"),
     "VzAbort": ("FMI2 4.2.2", None, "SIGABRT"),
@@ -41,8 +42,8 @@ C_DEFECTS = {
     "c_crash": ("FMI2 4.2.2", None, "SIGSEGV"),
     "c_overflow": ("FMI2 2.1.3", "u", "non-finite outputs produced from finite inputs"),
 }
-STRICT_ONLY = {"dependency_on_parameter": ("FMI2 2.2.8", "z", "depends on the parameter k")}
-"""Defects that are warnings by default and errors under --strict."""
+NOTES = {"dependency_on_parameter": ("FMI2 2.2.8", "z", "depends on the parameter k")}
+"""Findings that are notes (info): not defects, so neither the default nor --strict fails the FMU for them."""
 
 
 def _show(report) -> str:
@@ -68,20 +69,15 @@ def test_each_defect_is_caught_with_its_rule(reports, name):
     assert {f.rule for f in report.errors} == {rule}, f"{name} has exactly one defect:\n{_show(report)}"
 
 
-@pytest.mark.parametrize("name", list(STRICT_ONLY))
-def test_strict_only_defect_is_a_warning_by_default_and_an_error_under_strict(zoo, reports, name):
-    from ehsm.validate import validate_fmu
-
-    rule, variable, words = STRICT_ONLY[name]
+@pytest.mark.parametrize("name", list(NOTES))
+def test_a_note_fails_neither_by_default_nor_under_strict(zoo, reports, name):
+    rule, variable, words = NOTES[name]
     report = reports[name]
-    assert not report.errors, _show(report)
-    assert [f for f in report.warnings if f.rule == rule and f.variable == variable and words in f.message], \
-        _show(report)
-    strict = validate_fmu(zoo[name], dynamic=False, strict=True)
-    hits = [f for f in strict.errors if f.rule == rule and f.variable == variable and words in f.message]
-    assert hits and {f.rule for f in strict.errors} == {rule}, _show(strict)
+    assert not report.errors and not report.warnings, _show(report)
+    assert [f for f in report.findings if f.severity == "info" and f.rule == rule and f.variable == variable
+            and words in f.message], _show(report)
     assert main(["validate", "--static-only", str(zoo[name])]) == 0
-    assert main(["validate", "--static-only", "--strict", str(zoo[name])]) == 1
+    assert main(["validate", "--static-only", "--strict", str(zoo[name])]) == 0
 
 
 def test_a_fixed_parameter_set_after_initialisation_and_ignored_with_ok_is_a_warning(reports):
@@ -96,10 +92,10 @@ def test_a_fixed_parameter_set_after_initialisation_and_ignored_with_ok_is_a_war
 
 
 def test_every_broken_zoo_fmu_is_caught(zoo, reports):
-    """The whole zoo: each broken entry fails ``ehsm validate`` (with --strict for the strict-only ones)."""
-    broken = [n for n in zoo if n not in ("clean", "c_clean", "warning_only", "ignores_fixed")]
-    missed = [n for n in broken if not reports[n].failed(strict=n in STRICT_ONLY)]
-    assert not missed and set(broken) <= set(DEFECTS) | set(C_DEFECTS) | set(STRICT_ONLY), missed
+    """The whole zoo: each broken entry fails ``ehsm validate``."""
+    broken = [n for n in zoo if n not in ("clean", "c_clean", "warning_only", "ignores_fixed", *NOTES)]
+    missed = [n for n in broken if not reports[n].failed()]
+    assert not missed and set(broken) <= set(DEFECTS) | set(C_DEFECTS), missed
 
 
 def test_static_findings_name_the_line_of_the_model_description(reports):
