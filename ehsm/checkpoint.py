@@ -25,13 +25,15 @@ import datetime
 import hashlib
 import json
 import os
+import math
 import struct
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .errors import EhsmError
+from .errors import EhsmError, SlaveError
 from .version import __version__
 
 MAGIC = b"EHSMCKPT"
@@ -273,5 +275,95 @@ class Schedule:
         return bool(self.at) or self.every is not None or self.every_wall is not None or self.on_interrupt
 
 
-__all__ = ["Checkpoint", "CheckpointError", "FORMAT", "MAGIC", "Schedule", "check_identity", "decode", "encode",
+class Checkpointing:
+    """The execution's checkpoint writer, a component of its own: the ticks a :class:`Schedule` wants, the wall-time
+    timer, the files written (a periodic one replaces the previous periodic one). ``capture(reason)`` gives the
+    :class:`Checkpoint` of the run at its current communication point; a file that cannot be written is noted in
+    ``notes`` and the run goes on."""
+
+    def __init__(self, schedule: Schedule | None, timebase, capture, notes: list[str]):
+        self.schedule = schedule if schedule is not None and schedule.active else None
+        self.timebase, self.capture, self.notes = timebase, capture, notes
+        self.written: list[Path] = []
+        self.due = False
+        """Set by the wall-time timer: write a checkpoint after the step that is running."""
+        self.next_tick = timebase.n_ticks + 1
+        """The next tick at which the schedule wants a checkpoint (n_ticks + 1: none)."""
+        self._periodic: Path | None = None
+        self._last_tick = -1
+        self._stop_timer: threading.Event | None = None
+        self._timer: threading.Thread | None = None
+
+    def start(self, tick: int) -> None:
+        """The run steps from ``tick``: start the wall-time timer and find the first checkpoint's tick."""
+        if self.schedule is None:
+            return
+        if self.schedule.every_wall:
+            self._stop_timer = stop = threading.Event()
+            period = self.schedule.every_wall
+
+            def timer():
+                while not stop.wait(period):
+                    self.due = True
+
+            self._timer = threading.Thread(target=timer, name="ehsm-checkpoint-timer", daemon=True)
+            self._timer.start()
+        self.next_tick = self._after(tick)
+
+    def stop(self) -> None:
+        """Stop the wall-time timer (idempotent)."""
+        if self._stop_timer is not None:
+            self._stop_timer.set()
+            self._timer.join()
+            self._stop_timer = None
+
+    def after_step(self, tick: int, t: float) -> str | None:
+        """After the step that reached ``tick`` (time t): write the checkpoint due there, if any. Returns why the
+        run ends there (the last checkpoint of a schedule that halts after it), else None."""
+        if not (tick >= self.next_tick or self.due) or tick >= self.timebase.n_ticks:
+            return None
+        sch, tb = self.schedule, self.timebase
+        explicit = any(self._last_tick < tb.tick_at_or_after(x) <= tick for x in sch.at)
+        path = self.write("at" if explicit else "periodic", t)
+        self.due = False
+        if path is not None and not explicit:
+            if self._periodic is not None and self._periodic != path:
+                try:
+                    self._periodic.unlink()
+                    self.written.remove(self._periodic)
+                except (OSError, ValueError):
+                    pass
+            self._periodic = path
+        self._last_tick = tick
+        self.next_tick = self._after(tick)
+        if sch.halt_after_last and self.next_tick > tb.n_ticks and not sch.every and not sch.every_wall:
+            return f"checkpoint written at t = {t:.9g} s (the run ends there)"
+        return None
+
+    def interrupted(self, tick: int, t: float) -> None:
+        """The run was interrupted after the step that reached ``tick``: write a checkpoint if the schedule asks."""
+        if self.schedule is not None and self.schedule.on_interrupt and tick < self.timebase.n_ticks:
+            self.write("interrupt", t)
+
+    def write(self, reason: str, t: float) -> Path | None:
+        """Write a checkpoint of the run at t into the schedule's folder; None (and a note) when it cannot."""
+        try:
+            path = write(self.schedule.folder / file_name(t), self.capture(reason))
+        except (OSError, SlaveError) as exc:
+            self.notes.append(f"t = {t:.9g} s: cannot write a checkpoint: {getattr(exc, 'strerror', None) or exc}")
+            return None
+        self.written.append(path)
+        return path
+
+    def _after(self, tick: int) -> int:
+        """The first tick after ``tick`` at which the schedule wants a checkpoint (n_ticks + 1: none)."""
+        sch, tb = self.schedule, self.timebase
+        ticks = [tb.tick_at_or_after(x) for x in sch.at]
+        if sch.every:
+            j = math.floor(tb.time(tick) / sch.every + 1e-9) + 1
+            ticks.append(tb.tick_at_or_after(j * sch.every))
+        return min((k for k in ticks if k > tick), default=tb.n_ticks + 1)
+
+
+__all__ = ["Checkpoint", "CheckpointError", "Checkpointing", "FORMAT", "MAGIC", "Schedule", "check_identity", "decode", "encode",
            "file_name", "identity", "metadata", "pack", "read", "unpack", "write"]

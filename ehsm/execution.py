@@ -1,6 +1,11 @@
 """Execution: the facade that ties a validated system, its slaves, an algorithm, the scenario events and the
 observers together, and runs it from start to stop (or to a stop condition, a failure or an interrupt).
 
+The loop is libcosim's ``execution::step``, repeated: the events due, ``algorithm.advance`` (one step, or a run of
+compiled steps for a fixed step: :meth:`ehsm.algorithms.fixed.FixedStep.prepare` decides), the observers. Around
+it, components of their own: the checkpoint writer (:class:`ehsm.checkpoint.Checkpointing`) and the call watchdog
+(:class:`ehsm.watchdog.Watchdog`).
+
 Nothing is lost on failure: :meth:`Execution.run` never raises for a slave or algorithm failure; it returns an
 :class:`ExecutionResult` with status ``failed`` and the error, the observers keep everything up to the last
 completed step.
@@ -8,91 +13,48 @@ completed step.
 from __future__ import annotations
 
 import bisect
-import math
-import signal
-import threading
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import algorithms as algs
-from . import step_runs
-from .step_runs import all_finite
+from .checkpoint import Checkpointing
 from .errors import AlgorithmError, SlaveError, SlaveFailure
 from .observers.base import Observer
+from .step_runs import all_finite
 from .varref import VarRef
+from .watchdog import CallTimeout, Watchdog
 
 
-class CallTimeout(BaseException):
-    """Raised by the watchdog in the main thread when no FMU call has returned for ``experiment.call_timeout``
-    seconds. A BaseException, so that a model's ``except Exception`` does not swallow it."""
+class Events:
+    """The scenario's events by tick, and the input breakpoints: what is set before a step and how far the step
+    may go (an input that jumps ends a step there)."""
 
+    def __init__(self, system, timebase):
+        self.pending = [(timebase.tick_at_or_after(e.time), e) for e in system.events]
+        self.applied = 0
+        """How many of the scenario's events have been applied (a checkpoint keeps it)."""
+        self.breaks = sorted({timebase.tick_at_or_after(b) for i in system.inputs for b in i.signal.breakpoints()}
+                             | {k for k, _ in self.pending} | {timebase.n_ticks})
+        self.next_break = 0
 
-class Watchdog:
-    """Per-call timeout for in-process FMUs (``experiment.call_timeout``).
+    def skip(self, applied: int) -> None:
+        """A resumed run: the first ``applied`` events were applied before the checkpoint."""
+        del self.pending[:applied]
+        self.applied = applied
 
-    Every slave's ``do_step`` is wrapped to count calls (a compiled call batch counts into ``batched``). An
-    interval timer (``SIGALRM``, period a quarter of the timeout, at most 1 s) checks the count; when it has not
-    changed for ``timeout`` seconds, the handler raises :class:`CallTimeout` in the main thread, which is where a pythonfmu model's Python code runs: a model looping
-    in Python is interrupted there (pythonfmu then returns fmi2Fatal, or the model returns fmi2Discard) and the
-    master reports the component and the call. A hang in native code that never returns to Python (a C FMU, a
-    blocking system call) cannot be interrupted this way; run such FMUs in a supervised child process (as
-    ``ehsm validate`` and ``ehsm sweep`` do). Only in the main thread (signals); elsewhere the timeout is not armed
-    and a note says so.
-    """
+    def apply_due(self, tick: int, set_values) -> None:
+        """Set the assignments of every event due at ``tick`` (``set_values(assignments)``)."""
+        while self.pending and self.pending[0][0] <= tick:
+            self.applied += 1
+            set_values(self.pending.pop(0)[1].assignments)
 
-    def __init__(self, timeout: float):
-        self.timeout = float(timeout)
-        self.period = min(self.timeout / 4.0, 1.0)
-        self.count = 0
-        self.batched: list[np.ndarray] = []
-        """The counters of doStep entries and returns of the compiled call batches (:mod:`ehsm.call_batch`)."""
-        self.fired = False
-        self.armed = False
-        self._seen = -1
-        self._since = 0.0
-        self._old = None
-        self._old_timer = (0.0, 0.0)
-
-    def wrap(self, slave) -> None:
-        step = slave.do_step
-
-        def do_step(t, h):
-            self.count += 1
-            step(t, h)
-            self.count += 1
-
-        do_step.batch_aware = True      # a call batch counts into slave.call_counter instead
-        slave.do_step = do_step
-        slave.call_counter = self.batched
-
-    def _tick(self, signum, frame):
-        now = time.monotonic()
-        count = self.count + sum(int(c[0]) for c in self.batched)
-        if count != self._seen:
-            self._seen, self._since = count, now
-            return
-        if now - self._since >= self.timeout:
-            self.fired = True
-            raise CallTimeout(f"no FMU call returned within experiment.call_timeout = {self.timeout:g} s")
-
-    def arm(self) -> bool:
-        if threading.current_thread() is not threading.main_thread():
-            return False
-        self._seen, self._since = self.count + sum(int(c[0]) for c in self.batched), time.monotonic()
-        self._old = signal.signal(signal.SIGALRM, self._tick)
-        self._old_timer = signal.setitimer(signal.ITIMER_REAL, self.period, self.period)
-        self.armed = True
-        return True
-
-    def disarm(self) -> None:
-        if self.armed:
-            self.armed = False
-            signal.setitimer(signal.ITIMER_REAL, 0.0, 0.0)
-            signal.signal(signal.SIGALRM, self._old if self._old is not None else signal.SIG_DFL)
-            if self._old_timer[0] > 0:
-                signal.setitimer(signal.ITIMER_REAL, *self._old_timer)
+    def limit(self, tick: int) -> int:
+        """The ticks from ``tick`` to the next breakpoint (an event, an input's jump or the stop time)."""
+        if tick >= self.next_break:
+            self.next_break = self.breaks[bisect.bisect_right(self.breaks, tick)]
+        return self.next_break - tick
 
 
 @dataclass
@@ -126,20 +88,159 @@ class Execution:
         self.tick = 0
         self.interrupted = False
         self.watchdog = Watchdog(exp.call_timeout) if getattr(exp, "call_timeout", None) else None
-        self.schedule = checkpoints if checkpoints is not None and checkpoints.active else None
+        self.checkpointing = Checkpointing(checkpoints, self.timebase, self.capture, self.algorithm.notes)
         self.checkpoint_meta = checkpoint_meta
         self.resume_from = resume
         self.fork = dict(fork or {})
         self.fork_before: dict = {}
         """The values the variables of ``fork`` held at the checkpoint, read from the FMUs before it is set."""
-        self.checkpoint_due = False
-        """Set (by the wall-time timer) to write a checkpoint after the step that is running."""
-        self.steps_made: str | None = None
-        """How the loop made the steps (:mod:`ehsm.step_runs`), for the manifest (``settings.steps``)."""
-        self.checkpoints_written: list = []
-        self._events_applied = 0
-        self._periodic_file = None
-        self._last_ckpt_tick = -1
+        self.events = Events(system, self.timebase)
+        self.stepping: list = []
+        """The ``step_complete`` of the observers the execution calls after each advance."""
+        self.stop_tests: list = []
+        """(condition, test) per stop condition (``experiment.stop_when``)."""
+        self._started: list = []
+        self._saved_observers: dict = {}
+
+    @property
+    def checkpoints_written(self) -> list:
+        return self.checkpointing.written
+
+    @property
+    def steps_made(self) -> str:
+        """How the steps were made (one at a time or compiled runs, and why), for the manifest (``settings.steps``)."""
+        return self.algorithm.steps_made or None
+
+    def run(self) -> ExecutionResult:
+        """Events, the algorithm's advance, the observers, until the stop time, a stop condition, an interrupt, a
+        checkpoint that ends the run or a failure."""
+        wall0 = time.perf_counter()
+        status, reason = "completed", f"reached stop time {self.system.experiment.stop:g} s"
+        error, message = None, ""
+        try:
+            self._start()
+            while self.tick < self.timebase.n_ticks:
+                self.events.apply_due(self.tick, self._set)
+                self._reached(self.tick + self.algorithm.advance(self.tick, self.events.limit(self.tick),
+                                                                 self.checkpointing.next_tick))
+                self._observe()
+                ended = self._ended()
+                if ended is not None:
+                    status, reason = ended
+                    break
+        except (SlaveError, AlgorithmError, CallTimeout) as exc:
+            status, reason, error, message = "failed", *self._failure(exc)
+        finally:
+            message += self._finish(status)
+        return ExecutionResult(status, reason, self.time, int(self.algorithm.stats.get("steps", 0)),
+                               time.perf_counter() - wall0, error, message)
+
+    def _reached(self, tick: int) -> None:
+        """The slaves completed the steps up to ``tick``."""
+        self.tick = tick
+        self.time = self.timebase.start + tick * self.timebase.dt          # TimeBase.time, inlined
+
+    def _observe(self) -> None:
+        """After an advance: fail on an output that is not finite, then the observers' per-step work."""
+        if not all_finite(self.exchange.outputs["Real"]):
+            self._check_finite(self.exchange.outputs["Real"])
+        for step_complete in self.stepping:
+            step_complete(self.tick, self.time)
+
+    def _ended(self) -> tuple[str, str] | None:
+        """(status, reason) when the run ends after this step: a stop condition, an interrupt, the checkpoint that
+        ends it; else None (a checkpoint due here is written)."""
+        t = self.time
+        if self.stop_tests:
+            hit = [c.text for c, test in self.stop_tests if test()]
+            if hit:
+                return "stopped", f"stop condition {hit[0]!r} at t = {t:.9g} s"
+        if self.interrupted:
+            self.checkpointing.interrupted(self.tick, t)
+            return "interrupted", f"interrupted (SIGINT) at t = {t:.9g} s"
+        why = self.checkpointing.after_step(self.tick, t)
+        return ("stopped", why) if why else None
+
+    def _start(self) -> None:
+        """Everything before the first step: the watchdog armed, the slaves instantiated and initialised, the
+        exchange and the algorithm set up, a checkpoint taken up or the events at the start time applied, the
+        observers started, the fork set, and how the steps are made decided (``algorithm.prepare``)."""
+        sysm, alg, tb, wd = self.system, self.algorithm, self.timebase, self.watchdog
+        if wd is not None and not wd.arm():
+            alg.notes.append("experiment.call_timeout is not enforced outside the main thread")
+        files = {str(c.fmu) for c in sysm.components.values() if getattr(c, "fmu", None)}
+        self._phase(f"loading {len(sysm.components)} FMUs ({len(files)} files)")
+        self._instantiate()
+        self.exchange = algs.Exchange(sysm, self.slaves, self.observed())
+        self.plan = algs.make_plan(sysm, self.exchange, alg.order())
+        alg.setup(self.exchange, self.slaves, tb, self.plan)
+        self._phase("initialising")
+        self._initialize()
+        alg.initialize(0)
+        if self.resume_from is not None:
+            self.events.skip(self._restore(self.resume_from))
+        else:
+            self.events.apply_due(0, self._set)
+        for c in sysm.experiment.stop_when:
+            vtype, idx = self.exchange.index[c.variable]
+            self.stop_tests.append((c, c.compile(self.exchange.outputs[vtype], idx)))
+        for ob in self.observers:
+            if self.resume_from is not None:
+                ob.resume(self, self._saved_observers.get(ob.checkpoint_key) if ob.checkpoint_key else None)
+            else:
+                ob.start(self)
+            self._started.append(ob)
+        if self.fork:
+            self.fork_before = self._get(self.fork)
+            self._set(self.fork)
+            alg.values_changed()
+        self._check_finite(self.exchange.outputs["Real"])
+        # an observer that does nothing per step (the Observer base's step_complete) is not called per step
+        per_step = [ob for ob in self.observers if type(ob).step_complete is not Observer.step_complete]
+        self.stepping = [ob.step_complete for ob in alg.prepare(per_step, self.stop_tests, self._reached)]
+        self.checkpointing.start(self.tick)
+
+    def _failure(self, exc) -> tuple[str, dict | None, str]:
+        """(reason, error, message) of a run that failed with ``exc``."""
+        wd = self.watchdog
+        if wd is not None:
+            wd.disarm()
+        if isinstance(exc, AlgorithmError):
+            return str(exc), exc.as_dict(), str(exc)
+        if isinstance(exc, CallTimeout):
+            return (f"t = {self.time:.9g} s: {exc}", {"timeout": True, "call_timeout": wd.timeout if wd else None,
+                                                      "time": self.time}, str(exc))
+        reason, error, message = str(exc).splitlines()[0], exc.failure.as_dict(), str(exc)
+        if wd is not None and wd.fired:
+            f = exc.failure
+            reason = (f"component '{f.component}': {f.function} did not return within experiment.call_timeout"
+                      f" = {wd.timeout:g} s at t = {f.time:.9g} s; the call was aborted by the watchdog")
+            error = dict(error, timeout=True, call_timeout=wd.timeout)
+            message = reason + "\n" + message
+        return reason, error, message
+
+    def _finish(self, status: str) -> str:
+        """After the last step, whatever the outcome: the timers stopped, the observers finished, the slaves
+        terminated (unless failed) and freed. Returns what failed on the way, as lines to add to the message."""
+        message = ""
+        self.checkpointing.stop()
+        if self.watchdog is not None:
+            self.watchdog.disarm()
+        for ob in self._started:
+            try:
+                ob.finish(self)
+            except Exception as exc:  # noqa: BLE001 - the run has ended: say what failed, still free the slaves
+                message += f"\nwhile finishing the observer {type(ob).__name__}: {type(exc).__name__}: {exc}"
+        for s in self.slaves:
+            try:
+                if status != "failed":
+                    s.terminate()
+                s.free()
+            except SlaveError as exc:
+                message += f"\nwhile shutting down: {exc}"
+            except Exception as exc:  # noqa: BLE001 - a slave that breaks at shutdown must not lose the result
+                message += f"\nwhile shutting down '{s.name}': {exc}"
+        return message
 
     def observed(self):
         s = self.system
@@ -168,18 +269,21 @@ class Execution:
         exp = self.system.experiment
         for comp in self.system.components.values():
             s = comp.create_slave()
-            if self.watchdog is not None:
-                self.watchdog.wrap(s)
+            wd = self.watchdog                  # the timeout covers these calls too
+            if wd is not None:
+                wd.wrap(s)
             self.slaves.append(s)
-            wd = self.watchdog or Watchdog(1.0)  # the timeout covers these calls too
             s.instantiate()
-            wd.count += 1
+            if wd is not None:
+                wd.returned()
             s.setup_experiment(exp.start, exp.stop, exp.tolerance)
             if comp.parameters:
                 s.set_values(comp.parameters)
-            wd.count += 1
+            if wd is not None:
+                wd.returned()
             s.enter_initialization()
-            wd.count += 1
+            if wd is not None:
+                wd.returned()
 
     INITIALIZATION_PASSES = 3
     """Exchanges between the slaves in initialisation mode (outputs to inputs, in dependency order), so that
@@ -192,10 +296,6 @@ class Execution:
             self.algorithm.initialize(0)
         for s in self.slaves:
             s.exit_initialization()
-
-    def _apply_event(self, ev):
-        self._events_applied += 1
-        self._set(ev.assignments)
 
     def _set(self, assignments):
         names = list(self.system.components)
@@ -217,19 +317,18 @@ class Execution:
             out.update({r: values[r.variable] for r in wanted})
         return out
 
-    def _check_finite(self, Y) -> None:
+    def _check_finite(self, outputs) -> None:
         """An output published as NaN or inf with status OK is the producer's fault: fail naming it, before the
         value reaches another slave (a sum that overflows on finite values is checked element by element)."""
-        import numpy as np
-
-        bad = np.flatnonzero(~np.isfinite(Y))
+        bad = np.flatnonzero(~np.isfinite(outputs))
         if not bad.size:
             return
         names = {i: ref for ref, (vt, i) in self.exchange.index.items() if vt == "Real"}
         refs = [names.get(int(i), f"#{i}") for i in bad]
         comp = refs[0].split(".", 1)[0]
         slave = self.slaves[list(self.system.components).index(comp)] if comp in self.system.components else None
-        shown = ", ".join(f"{r.split('.', 1)[-1]} = {float(Y[i])!r}" for r, i in zip(refs, bad) if r.startswith(comp + "."))
+        shown = ", ".join(f"{r.split('.', 1)[-1]} = {float(outputs[i])!r}" for r, i in zip(refs, bad)
+                          if r.startswith(comp + "."))
         raise SlaveError(SlaveFailure(comp, "fmi2GetReal", self.time, 0,
                                       slave.log_messages() if slave is not None else []),
                          f"non-finite output returned with status OK: {shown}")
@@ -256,8 +355,8 @@ class Execution:
                 s.free_state(st)
         slaves = {s.name: {"warnings": list(getattr(s, "warnings", [])), "logged": list(s.logged_warnings())}
                   for s in self.slaves}
-        master = {"tick": self.tick, "events_applied": self._events_applied,
-                  "exchange": pack({t: y for t, y in self.exchange.Y.items()}, arrays, "exchange/"),
+        master = {"tick": self.tick, "events_applied": self.events.applied,
+                  "exchange": pack(dict(self.exchange.outputs), arrays, "exchange/"),
                   "algorithm": {"name": self.algorithm.name,
                                 "state": pack(self.algorithm.checkpoint_state(), arrays, "algorithm/")},
                   "observers": {ob.checkpoint_key: pack(ob.checkpoint_state(), arrays, f"{ob.checkpoint_key}/")
@@ -308,212 +407,12 @@ class Execution:
                 s.warnings[:] = saved.get("warnings", [])
             s.restore_logged_warnings(*saved.get("logged", (0, [])))
         for t, y in unpack(m["exchange"], ckpt.arrays).items():
-            if t not in self.exchange.Y or self.exchange.Y[t].shape != y.shape:
+            if t not in self.exchange.outputs or self.exchange.outputs[t].shape != y.shape:
                 raise CheckpointError(f"the checkpoint's {t} exchange ({y.shape[0]} values) does not match this "
                                       "system's")
-            np.copyto(self.exchange.Y[t], y)
+            np.copyto(self.exchange.outputs[t], y)
         self.algorithm.restore_state(unpack(m["algorithm"]["state"], ckpt.arrays))
         self._saved_observers = {k: unpack(v, ckpt.arrays) for k, v in m["observers"].items()}
         self.tick = int(m["tick"])
         self.time = self.timebase.time(self.tick)
-        self._events_applied = int(m["events_applied"])
-        return self._events_applied
-
-    def _write_checkpoint(self, reason: str):
-        """Write a checkpoint into the schedule's folder; a failure to write is noted and the run goes on."""
-        from .checkpoint import file_name, write
-
-        try:
-            path = write(self.schedule.folder / file_name(self.time), self.capture(reason))
-        except (OSError, SlaveError) as exc:
-            self.algorithm.notes.append(f"t = {self.time:.9g} s: cannot write a checkpoint: "
-                                        f"{getattr(exc, 'strerror', None) or exc}")
-            return None
-        self.checkpoints_written.append(path)
-        return path
-
-    def _checkpoint_ticks(self, after: int) -> int:
-        """The first tick after ``after`` at which the schedule wants a checkpoint (n_ticks + 1: none)."""
-        sch, tb = self.schedule, self.timebase
-        cands = [tb.tick_at_or_after(t) for t in sch.at]
-        if sch.every:
-            j = math.floor(tb.time(after) / sch.every + 1e-9) + 1
-            cands.append(tb.tick_at_or_after(j * sch.every))
-        return min((k for k in cands if k > after), default=tb.n_ticks + 1)
-
-    def _start_checkpoints(self, tick: int) -> int:
-        if self.schedule is None:
-            return self.timebase.n_ticks + 1
-        if self.schedule.every_wall:
-            self._wall_stop = threading.Event()
-            period, stop = self.schedule.every_wall, self._wall_stop
-
-            def due():
-                while not stop.wait(period):
-                    self.checkpoint_due = True
-
-            self._wall_thread = threading.Thread(target=due, name="ehsm-checkpoint-timer", daemon=True)
-            self._wall_thread.start()
-        return self._checkpoint_ticks(tick)
-
-    def _stop_wall_timer(self) -> None:
-        stop = getattr(self, "_wall_stop", None)
-        if stop is not None:
-            stop.set()
-            self._wall_thread.join()
-            self._wall_stop = None
-
-    def _scheduled_checkpoint(self, tick: int) -> int:
-        """Write the checkpoint due at ``tick``: one named by its time for a ``--checkpoint-at`` time, and a
-        periodic one that replaces the previous periodic file. Returns the next scheduled tick."""
-        sch, tb = self.schedule, self.timebase
-        explicit = any(self._last_ckpt_tick < tb.tick_at_or_after(t) <= tick for t in sch.at)
-        path = self._write_checkpoint("at" if explicit else "periodic")
-        self.checkpoint_due = False
-        if path is not None and not explicit:
-            if self._periodic_file is not None and self._periodic_file != path:
-                try:
-                    self._periodic_file.unlink()
-                    self.checkpoints_written.remove(self._periodic_file)
-                except (OSError, ValueError):
-                    pass
-            self._periodic_file = path
-        self._last_ckpt_tick = tick
-        return self._checkpoint_ticks(tick)
-
-    def run(self) -> ExecutionResult:
-        wall0 = time.perf_counter()
-        tb, alg, sysm = self.timebase, self.algorithm, self.system
-        status, reason, error, message = "completed", f"reached stop time {sysm.experiment.stop:g} s", None, ""
-        started = []
-        wd = self.watchdog
-        try:
-            if wd is not None and not wd.arm():
-                alg.notes.append("experiment.call_timeout is not enforced outside the main thread")
-            files = {str(c.fmu) for c in sysm.components.values() if getattr(c, "fmu", None)}
-            self._phase(f"loading {len(sysm.components)} FMUs ({len(files)} files)")
-            self._instantiate()
-            self.exchange = algs.Exchange(sysm, self.slaves, self.observed())
-            self.plan = algs.make_plan(sysm, self.exchange)
-            alg.setup(self.exchange, self.slaves, tb, self.plan)
-            self._phase("initialising")
-            self._initialize()
-            alg.initialize(0)
-            events = [(tb.tick_at_or_after(e.time), e) for e in sysm.events]
-            n, tick = tb.n_ticks, 0
-            if self.resume_from is not None:
-                del events[:self._restore(self.resume_from)]
-                tick = self.tick
-            else:
-                while events and events[0][0] == 0:
-                    self._apply_event(events.pop(0)[1])
-            breaks = sorted({tb.tick_at_or_after(b) for i in sysm.inputs for b in i.signal.breakpoints()}
-                            | {k for k, _ in events} | {tb.n_ticks})
-            stops = []
-            for c in sysm.experiment.stop_when:
-                _, idx = self.exchange.index[c.variable]
-                stops.append((c, c.compile(self.exchange.Y[self.exchange.index[c.variable][0]], idx)))
-            saved = self._saved_observers if self.resume_from is not None else {}
-            for ob in self.observers:
-                if self.resume_from is not None:
-                    ob.resume(self, saved.get(ob.checkpoint_key) if ob.checkpoint_key else None)
-                else:
-                    ob.start(self)
-                started.append(ob)
-            if self.fork:
-                self.fork_before = self._get(self.fork)
-                self._set(self.fork)
-                self.algorithm.values_changed()
-            # an observer that does nothing per step (the Observer base's step_complete) is not called per step
-            stepping = [ob for ob in self.observers
-                        if getattr(type(ob), "step_complete", None) is not Observer.step_complete]
-            Yr = self.exchange.Y["Real"]
-            self._check_finite(Yr)
-            next_event = events[0][0] if events else n + 1
-            bi = bisect.bisect_right(breaks, tick)
-            next_break = breaks[bi]
-            next_ckpt = self._start_checkpoints(tick)
-            do_step, finite, t0, dt = alg.do_step, all_finite, tb.start, tb.dt
-            runner, why = step_runs.build(self, stepping)
-            self.steps_made = (f"compiled runs of up to {step_runs.RUN_STEPS} steps" if runner is not None
-                               else f"one at a time: {why}")
-            # the recorder's and the bond monitor's per-step work is done in the runs
-            in_runs = (runner.rec, runner.bonds) if runner is not None else ()
-            step_obs = tuple(ob.step_complete for ob in stepping if ob not in in_runs)
-            if runner is not None:
-                macro, most = runner.macro, step_runs.RUN_STEPS
-            while tick < n:
-                if tick >= next_event:
-                    while events and events[0][0] <= tick:
-                        self._apply_event(events.pop(0)[1])
-                    next_event = events[0][0] if events else n + 1
-                if tick >= next_break:
-                    bi = bisect.bisect_right(breaks, tick)
-                    next_break = breaks[bi]
-                if runner is not None:
-                    advanced, ok = runner(tick, max(1, min(most, (min(next_break, next_event, next_ckpt) - tick)
-                                                           // macro)))
-                    tick += advanced
-                else:
-                    tick += do_step(tick, next_break - tick)
-                    ok = finite(Yr)
-                self.tick = tick
-                t = t0 + tick * dt                  # TimeBase.time, inlined
-                self.time = t
-                if not ok:
-                    self._check_finite(Yr)
-                for f in step_obs:
-                    f(tick, t)
-                if stops:
-                    hit = [c.text for c, test in stops if test()]
-                    if hit:
-                        status, reason = "stopped", f"stop condition {hit[0]!r} at t = {t:.9g} s"
-                        break
-                if self.interrupted:
-                    status, reason = "interrupted", f"interrupted (SIGINT) at t = {t:.9g} s"
-                    if self.schedule is not None and self.schedule.on_interrupt and tick < n:
-                        self._write_checkpoint("interrupt")
-                    break
-                if (tick >= next_ckpt or self.checkpoint_due) and tick < n:
-                    next_ckpt = self._scheduled_checkpoint(tick)
-                    if self.schedule.halt_after_last and next_ckpt > n and not self.schedule.every \
-                            and not self.schedule.every_wall:
-                        status, reason = "stopped", f"checkpoint written at t = {t:.9g} s (the run ends there)"
-                        break
-        except SlaveError as exc:
-            if wd is not None:
-                wd.disarm()
-            status, reason, error, message = "failed", str(exc).splitlines()[0], exc.failure.as_dict(), str(exc)
-            if wd is not None and wd.fired:
-                f = exc.failure
-                reason = (f"component '{f.component}': {f.function} did not return within experiment.call_timeout"
-                          f" = {wd.timeout:g} s at t = {f.time:.9g} s; the call was aborted by the watchdog")
-                error = dict(error, timeout=True, call_timeout=wd.timeout)
-                message = reason + "\n" + message
-        except AlgorithmError as exc:
-            status, reason, error, message = "failed", str(exc), exc.as_dict(), str(exc)
-        except CallTimeout as exc:
-            if wd is not None:
-                wd.disarm()
-            status, reason, message = "failed", f"t = {self.time:.9g} s: {exc}", str(exc)
-            error = {"timeout": True, "call_timeout": wd.timeout if wd else None, "time": self.time}
-        finally:
-            self._stop_wall_timer()
-            if wd is not None:
-                wd.disarm()
-            for ob in started:
-                try:
-                    ob.finish(self)
-                except Exception as exc:  # noqa: BLE001 - the run has ended: say what failed, still free the slaves
-                    message += f"\nwhile finishing the observer {type(ob).__name__}: {type(exc).__name__}: {exc}"
-            for s in self.slaves:
-                try:
-                    if status != "failed":
-                        s.terminate()
-                    s.free()
-                except SlaveError as exc:
-                    message += f"\nwhile shutting down: {exc}"
-                except Exception as exc:  # noqa: BLE001 - a slave that breaks at shutdown must not lose the result
-                    message += f"\nwhile shutting down '{s.name}': {exc}"
-        return ExecutionResult(status, reason, self.time, int(alg.stats.get("steps", 0)),
-                               time.perf_counter() - wall0, error, message)
+        return int(m["events_applied"])

@@ -23,13 +23,14 @@ canHandleVariableCommunicationStepSize (checked when the scenario is read); step
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numba import njit
 
 from ..varref import VarRef
-from .extrapolation import InputSchemeOption, validate_scheme
-from .base import Algorithm, Options, coupling_groups, step_groups
+from .extrapolation import InputSchemeOption
+from .base import Algorithm, Options, coupling_stages, step_stages
 
 GROW_BELOW = 0.25
 SHRINK_ABOVE = 1.0
@@ -69,17 +70,17 @@ class AdaptiveOptions(Options):
     """Largest step (s); default 64 experiment.step."""
     monitor: list[str] | None = None
     """Outputs ("component.variable") whose change sets the step; default every connected Real output."""
-    coupling: str = "jacobi"
-    """'jacobi' or 'gauss-seidel' inside a step."""
+    coupling: Literal["jacobi", "gauss-seidel"] = "jacobi"
+    """The coupling inside a step."""
     order: list[str] | None = None
     """Component names in stepping order for the Gauss-Seidel coupling (default: dependency order)."""
-    inputs: str = "hold"
+    inputs: Literal["hold", "linear"] = "hold"
     """What a connected Real input holds over a step: 'hold' (the latest output) or 'linear' (the line through the
     source's last two points, at the end or the middle of the step; :mod:`ehsm.algorithms.extrapolation`)."""
 
     def validate(self, experiment, components):
         """The options, and what the scheme needs of every FMU."""
-        problems = validate_scheme(self.inputs)
+        problems = []
         if (self.max_step if self.max_step is not None else experiment.step) < experiment.step:
             problems.append(("experiment.options.max_step",
                              f"must be at least the smallest step, experiment.step = {experiment.step}"))
@@ -88,8 +89,6 @@ class AdaptiveOptions(Options):
                 problems.append((f"experiment.options.{key}", f"must be >= 0, got {getattr(self, key)}"))
         if self.rtol == 0.0 and self.atol == 0.0:
             problems.append(("experiment.options.rtol", "rtol and atol are both 0: no step could ever grow"))
-        if self.coupling not in ("jacobi", "gauss-seidel"):
-            problems.append(("experiment.options.coupling", "expected 'jacobi' or 'gauss-seidel'"))
         for k, m in enumerate(self.monitor or []):
             key = f"experiment.options.monitor[{k}]"
             comp, _, var = str(m).partition(".")
@@ -142,11 +141,11 @@ class Adaptive(InputSchemeOption, Algorithm):
         self.idx = np.ascontiguousarray(self.idx, dtype=np.intp)
         self.last, self.nominal = np.zeros(len(self.idx)), np.zeros(len(self.idx))
         self.h = 1
-        self.groups = coupling_groups(self.coupling, plan, len(slaves))
+        self.stages = coupling_stages(self.coupling, plan, len(slaves))
 
     def initialize(self, tick):
         super().initialize(tick)
-        self.ex.Y["Real"].take(self.idx, out=self.last)
+        self.exchange.outputs["Real"].take(self.idx, out=self.last)
         np.abs(self.last, out=self.nominal)
 
     def checkpoint_state(self):
@@ -161,8 +160,9 @@ class Adaptive(InputSchemeOption, Algorithm):
     def do_step(self, tick, limit):
         h = min(self.h, limit)
         hs = h * self.tb.dt
-        step_groups(self.ex, self.slaves, self.groups, self.tb.time(tick), hs)
-        d = relative_change(self.ex.Y["Real"], self.idx, self.last, self.nominal, self.atol, self.rtol)
+        t = self.tb.time(tick)
+        step_stages(self.exchange, self.slaves, self.stages, t, [hs] * len(self.slaves), t + hs)
+        d = relative_change(self.exchange.outputs["Real"], self.idx, self.last, self.nominal, self.atol, self.rtol)
         st = self.stats
         st["steps"] += 1
         st["smallest_step"] = hs if st["smallest_step"] is None else min(st["smallest_step"], hs)

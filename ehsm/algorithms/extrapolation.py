@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import numpy as np
 
-SCHEMES = ("hold", "linear")
 AT_END, AT_MIDDLE, HELD = 1.0, 0.5, None
 
 
@@ -71,12 +70,11 @@ class LinearInputs:
     """The ``linear`` scheme on an :class:`~ehsm.algorithms.base.Exchange` (installed as its ``scheme``)."""
 
     def __init__(self, system, exchange):
-        self.ex = exchange
+        self.exchange = exchange
         n = len(exchange.slaves)
         self.rules = connection_rules(system, exchange)
         pos = {name: k for k, name in enumerate(system.components)}
-        Y = exchange.Y["Real"]
-        self.prev = np.zeros_like(Y)
+        self.prev = np.zeros_like(exchange.outputs["Real"])
         self.tau = np.zeros(n)
         self.tau_prev = np.zeros(n)
         self.points = np.zeros(n, dtype=np.int64)
@@ -112,11 +110,11 @@ class LinearInputs:
         (the signals at t, the connected inputs at their latest outputs) and read its outputs again, so that the
         step from t starts on outputs consistent with the inputs of t. Slaves whose driven inputs do not change
         at t are left alone."""
-        ex = self.ex
+        exchange = self.exchange
         for k in self.settling:
-            if any(u[slot] != sig(t) for *_, drv, u, _setter in ex._push[k] for slot, sig in drv):
-                ex.push(k, t)
-                ex.pull(k)
+            if any(g.values[slot] != sig(t) for g in exchange.input_groups[k] for slot, sig in g.driven):
+                exchange.push(k, t)
+                exchange.pull(k)
 
     def describe(self) -> dict[str, str]:
         """'source -> target': the choice made for that connection, for the run's manifest."""
@@ -124,8 +122,8 @@ class LinearInputs:
 
     def publishing(self, i: int, t: float) -> None:
         """Slave i is about to publish its outputs at t: keep the ones they replace."""
-        off, n = self.ex.real_span[i]
-        self.prev[off:off + n] = self.ex.Y["Real"][off:off + n]
+        off, n = self.exchange.real_span[i]
+        self.prev[off:off + n] = self.exchange.outputs["Real"][off:off + n]
         self.tau_prev[i] = self.tau[i]
         self.tau[i] = t
         self.points[i] += 1
@@ -140,7 +138,7 @@ class LinearInputs:
         if p is None:
             return
         slots, idx, src, frac = p
-        Y = self.ex.Y["Real"]
+        outputs = self.exchange.outputs["Real"]
         for j in range(slots.shape[0]):
             s = src[j]
             if self.points[s] < 2:
@@ -150,7 +148,7 @@ class LinearInputs:
                 continue
             k = idx[j]
             w = (t + frac[j] * h - self.tau[s]) / span
-            u[slots[j]] = Y[k] + w * (Y[k] - self.prev[k])
+            u[slots[j]] = outputs[k] + w * (outputs[k] - self.prev[k])
 
     def checkpoint_state(self) -> dict:
         return {"prev": self.prev.copy(), "tau": self.tau.copy(), "tau_prev": self.tau_prev.copy(),
@@ -170,13 +168,6 @@ def summary(coupling: dict) -> str:
         return ""
     return (f"inputs: {coupling['inputs']} on {len(moved)} of {len(conns)} connections ("
             + "; ".join(f"{k}: {v}" for k, v in moved.items()) + "), the rest held (manifest.json: master.coupling)")
-
-
-def validate_scheme(value: str) -> list[tuple[str, str]]:
-    """The problem of an ``inputs`` option, as (scenario key, message)."""
-    if value not in SCHEMES:
-        return [("experiment.options.inputs", f"expected one of {', '.join(repr(x) for x in SCHEMES)}, got {value!r}")]
-    return []
 
 
 def install(exchange, scheme: str) -> LinearInputs | None:

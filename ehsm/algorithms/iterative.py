@@ -10,11 +10,12 @@ loop of algebraic slaves exactly. ``relaxation`` (0 < w <= 1) under-relaxes the 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
 from ..errors import AlgorithmError
-from .base import Algorithm, Options, step_groups
+from .base import Algorithm, Options, step_stages
 
 
 @dataclass(frozen=True)
@@ -26,15 +27,13 @@ class IterativeOptions(Options):
     """Convergence: max |y_k - y_(k-1)| / (atol + rtol |y_k|) <= 1 over the loop outputs."""
     relaxation: float = 1.0
     """Under-relaxation w of the loop update, 0 < w <= 1."""
-    on_nonconvergence: str = "error"
+    on_nonconvergence: Literal["error", "warn"] = "error"
     """'error' (stop the run) or 'warn' (count it in the stats and go on)."""
     order: list[str] | None = None
     """Component names in stepping order (default: dependency order)."""
 
     def validate(self, experiment, components):
         problems = []
-        if self.on_nonconvergence not in ("error", "warn"):
-            problems.append(("experiment.options.on_nonconvergence", "expected 'error' or 'warn'"))
         if self.max_iterations < 1:
             problems.append(("experiment.options.max_iterations", f"must be at least 1, got {self.max_iterations}"))
         if not 0.0 < self.relaxation <= 1.0:
@@ -65,7 +64,7 @@ class Iterative(Algorithm):
 
     def setup(self, exchange, slaves, timebase, plan):
         super().setup(exchange, slaves, timebase, plan)
-        self.dt = timebase.dt
+        self.h = [timebase.dt] * len(slaves)
         in_loop = {i: b for b, members in enumerate(plan.loop_blocks) for i in members}
         units, seen = [], set()
         for i in plan.order:
@@ -88,44 +87,43 @@ class Iterative(Algorithm):
     def initialize(self, tick):
         super().initialize(tick)
         t = self.tb.time(tick)
-        ex, Y = self.ex, self.ex.Y["Real"]
+        exchange, outputs = self.exchange, self.exchange.outputs["Real"]
         for b, members, src, prev, new, work in self.units:
             if b is None:
                 continue
-            np.take(Y, src, out=prev)
+            np.take(outputs, src, out=prev)
             for _ in range(self.max_iter):
                 for i in members:
-                    ex.push(i, t)
+                    exchange.push(i, t)
                 for i in members:
-                    ex.pull(i)
-                np.take(Y, src, out=new)
+                    exchange.pull(i)
+                np.take(outputs, src, out=new)
                 res = self._residual(new, prev, work)
                 prev[:] = new
                 if res <= 1.0:
                     break
             else:
                 self.notes.append(f"t = {t:.9g} s: initial values of the loop through "
-                                  f"{[self.ex.names[i] for i in members]} did not converge (residual {res:.3g})")
+                                  f"{[exchange.names[i] for i in members]} did not converge (residual {res:.3g})")
 
     def do_step(self, tick, limit):
         t = self.tb.time(tick)
-        ex, sl, h, Y = self.ex, self.slaves, self.dt, self.ex.Y["Real"]
+        exchange, sl, h, outputs = self.exchange, self.slaves, self.h, self.exchange.outputs["Real"]
+        t_end = t + h[0]
         stats = self.stats
         for b, members, src, prev, new, work in self.units:
+            stage = ((members, members),)
             if b is None:
-                i = members[0]
-                ex.push(i, t)
-                sl[i].do_step(t, h)
-                ex.pull(i)
+                step_stages(exchange, sl, stage, t, h, t_end)
                 continue
             states = [sl[i].get_state() for i in members]
-            np.take(Y, src, out=prev)
+            np.take(outputs, src, out=prev)
             it = 0
             try:
                 while True:
                     it += 1
-                    step_groups(ex, sl, (members,), t, h)
-                    np.take(Y, src, out=new)
+                    step_stages(exchange, sl, stage, t, h, t_end)
+                    np.take(outputs, src, out=new)
                     res = self._residual(new, prev, work)
                     if res <= 1.0:
                         break
@@ -133,7 +131,7 @@ class Iterative(Algorithm):
                         stats["unconverged_steps"] += 1
                         stats["largest_residual"] = max(stats["largest_residual"], res)
                         if self.strict:
-                            names = [ex.names[i] for i in members]
+                            names = [exchange.names[i] for i in members]
                             raise AlgorithmError(f"the algebraic loop through {names} did not converge in "
                                                  f"{self.max_iter} iterations (residual {res:.3g} > 1)", t)
                         break
@@ -141,7 +139,7 @@ class Iterative(Algorithm):
                         new -= prev
                         new *= self.omega
                         new += prev
-                        Y[src] = new
+                        outputs[src] = new
                     prev[:] = new
                     for i, s in zip(members, states):
                         sl[i].set_state(s)

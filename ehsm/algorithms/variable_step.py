@@ -16,20 +16,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
 from ..errors import SlaveError
-from .base import Algorithm, Options, coupling_groups, step_groups
+from .base import Algorithm, Options, coupling_stages, step_stages
 from .gauss_seidel import GaussSeidel
 from .jacobi import Jacobi
 
 
 def _pow2_floor(n: int) -> int:
     return 1 << (max(1, int(n)).bit_length() - 1)
-
-
-COUPLINGS = ("jacobi", "gauss-seidel")
 
 
 @dataclass(frozen=True)
@@ -41,8 +39,8 @@ class VariableStepOptions(Options):
     """The tick (s): every step is a power of two of it; default experiment.step / 1024."""
     max_step: float | None = None
     """Largest step (s); default 64 experiment.step."""
-    coupling: str = "jacobi"
-    """'jacobi' or 'gauss-seidel' inside a step."""
+    coupling: Literal["jacobi", "gauss-seidel"] = "jacobi"
+    """The coupling inside a step."""
 
     def smallest(self, step: float) -> float:
         return self.min_step if self.min_step is not None else step / 1024
@@ -57,8 +55,6 @@ class VariableStepOptions(Options):
                              f"step / min_step must be a power of two; got {experiment.step}/{mn}"))
         if mx < experiment.step:
             problems.append(("experiment.options.max_step", f"must be at least the initial step {experiment.step}"))
-        if self.coupling not in COUPLINGS:
-            problems.append(("experiment.options.coupling", "expected 'jacobi' or 'gauss-seidel'"))
         ticks = (experiment.stop - experiment.start) / mn if mn > 0 else 0
         if mn > 0 and abs(ticks - round(ticks)) > 1e-6 * max(1, ticks):
             problems.append(("experiment.options.min_step", "(stop - start) must be a multiple of min_step"))
@@ -104,10 +100,10 @@ class VariableStep(Algorithm):
     def setup(self, exchange, slaves, timebase, plan):
         super().setup(exchange, slaves, timebase, plan)
         self.h0 = max(1, round(self.initial_step / timebase.dt))
-        why = [f"'{ex_name}' has canGetAndSetFMUstate = false" for ex_name, s in zip(exchange.names, slaves)
+        why = [f"'{name}' has canGetAndSetFMUstate = false" for name, s in zip(exchange.names, slaves)
                if not s.info.can_get_set_state]
-        why += [f"'{ex_name}' has canHandleVariableCommunicationStepSize = false"
-                for ex_name, s in zip(exchange.names, slaves) if not s.info.can_variable_step]
+        why += [f"'{name}' has canHandleVariableCommunicationStepSize = false"
+                for name, s in zip(exchange.names, slaves) if not s.info.can_variable_step]
         if why:
             cls = GaussSeidel if self.coupling == "gauss-seidel" else Jacobi
             self.fallback = cls(macro=self.h0)
@@ -119,25 +115,38 @@ class VariableStep(Algorithm):
             self.notes.append(reason)
             return
         self.h = self.h0
-        self.groups = coupling_groups(self.coupling, plan, len(slaves))
+        self.stages = coupling_stages(self.coupling, plan, len(slaves))
         hmax = self.max_step if self.max_step is not None else 64 * self.initial_step
         self.hmax = _pow2_floor(max(2, int(round(hmax / timebase.dt))))
         self.ycouple = plan.coupled_real
         n = len(self.ycouple)
         self.big, self.small, self.work = np.zeros(n), np.zeros(n), np.zeros(n)
-        self.Y0 = {t: y.copy() for t, y in exchange.Y.items()}
+        self.saved_outputs = {t: y.copy() for t, y in exchange.outputs.items()}
 
     def calls(self):
         return self.fallback.calls() if self.fallback is not None else super().calls()
 
+    def prepare(self, observers, stop_conditions, reached):
+        """The fallback is a fixed step and decides as one; else one step per advance."""
+        if self.fallback is None:
+            return super().prepare(observers, stop_conditions, reached)
+        observers = self.fallback.prepare(observers, stop_conditions, reached)
+        self.steps_made = self.fallback.steps_made
+        return observers
+
+    def advance(self, tick, limit, horizon):
+        if self.fallback is not None:
+            return self.fallback.advance(tick, limit, horizon)
+        return self.do_step(tick, limit)
+
     def _sub(self, t, h):
-        step_groups(self.ex, self.slaves, self.groups, t, h)
+        step_stages(self.exchange, self.slaves, self.stages, t, [h] * len(self.slaves), t + h)
 
     def _restore(self, states):
         for s, st in zip(self.slaves, states):
             s.set_state(st)
-        for t, y in self.ex.Y.items():
-            np.copyto(y, self.Y0[t])
+        for t, y in self.exchange.outputs.items():
+            np.copyto(y, self.saved_outputs[t])
         self.stats["state_restores"] += 1
 
     def initialize(self, tick):
@@ -165,21 +174,21 @@ class VariableStep(Algorithm):
             stats["steps"] += 1
             return h
         states = [s.get_state() for s in self.slaves]
-        for k, y in self.ex.Y.items():
-            np.copyto(self.Y0[k], y)
-        Y = self.ex.Y["Real"]
+        for k, y in self.exchange.outputs.items():
+            np.copyto(self.saved_outputs[k], y)
+        outputs = self.exchange.outputs["Real"]
         idx = self.ycouple
         rejected = False
         try:
             while True:
                 try:
                     self._sub(t, h * dt)
-                    np.take(Y, idx, out=self.big)
+                    np.take(outputs, idx, out=self.big)
                     self._restore(states)
                     half = h // 2
                     self._sub(t, half * dt)
                     self._sub(self.tb.time(tick + half), half * dt)
-                    np.take(Y, idx, out=self.small)
+                    np.take(outputs, idx, out=self.small)
                     scale = self.atol + self.rtol * np.maximum(np.abs(self.small), np.abs(self.big))
                     np.subtract(self.small, self.big, out=self.work)
                     err = float(np.max(np.abs(self.work) / scale)) if len(idx) else 0.0

@@ -4,13 +4,16 @@ Interface: ``phase(text)`` as each set-up phase begins (loading the FMUs, initia
 after initialisation (the exchange holds the values at the start time), ``step_complete(tick, t)`` after each
 step, ``finish(execution)`` once at the end, whatever the outcome. A run resumed from a checkpoint calls
 ``resume(execution, state)`` instead of ``start`` with what ``checkpoint_state()`` returned when it was written.
+An observer whose per-step work a run of compiled steps can do says so with ``compiled_step()`` (its arrays and
+its kernel, :class:`~ehsm.observers.base.CompiledStep`); one that may be called once per run of steps sets
+``every_step = False``.
 """
 from __future__ import annotations
 
-from .base import Observer
+from .base import CompiledStep, Observer
 from .manifest import build_manifest
 from .progress import Progress
 from .quality import BondMonitor, compare_runs
 from .recorder import Recorder
 
-__all__ = ["Observer", "Recorder", "Progress", "BondMonitor", "compare_runs", "build_manifest"]
+__all__ = ["Observer", "CompiledStep", "Recorder", "Progress", "BondMonitor", "compare_runs", "build_manifest"]

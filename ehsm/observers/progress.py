@@ -68,6 +68,9 @@ def compile_reason() -> str:
 class Progress(Observer):
     """Phase lines from the first call of :meth:`phase`, then a progress line (see the module docstring)."""
 
+    every_step = False
+    """The line is written at most twice a second: after a run of steps is as good as after each."""
+
     def __init__(self, stream=None, delay: float = 1.0, width: int = 30, log_interval: float = 30.0):
         self.stream = stream or sys.stderr
         self.delay, self.width = delay, width

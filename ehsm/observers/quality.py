@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .base import Observer
+from .base import CompiledStep, Observer
 
 
 @dataclass(frozen=True)
@@ -186,9 +186,9 @@ def coupling_advice(bonds: list[dict], step: float, span: float, variable_step: 
 
 
 @njit(cache=True)
-def bond_accounts(Y, refs, signs, has_store, h, acc):
+def bond_accounts(outputs, refs, signs, has_store, h, acc):
     """One step of :class:`BondMonitor`'s accounts ``acc`` (rows in the order of ``BondMonitor.ACCOUNTS``), in
-    place: powers P_a, P_b from ``Y`` (``refs`` rows: effort a, flow a, effort b, flow b, stored energy; ``signs``
+    place: powers P_a, P_b from ``outputs`` (``refs`` rows: effort a, flow a, effort b, flow b, stored energy; ``signs``
     rows: a, b), trapezoidal energies over the step h, residuals and maxima. Compiled, one call per step: the two
     dozen numpy calls on arrays of a few bonds cost more than the rest of the master's own loop. The same operations
     in the same order as numpy does them element-wise, so the accounts are the same bit for bit."""
@@ -196,15 +196,15 @@ def bond_accounts(Y, refs, signs, has_store, h, acc):
                                                                          acc[6], acc[7], acc[8], acc[9], acc[10])
     hh = 0.5 * h
     for k in range(refs.shape[1]):
-        pa = signs[0, k] * Y[refs[0, k]] * Y[refs[1, k]]
-        pb = signs[1, k] * Y[refs[2, k]] * Y[refs[3, k]]
+        pa = signs[0, k] * outputs[refs[0, k]] * outputs[refs[1, k]]
+        pb = signs[1, k] * outputs[refs[2, k]] * outputs[refs[3, k]]
         Ea[k] += hh * (pa + Pa[k])
         Eb[k] += hh * (pb + Pb[k])
         r = abs(pa - pb)
         Eres_abs[k] += hh * (r + abs(Pa[k] - Pb[k]))
         Presmax[k] = _nan_max(Presmax[k], r)
         Pmax[k] = _nan_max(Pmax[k], _nan_max(abs(pa), abs(pb)))
-        es = Y[refs[4, k]] if has_store[k] else 0.0
+        es = outputs[refs[4, k]] if has_store[k] else 0.0
         # over the step: energy in at a, out at b, minus what the line stored; |.| summed: created and destroyed
         # energy do not cancel
         Ecres_abs[k] += abs(hh * (pa + Pa[k] - pb - Pb[k]) - (es - Es_last[k]))
@@ -212,6 +212,14 @@ def bond_accounts(Y, refs, signs, has_store, h, acc):
         Es_last[k] = es
         Pa[k] = pa
         Pb[k] = pb
+
+
+@njit(cache=True)
+def bond_step(outputs, t, refs, signs, has_store, acc, last_t):
+    """:meth:`BondMonitor.step_complete` in a compiled run of steps: the accounts over the step from ``last_t[0]``
+    to t, then ``last_t[0] = t``."""
+    bond_accounts(outputs, refs, signs, has_store, t - last_t[0], acc)
+    last_t[0] = t
 
 
 @njit(cache=True)
@@ -250,7 +258,7 @@ class BondMonitor(Observer):
             return np.array([ex.index[str(r)][1] for r in refs], np.intp)
 
         B = self.bonds
-        self.Y = ex.Y["Real"]
+        self.outputs = ex.outputs["Real"]
         self.ea, self.fa = idx([b.a.effort for b in B]), idx([b.a.flow for b in B])
         self.eb, self.fb = idx([b.b.effort for b in B]), idx([b.b.flow for b in B])
         self.sa = np.array([b.a.sign for b in B])
@@ -262,7 +270,7 @@ class BondMonitor(Observer):
         self.accounts = np.zeros((len(self.ACCOUNTS), n))
         for k, name in enumerate(self.ACCOUNTS):
             setattr(self, name, self.accounts[k])
-        self.Es0[:] = np.where(self.has_store, self.Y[self.es], 0.0)
+        self.Es0[:] = np.where(self.has_store, self.outputs[self.es], 0.0)
         self.Pa[:], self.Pb[:] = self._power()
         self.Es_last[:] = self.Es0
         self.refs = np.array([self.ea, self.fa, self.eb, self.fb, self.es], np.intp).reshape(5, n)
@@ -270,16 +278,29 @@ class BondMonitor(Observer):
         self.t = execution.timebase.time(0)
 
     def _power(self):
-        Y = self.Y
-        return self.sa * Y[self.ea] * Y[self.fa], self.sb * Y[self.eb] * Y[self.fb]
+        out = self.outputs
+        return self.sa * out[self.ea] * out[self.fa], self.sb * out[self.eb] * out[self.fb]
 
     def step_complete(self, tick, t):
-        bond_accounts(self.Y, self.refs, self.signs, self.has_store, t - self.t, self.accounts)
+        bond_accounts(self.outputs, self.refs, self.signs, self.has_store, t - self.t, self.accounts)
         self.t = t
+
+    def compiled_step(self) -> CompiledStep:
+        """The accounts as :func:`bond_step` makes them in a run of compiled steps."""
+        last_t = np.zeros(1)
+
+        def prepare(steps: int) -> tuple:
+            last_t[0] = self.t
+            return self.refs, self.signs, self.has_store, self.accounts, last_t
+
+        def done() -> None:
+            self.t = float(last_t[0])
+
+        return CompiledStep(bond_step, prepare, done)
 
     def report(self) -> list[dict]:
         out = []
-        stored = np.where(self.has_store, self.Y[self.es], 0.0) - self.Es0
+        stored = np.where(self.has_store, self.outputs[self.es], 0.0) - self.Es0
         for k, b in enumerate(self.bonds):
             exchanged = max(abs(self.Ea[k]), abs(self.Eb[k]))
             coupling = self.Ea[k] - self.Eb[k] - stored[k]

@@ -16,11 +16,28 @@ import time
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
-from .base import Observer
+from .base import CompiledStep, Observer
 
 MAT_HEADER = b"MATLAB 5.0 MAT-file, written by ehsm".ljust(116)
 """The 116-byte text field of ``results.mat`` (scipy writes its creation time there)."""
+
+
+@njit(cache=True)
+def record_row(outputs, t, idx, cols, buf, state, last_t):
+    """:meth:`Recorder.step_complete` in a compiled run of steps: count the step (``state``: rows, decimation count,
+    decimation) and every decimation-th step write the row of t into ``buf`` (room reserved), its time kept in
+    ``last_t[0]``."""
+    state[1] += 1
+    if state[1] >= state[2]:
+        state[1] = 0
+        row = state[0]
+        buf[row, 0] = t
+        for c in range(idx.shape[0]):
+            buf[row, cols[c]] = outputs[idx[c]]
+        state[0] += 1
+        last_t[0] = t
 
 
 class Recorder(Observer):
@@ -58,7 +75,8 @@ class Recorder(Observer):
             cols.setdefault(t, ([], []))
             cols[t][0].append(i)
             cols[t][1].append(k + 1)
-        self.groups = [(ex.Y[t], np.array(i, np.intp), np.array(c, np.intp)) for t, (i, c) in cols.items()]
+        self.groups = [(ex.outputs[t], np.array(i, np.intp), np.array(c, np.intp)) for t, (i, c) in cols.items()]
+        self.types = set(cols)
         self.buf = np.zeros((self.chunk, len(self.variables) + 1))
         self.n = 0
         if self.stream_path is not None:
@@ -117,14 +135,27 @@ class Recorder(Observer):
         if self._file is not None and time.monotonic() >= self._next_flush:
             self._flush()
 
-    def rows_added(self, rows: int, count: int, last_t: float) -> None:
-        """A run of compiled steps wrote ``rows`` rows into the buffer (room :meth:`reserve` d), the last at
-        ``last_t``, and left the decimation counter at ``count``."""
-        self.n += rows
-        self._count = count
-        if rows:
-            self._last_t = last_t
-        self.committed()
+    def compiled_step(self) -> CompiledStep | str:
+        """The rows as :func:`record_row` writes them in a run of compiled steps (Real variables only)."""
+        if self.types - {"Real"}:
+            return "the recorder records Integer or Boolean variables"
+        _, idx, cols = self.groups[0] if self.groups else (None, np.zeros(0, np.intp), np.zeros(0, np.intp))
+        state, last_t = np.zeros(3, dtype=np.int64), np.zeros(1)
+
+        def prepare(steps: int) -> tuple:
+            self.reserve(steps // self.decimation + 1)
+            state[:] = (self.n, self._count, self.decimation)
+            return idx, cols, self.buf, state, last_t
+
+        def done() -> None:
+            rows = int(state[0]) - self.n
+            self.n += rows
+            self._count = int(state[1])
+            if rows:
+                self._last_t = float(last_t[0])
+            self.committed()
+
+        return CompiledStep(record_row, prepare, done)
 
     def _flush(self) -> None:
         """Write the rows committed since the last flush (lines as :meth:`write_csv` writes them) and hand them to

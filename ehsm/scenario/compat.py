@@ -35,11 +35,11 @@ def check_algorithm(r: Reader, exp: Experiment, algorithm, components: dict[str,
         if comp.step_multiple > 1 and n % comp.step_multiple:
             r.error(f"components.{name}.step_multiple", f"the run has {n} steps, not a multiple of "
                     f"{comp.step_multiple}", ("experiment.start", "experiment.stop", "experiment.step"))
-    order = exp.options.get("order")
+    order = getattr(exp.params, "order", None)
     declared = sorted(r.declared or components)
     if order is not None and sorted(order) != declared:
         r.error("experiment.options.order", f"expected a permutation of the components {declared}")
-    for key, message in exp.params.validate(exp, components):
+    for key, message in exp.params.problems(exp, components):
         if not _names_unresolved(r, exp.options, key):
             r.error(key, message)
 

@@ -116,7 +116,7 @@ def test_invalid_adaptive_setups_are_refused_with_the_reason(scenario, options, 
 
 def test_unknown_coupling_is_refused(scenario):
     text = damped().replace('coupling = "gauss-seidel"', 'coupling = "newton"')
-    with pytest.raises(ScenarioError, match="expected 'jacobi' or 'gauss-seidel'"):
+    with pytest.raises(ScenarioError, match="expected one of 'jacobi', 'gauss-seidel'"):
         load_system(scenario(text))
 
 

@@ -48,9 +48,9 @@ class Sequential(Algorithm):
     def do_step(self, tick, limit):
         t, h = self.tb.time(tick), self.tb.dt
         for i in self.sequence:
-            self.ex.push(i, t)
+            self.exchange.push(i, t)
             self.slaves[i].do_step(t, h)
-            self.ex.pull(i)
+            self.exchange.pull(i)
         self.stats["steps"] += 1
         return 1
 

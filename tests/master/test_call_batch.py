@@ -17,7 +17,7 @@ from cfunction_slave import CFunctionSlave, scenario
 def run(system, batched: bool, monkeypatch):
     with monkeypatch.context() as m:
         if not batched:
-            m.setattr(call_batch, "build", lambda *a: (None, "switched off by the test"))
+            m.setattr(call_batch, "unbatchable", lambda *a: "switched off by the test")
         rec = Recorder(system.recording.variables)
         ex = Execution(system, [rec])
         res = ex.run()

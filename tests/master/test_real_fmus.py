@@ -135,7 +135,7 @@ def test_fmu_calls_in_a_compiled_batch_match_the_python_calls(fmus, scenario, mo
     for batched in (True, False):
         with monkeypatch.context() as m:
             if not batched:
-                m.setattr(call_batch, "build", lambda *a: (None, "switched off by the test"))
+                m.setattr(call_batch, "unbatchable", lambda *a: "switched off by the test")
             rec = Recorder(system.recording.variables)
             with timed_calls() as timer:
                 ex = Execution(system, [rec])

@@ -24,7 +24,7 @@ EVENT = """
 def run(system, fused: bool, monkeypatch, decimation=3, progress=False):
     with monkeypatch.context() as m:
         if not fused:
-            m.setattr(step_runs, "build", lambda *a: (None, "switched off by the test"))
+            m.setattr(step_runs, "unrunnable", lambda *a: "switched off by the test")
         rec = Recorder(system.recording.variables, decimation, chunk=16)
         obs = [rec] + ([Progress(stream=io.StringIO(), delay=0.0)] if progress else [])
         ex = Execution(system, obs)

@@ -14,7 +14,7 @@ import ehsm.step_runs as step_runs
 def test_runs_and_single_steps_write_the_same_results(run, monkeypatch, name, stop):
     fused = run(name, {"experiment.stop": stop}, out="runs")
     with monkeypatch.context() as m:
-        m.setattr(step_runs, "build", lambda *a: (None, "switched off by the test"))
+        m.setattr(step_runs, "unrunnable", lambda *a: "switched off by the test")
         single = run(name, {"experiment.stop": stop}, out="single")
     assert fused.manifest["master"]["steps"] == "compiled runs of up to 256 steps"
     assert single.manifest["master"]["steps"] == "one at a time: switched off by the test"

@@ -48,7 +48,7 @@ class _ToolJacobi(Jacobi):
 
     def do_step(self, tick, limit):
         t, h = self.stamps(tick)
-        ex, slaves = self.ex, self.slaves
+        ex, slaves = self.exchange, self.slaves
         for _ in range(self.input_rounds):
             for i in range(len(slaves)):
                 ex.push(i, t)
