@@ -37,13 +37,13 @@ def main(argv: list[str] | None = None) -> int:
     for name, (module, help_text) in COMMANDS.items():
         sub_parser = sub.add_parser(name, help=help_text, description=help_text)
         if name == chosen:
-            sub_parser.set_defaults(_module=module)
+            sub_parser.set_defaults(command_module=module)
             importlib.import_module(module).add_arguments(sub_parser)
     args = parser.parse_args(argv)
     if not args.command:
         parser.print_help()
         return 2
-    return int(importlib.import_module(args._module).run(args) or 0)
+    return int(importlib.import_module(args.command_module).run(args) or 0)
 
 
 def console() -> None:

@@ -174,12 +174,13 @@ class Instance:
                                           C.byref(lib.callbacks), 0, 1)
         if not self.c:
             self.ch.finding("error", "FMI2 2.1.5", "fmi2Instantiate returned NULL with the FMU's own GUID and "
-                            "resources" + self._tail(0))
+                            "resources" + self.log_suffix(0))
             raise Skip()
         if lib.has("fmi2SetDebugLogging"):
             self.call("fmi2SetDebugLogging", 1, 0, None)
 
-    def _tail(self, since):
+    def log_suffix(self, since):
+        """`` (FMU log: ...)`` with the log lines since line ``since``, for a finding's message; "" when none."""
         tail = self.lib.log_tail(since)
         return f" (FMU log: {tail})" if tail else ""
 
@@ -193,12 +194,12 @@ class Instance:
             self.lost = self.lib.lost = True
             if check:
                 self.ch.finding("error", RULE_OF.get(name, "FMI2 2.1.3"),
-                                f"{name} returned Fatal {check}" + self._tail(since))
+                                f"{name} returned Fatal {check}" + self.log_suffix(since))
             raise Lost(name)
         if check and status > WARNING:
             self.ch.finding("error", RULE_OF.get(name, "FMI2 2.1.3"),
                             f"{name} returned {STATUS[status] if 0 <= status < 6 else status} {check}"
-                            + self._tail(since))
+                            + self.log_suffix(since))
             raise Skip()
         return status
 
@@ -263,7 +264,7 @@ class Instance:
                 self.lost = self.lib.lost = True
                 if check:
                     self.ch.finding("error", "FMI2 4.2.2", f"doStep at t = {t:.9g} s returned Fatal {check}"
-                                    + self._tail(since))
+                                    + self.log_suffix(since))
                 raise Lost("fmi2DoStep")
             if status == DISCARD and self.stop_requested():
                 self.stopped_at = t
@@ -271,7 +272,7 @@ class Instance:
             if status > WARNING:
                 if check:
                     self.ch.finding("error", "FMI2 4.2.2", f"doStep at t = {t:.9g} s (step {self.lib.cfg['step']:g}"
-                                    f" s) returned {STATUS[status]} {check}" + self._tail(since))
+                                    f" s) returned {STATUS[status]} {check}" + self.log_suffix(since))
                 raise Skip()
             traj.append((t + h, self.get(self.lib.observed, check=check or None)))
         return traj
@@ -333,7 +334,7 @@ def lifecycle(lib, ch):
             ch.finding("info", "FMI2 4.2.3", f"the FMU asks the master to stop the simulation: doStep at t = "
                        f"{inst.stopped_at:.9g} s returned Discard with fmi2GetBooleanStatus(fmi2Terminated) = true "
                        f"(after {len(traj)} of {lib.cfg['steps']} steps; the remaining scenarios stop there too)"
-                       + inst._tail(len(lib.log) - 1))
+                       + inst.log_suffix(len(lib.log) - 1))
         ch.data(trajectory=traj, step_times=timings)
         inst.call("fmi2Terminate", check="after a successful run" if inst.stopped_at is None
                   else "after the FMU asked to stop (Discard with fmi2Terminated)")
