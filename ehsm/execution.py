@@ -163,8 +163,8 @@ class Execution:
 
     def _start(self) -> None:
         """Everything before the first step: the watchdog armed, the slaves instantiated and initialised, the
-        exchange and the algorithm set up, a checkpoint taken up or the events at the start time applied, the
-        observers started, the fork set, and how the steps are made decided (``algorithm.prepare``)."""
+        exchange and the algorithm set up, a checkpoint taken up or the events at the start time applied, how the
+        steps are made decided (``algorithm.prepare``), the observers started, the fork set."""
         sysm, alg, tb, wd = self.system, self.algorithm, self.timebase, self.watchdog
         if wd is not None and not wd.arm():
             alg.notes.append("experiment.call_timeout is not enforced outside the main thread")
@@ -184,6 +184,9 @@ class Execution:
         for c in sysm.experiment.stop_when:
             vtype, idx = self.exchange.index[c.variable]
             self.stop_tests.append((c, c.compile(self.exchange.outputs[vtype], idx)))
+        # an observer that does nothing per step (the Observer base's step_complete) is not called per step
+        per_step = [ob for ob in self.observers if type(ob).step_complete is not Observer.step_complete]
+        self.stepping = [ob.step_complete for ob in alg.prepare(per_step, self.stop_tests, self._reached)]
         for ob in self.observers:
             if self.resume_from is not None:
                 ob.resume(self, self._saved_observers.get(ob.checkpoint_key) if ob.checkpoint_key else None)
@@ -195,9 +198,6 @@ class Execution:
             self._set(self.fork)
             alg.values_changed()
         self._check_finite(self.exchange.outputs["Real"])
-        # an observer that does nothing per step (the Observer base's step_complete) is not called per step
-        per_step = [ob for ob in self.observers if type(ob).step_complete is not Observer.step_complete]
-        self.stepping = [ob.step_complete for ob in alg.prepare(per_step, self.stop_tests, self._reached)]
         self.checkpointing.start(self.tick)
 
     def _failure(self, exc) -> tuple[str, dict | None, str]:

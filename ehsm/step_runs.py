@@ -87,13 +87,13 @@ def _idle() -> tuple[tuple, tuple]:
              np.zeros(1)))
 
 
-def unrunnable(observers) -> str:
+def unrunnable(observers, exchange) -> str:
     """Why runs of compiled steps cannot be made with these observers (those with per-step work), or "" when they
     can: each one either gives its per-step work as one of the :data:`KERNELS` (at most one observer per kernel)
     or may be called once per run (``every_step = False``)."""
     taken = set()
     for ob in observers:
-        work = ob.compiled_step()
+        work = ob.compiled_step(exchange)
         if isinstance(work, str):
             if ob.every_step:
                 return work
@@ -120,7 +120,7 @@ class StepRunner:
         self.in_python = []
         """The observers whose ``step_complete`` the execution calls after each run."""
         for ob in observers:
-            work = ob.compiled_step()
+            work = ob.compiled_step(algorithm.exchange)
             if isinstance(work, str):
                 self.in_python.append(ob)
             else:

@@ -489,10 +489,10 @@ class Algorithm:
         raise NotImplementedError
 
     def prepare(self, observers, stop_conditions, reached) -> list:
-        """Before the first step, once: how the steps are made. Returns the observers whose ``step_complete`` the
-        execution calls after every :meth:`advance`. Here every one and one step per advance; a scheme that makes
-        several steps per advance (:meth:`ehsm.algorithms.fixed.FixedStep.prepare`) does the per-step work of the
-        observers it takes over and calls ``reached(tick)`` at the last step it completed before raising."""
+        """Once, before the observers start: how the steps are made. Returns the observers whose ``step_complete``
+        the execution calls after every :meth:`advance`. Here every one and one step per advance; a scheme that
+        makes several steps per advance (:meth:`ehsm.algorithms.fixed.FixedStep.prepare`) does the per-step work of
+        the observers it takes over and calls ``reached(tick)`` at the last step it completed before raising."""
         self.steps_made = "one at a time: the calls are not batched"
         return list(observers)
 

@@ -71,7 +71,7 @@ class FixedStep(Algorithm):
         self.calls_in_python = ""
         why = ("components step at different multiples of the step" if self.period > 1
                else "stop conditions are tested after every step" if stop_conditions
-               else step_runs.unrunnable(observers))
+               else step_runs.unrunnable(observers, self.exchange))
         if why:
             self.steps_made = f"one at a time: {why}"
             return observers

@@ -15,7 +15,8 @@ class CompiledStep:
     """The compiled function the run calls after every step, ``kernel(outputs, t, *arrays)``: one of the kernels
     the run knows (:data:`ehsm.step_runs.KERNELS`)."""
     prepare: Callable[[int], tuple]
-    """Called before a run of up to k steps: the arrays the kernel reads and updates in place."""
+    """Called before a run of up to k steps (the observer started): the arrays the kernel reads and updates in
+    place."""
     done: Callable[[], None]
     """Called after the run, also when it ended on a failure: the observer takes up what the kernel wrote."""
 
@@ -41,9 +42,10 @@ class Observer:
 
     def step_complete(self, tick: int, t: float) -> None: pass
 
-    def compiled_step(self) -> CompiledStep | str:
-        """The per-step work of ``step_complete`` as a compiled kernel (called after :meth:`start`), or why there is
-        none (a run of compiled steps is then not made while this observer works after every step)."""
+    def compiled_step(self, exchange) -> CompiledStep | str:
+        """The per-step work of ``step_complete`` on ``exchange`` as a compiled kernel, or why there is none (a run
+        of compiled steps is then not made while this observer works after every step). Asked before
+        :meth:`start`, when the execution decides how the steps are made."""
         return f"the observer {type(self).__name__} works after every step"
 
     def finish(self, execution) -> None: pass

@@ -214,7 +214,7 @@ def bond_accounts(outputs, refs, signs, has_store, h, acc):
         Pb[k] = pb
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def bond_step(outputs, t, refs, signs, has_store, acc, last_t):
     """:meth:`BondMonitor.step_complete` in a compiled run of steps: the accounts over the step from ``last_t[0]``
     to t, then ``last_t[0] = t``."""
@@ -285,7 +285,7 @@ class BondMonitor(Observer):
         bond_accounts(self.outputs, self.refs, self.signs, self.has_store, t - self.t, self.accounts)
         self.t = t
 
-    def compiled_step(self) -> CompiledStep:
+    def compiled_step(self, exchange) -> CompiledStep:
         """The accounts as :func:`bond_step` makes them in a run of compiled steps."""
         last_t = np.zeros(1)
 

@@ -24,7 +24,7 @@ MAT_HEADER = b"MATLAB 5.0 MAT-file, written by ehsm".ljust(116)
 """The 116-byte text field of ``results.mat`` (scipy writes its creation time there)."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def record_row(outputs, t, idx, cols, buf, state, last_t):
     """:meth:`Recorder.step_complete` in a compiled run of steps: count the step (``state``: rows, decimation count,
     decimation) and every decimation-th step write the row of t into ``buf`` (room reserved), its time kept in
@@ -76,7 +76,6 @@ class Recorder(Observer):
             cols[t][0].append(i)
             cols[t][1].append(k + 1)
         self.groups = [(ex.outputs[t], np.array(i, np.intp), np.array(c, np.intp)) for t, (i, c) in cols.items()]
-        self.types = set(cols)
         self.buf = np.zeros((self.chunk, len(self.variables) + 1))
         self.n = 0
         if self.stream_path is not None:
@@ -135,14 +134,15 @@ class Recorder(Observer):
         if self._file is not None and time.monotonic() >= self._next_flush:
             self._flush()
 
-    def compiled_step(self) -> CompiledStep | str:
+    def compiled_step(self, exchange) -> CompiledStep | str:
         """The rows as :func:`record_row` writes them in a run of compiled steps (Real variables only)."""
-        if self.types - {"Real"}:
+        if {exchange.index[name][0] for name in self.variables} - {"Real"}:
             return "the recorder records Integer or Boolean variables"
-        _, idx, cols = self.groups[0] if self.groups else (None, np.zeros(0, np.intp), np.zeros(0, np.intp))
+        nothing = (None, np.zeros(0, np.intp), np.zeros(0, np.intp))
         state, last_t = np.zeros(3, dtype=np.int64), np.zeros(1)
 
         def prepare(steps: int) -> tuple:
+            _, idx, cols = self.groups[0] if self.groups else nothing
             self.reserve(steps // self.decimation + 1)
             state[:] = (self.n, self._count, self.decimation)
             return idx, cols, self.buf, state, last_t
