@@ -456,7 +456,7 @@ class _Plan:
                                  "gauss-seidel only)")
             return extra_exp
         names = list(self.system.components)
-        order = [names[i] for i in dependency_order(self.system)]
+        order = [names[i] for i in dependency_order(self.system, getattr(exp.params, "order", None))]
         options = dict(extra_exp.get("options", {}))
         options["order"] = order + list(self.sources)
         return {**extra_exp, "options": options}
