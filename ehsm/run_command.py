@@ -76,7 +76,7 @@ def add_arguments(parser) -> None:
                          "input signals) applied at its time")
 
 
-def _parse_overrides(items, labels: dict | None = None) -> dict:
+def parse_overrides(items, labels: dict | None = None) -> dict:
     """The ``--set KEY=VALUE`` items as overrides; ``labels`` (when given) receives ``KEY -> "--set KEY=VALUE"``,
     how problems name them."""
     import tomllib
@@ -105,7 +105,7 @@ def run(args) -> int:
 
     try:
         sources = {}
-        overrides = _parse_overrides(args.set, sources)
+        overrides = parse_overrides(args.set, sources)
         if args.step is not None:
             sources["step"] = f"--step {args.step!r}"
         if getattr(args, "fmu_dir", None):

@@ -18,12 +18,12 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     from ..errors import EhsmError, ScenarioError
-    from ..run_command import _parse_overrides
+    from ..run_command import parse_overrides
     from .export import export_ssp
 
     try:
         labels = {}
-        overrides = _parse_overrides(args.set, labels)
+        overrides = parse_overrides(args.set, labels)
         result = export_ssp(args.scenario, args.output, overrides, labels)
     except ScenarioError as exc:
         print(f"ehsm export-ssp: cannot export\n{exc}", file=sys.stderr)

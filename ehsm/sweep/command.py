@@ -58,9 +58,9 @@ def run(args) -> int:
               "--scheduler", file=sys.stderr)
         return 2
     try:
-        from ..run_command import _parse_overrides
+        from ..run_command import parse_overrides
 
-        overrides = _parse_overrides(args.set)
+        overrides = parse_overrides(args.set)
         if args.dry_run:
             from .execute import plan_sweep
 
