@@ -49,6 +49,9 @@ from .staging import (BUILD_OPTIONS, BuildError, common_problems, declared_unitl
 FMU_SRC = source_dir()
 FMU_NAMES = fmu_names()
 SMOKE_STEPS = 5
+SMOKE_VARIANTS = ({"wave_interpolation": 1.0}, {"theta_interpolation": 1.0})
+"""Parameter sets the smoke run also steps each FMU with, where the FMU declares them: the couplings the shipped
+default scenario runs (interpolated waves, linear angle), whose kernels would otherwise compile in its first run."""
 DEFAULT_OUT = {2: Path("dist"), 3: Path("dist") / "fmi3"}
 
 
@@ -283,12 +286,16 @@ class _Smoke:
         else:
             self.fmu.instantiate(loggingOn=False)
 
-    def initialize(self) -> None:
+    def initialize(self, values: dict[int, float] | None = None) -> None:
+        """Initialise, setting ``values`` (value reference -> value) in initialisation mode."""
         if self.fmi3:
             self.fmu.enterInitializationMode(startTime=0.0)
         else:
             self.fmu.setupExperiment(startTime=0.0)
             self.fmu.enterInitializationMode()
+        if values:
+            setter = self.fmu.setFloat64 if self.fmi3 else self.fmu.setReal
+            setter(list(values), list(values.values()))
         self.fmu.exitInitializationMode()
 
     def get(self, vrs) -> list[float]:
@@ -307,7 +314,6 @@ def _count_compilations():
 
 def _smoke_main(paths: list[str]) -> None:
     """Child process of :func:`smoke_run`; prints one ``SMOKE {json}`` line: FMU name -> problems."""
-    import math
     import shutil
 
     from fmpy import extract, read_model_description
@@ -323,32 +329,18 @@ def _smoke_main(paths: list[str]) -> None:
             md = read_model_description(path)
             unzip = extract(path)
             dirs.append(unzip)
-            fmu = _Smoke(md, unzip, name)
-            try:
-                fmu.instantiate()
-            except Exception as exc:  # noqa: BLE001
-                problems.append(f"instantiate failed: {exc}")
-                continue
-            slaves.append(fmu.fmu)
-            h = float(md.defaultExperiment.stepSize)
-            fmu.initialize()
-            outputs = [v for v in md.modelVariables if v.causality == "output"]
-            vrs = [v.valueReference for v in outputs]
-            for when in ("at t = 0", f"after {SMOKE_STEPS} steps"):
-                values = fmu.get(vrs)
-                bad = [f"{v.name} = {y!r}" for v, y in zip(outputs, values) if not math.isfinite(y)]
-                if bad:
-                    problems.append(f"outputs not finite {when}: {', '.join(bad)}")
-                if when.startswith("after"):
+            vr = {v.name: v.valueReference for v in md.modelVariables}
+            variants = [{}] + [v for v in SMOKE_VARIANTS if set(v) <= set(vr)]
+            for k, variant in enumerate(variants):
+                fmu = _Smoke(md, unzip, f"{name}_{k}")
+                try:
+                    fmu.instantiate()
+                except Exception as exc:  # noqa: BLE001
+                    problems.append(f"instantiate failed: {exc}")
                     break
-                t = 0.0
-                for _ in range(SMOKE_STEPS):
-                    try:
-                        fmu.do_step(t, h)
-                    except Exception as exc:  # noqa: BLE001 - fmpy raises on a non-OK status
-                        problems.append(f"doStep at t = {t:g} s failed: {exc}")
-                        break
-                    t += h
+                slaves.append(fmu.fmu)
+                label = ", ".join(f"{p} = {x:g}" for p, x in variant.items()) + ": " if variant else ""
+                _smoke_steps(fmu, md, {vr[p]: x for p, x in variant.items()}, label, problems)
             import ehsm_physics
             origin = Path(ehsm_physics.__file__).resolve()
             if not any(str(origin).startswith(str(Path(d).resolve())) for d in dirs):
@@ -366,6 +358,31 @@ def _smoke_main(paths: list[str]) -> None:
               flush=True)
         for d in dirs:
             shutil.rmtree(d, ignore_errors=True)
+
+
+def _smoke_steps(fmu: _Smoke, md, values: dict[int, float], label: str, problems: list[str]) -> None:
+    """Initialise ``fmu`` with ``values``, read every output, step it SMOKE_STEPS times, read them again."""
+    import math
+
+    h = float(md.defaultExperiment.stepSize)
+    fmu.initialize(values)
+    outputs = [v for v in md.modelVariables if v.causality == "output"]
+    vrs = [v.valueReference for v in outputs]
+    for when in ("at t = 0", f"after {SMOKE_STEPS} steps"):
+        values = fmu.get(vrs)
+        bad = [f"{v.name} = {y!r}" for v, y in zip(outputs, values) if not math.isfinite(y)]
+        if bad:
+            problems.append(f"{label}outputs not finite {when}: {', '.join(bad)}")
+        if when.startswith("after"):
+            break
+        t = 0.0
+        for _ in range(SMOKE_STEPS):
+            try:
+                fmu.do_step(t, h)
+            except Exception as exc:  # noqa: BLE001 - fmpy raises on a non-OK status
+                problems.append(f"{label}doStep at t = {t:g} s failed: {exc}")
+                break
+            t += h
 
 
 def main(argv=None) -> int:
