@@ -6,7 +6,8 @@ alone (issue 34).
 Per FMU (its test boundary conditions, tests/fmu/fmu_testing.py BOUNDARY, at its default step):
 
 - ``C host``: tests/fmu/chost.c (compiled here) calling fmi2DoStep then fmi2GetReal of one output per step;
-- ``Python host``: tests/fmu/pyhost.py, the same calls through ctypes from this interpreter;
+- ``Python host``: tests/fmu/pyhost.py, the same calls through ctypes from this interpreter (it formats and prints
+  the output after every step, as chost does: its own cost per step is the C FMU's row);
 - ``physics``: the subsystem's own ``step`` called in a Python loop (what the FMU wraps: the kernel and the
   subsystem's bookkeeping, no FMI);
 - the C FMU: the validator corpus' Feedthrough (tests/validate/corpus, compiled here), the physical limit of an
