@@ -15,7 +15,7 @@ One closed-loop axis (``scenarios/bench_axis.toml``: HPS, EHSV, BentAxisMotor, P
     loop near the 0.4 % target; the table states the error it reaches);
     wiring, parameters and set-point signal from the same scenario (loaded with ehsm, untimed), initialised as the
     master initialises.
-(c0) ``master_plain_schedule``: the master (``ehsm.execution.Execution`` with the observers ``ehsm run`` attaches:
+(c0) ``master_plain_schedule``: the master (``ehsm.execution.loop.Execution`` with the observers ``ehsm run`` attaches:
     recorder and bond energy monitor) on exactly (b)'s schedule: Gauss-Seidel, same order and step, no multirate,
     no adaptivity. (b) and (c0) compute the same thing; their angle difference is reported.
 (c) ``master``: the master on the scenario's own schedule (``experiment`` of bench_axis.toml, with ``--option``
@@ -28,8 +28,8 @@ machine being shared); headline figures are medians over ``--repeats`` repetitio
 
 - ``per_step_ratio_vs_plain_loop`` = loop time per step of (c0) / of (b) (same steps);
 - ``master_overhead_share`` on (c0) = 1 - (time inside FMU calls during the loop) / (loop time), from an extra
-  (c0) run per repetition with the FMU calls timed where they are made (:func:`ehsm.slave.timed_calls`): by the compiled call
-  batch around each call (:mod:`ehsm.call_batch`, the path (c0) takes: the JSON's ``calls`` says so), else at the
+  (c0) run per repetition with the FMU calls timed where they are made (:func:`ehsm.slaves.slave.timed_calls`): by the compiled call
+  batch around each call (:mod:`ehsm.execution.call_batch`, the path (c0) takes: the JSON's ``calls`` says so), else at the
   slave layer's single call point;
 - ``speedup_vs_plain_loop`` = loop time of (b) / of (c); valid when (c)'s error is not above (b)'s
   (``speedup_at_equal_or_better_error``);
@@ -216,7 +216,7 @@ def loop_clock(timer=None):
 
 
 def load(scenario: Path, overrides: dict, stop: float, record: list[str]):
-    from ehsm.algorithms import algorithm_class
+    from ehsm.execution.algorithms import algorithm_class
     from ehsm.scenario.system import load_system
 
     system = load_system(scenario, {**overrides, "experiment.stop": stop, "recording.variables": record})
@@ -231,9 +231,9 @@ def master(scenario: Path, overrides: dict, stop: float, record: list[str], time
            profile: cProfile.Profile | None = None) -> dict:
     """The master as ``ehsm run`` runs it (recorder and bond monitor attached), results kept in memory; the
     recorded angles interpolated onto the 1 ms grid."""
-    from ehsm.execution import Execution
+    from ehsm.execution.loop import Execution
     from ehsm.observers import BondMonitor, Recorder
-    from ehsm.slave import timed_calls
+    from ehsm.slaves.slave import timed_calls
 
     system = load(scenario, overrides, stop, record)
     rec = Recorder(system.recording.variables, system.recording.decimation)
@@ -643,7 +643,7 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     # Leave without interpreter teardown once the output is flushed: pythonfmu 0.7.0 sometimes corrupts the heap
-    # while the interpreter finalises (ehsm.cli.console).
+    # while the interpreter finalises (ehsm.commands.cli.console).
     status = main()
     sys.stdout.flush()
     sys.stderr.flush()

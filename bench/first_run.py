@@ -36,7 +36,7 @@ BEGIN, END = "<!-- bench/first_run.py: begin -->", "<!-- bench/first_run.py: end
 def _timed(args: list[str], env: dict, log) -> float:
     log("$ ehsm " + " ".join(args))
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "ehsm.cli", *args], cwd=ROOT, env=env, capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "ehsm.commands.cli", *args], cwd=ROOT, env=env, capture_output=True,
                           text=True, timeout=3600)
     wall = time.perf_counter() - t0
     if proc.returncode != 0:

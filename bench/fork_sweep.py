@@ -40,10 +40,10 @@ stop = {stop}
 step = 0.001
 algorithm = "gauss-seidel"
 [components.lag]
-model = "ehsm.mock:linear"
+model = "ehsm.slaves.mock:linear"
 options = {{ A = [[-10.0]], B = [[10.0]], C = [[1.0]], x0 = [0.0], inputs = ["u"], outputs = ["y"] }}
 [components.acc]
-model = "ehsm.mock:linear"
+model = "ehsm.slaves.mock:linear"
 options = {{ A = [[0.0]], B = [[1.0]], C = [[1.0]], x0 = [0.0], inputs = ["u"], outputs = ["z"] }}
 [[inputs]]
 signal = "step"
@@ -100,7 +100,7 @@ def default_scenario(stop: float, runs: int, fork: str) -> str:
 
 
 def _warm():
-    import ehsm.mock  # noqa: F401
+    import ehsm.slaves.mock  # noqa: F401
     import ehsm.runner  # noqa: F401
     import ehsm.sweep.worker  # noqa: F401
     return os.getpid()

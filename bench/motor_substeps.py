@@ -45,7 +45,7 @@ def record(path: str) -> None:
     """Child process: one master run of bench_axis.toml, the motor's inputs at every communication point."""
     sys.path.insert(0, str(ROOT / "bench"))
     import cosim
-    from ehsm.execution import Execution
+    from ehsm.execution.loop import Execution
     from ehsm.observers import Recorder
 
     system = cosim.load(cosim.SCENARIO, {}, 1.0, ["motor1.theta"] + INPUTS)

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq
 
-from ehsm.metrics import step_metrics
+from ehsm.results.metrics import step_metrics
 from ehsm.scenario.reader import read_document
 from ehsm_physics import motor as mot
 from ehsm_physics import servo_valve as sv

@@ -2,7 +2,7 @@
 
 Every figure is measured in a fresh Python process, from its spawn to the end of the first step (wall clock):
 
-- ``cold_start_s``: the master runs 1 ms of ``scenarios/default.toml`` (eight FMUs; ``ehsm.execution.Execution``,
+- ``cold_start_s``: the master runs 1 ms of ``scenarios/default.toml`` (eight FMUs; ``ehsm.execution.loop.Execution``,
   what ``ehsm run`` does without writing results) with an empty ``$EHSM_CACHE_DIR``: FMUs extracted and every
   kernel compiled in the process;
 - ``warm_start_s``: the same with the cache that run filled;
@@ -41,7 +41,7 @@ FMUS = fmu_names()
 
 MASTER = """
 import json, sys, time
-from ehsm.execution import Execution
+from ehsm.execution.loop import Execution
 from ehsm.observers import Observer
 from ehsm.scenario.system import load_system
 

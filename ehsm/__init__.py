@@ -3,14 +3,14 @@
 This layer knows FMI and nothing about hydraulics. The Python API: :func:`ehsm.simulate` (:mod:`ehsm.api`), imported
 on first use so that ``import ehsm`` stays cheap for the command line.
 """
-from .version import __version__
+from ehsm.version import __version__
 
 _API = ("simulate", "Result", "DEFAULT_OUT")
 
 
 def __getattr__(name: str):
     if name in _API:
-        from . import api
+        from ehsm import api
 
         return getattr(api, name)
     raise AttributeError(f"module 'ehsm' has no attribute {name!r}")

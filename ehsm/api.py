@@ -10,9 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Callable
 
-from .checkpoint import Schedule
-from .output import FolderSink, MemorySink
-from .runner import Result, run
+from ehsm.execution.checkpoint import Schedule
+from ehsm.results.output import FolderSink, MemorySink
+from ehsm.runner import Result, run
 
 DEFAULT_OUT = "<results/SCENARIO>"
 """``out=DEFAULT_OUT``: write into ``results/<scenario name>`` as ``ehsm run`` does without ``--out``."""
@@ -31,7 +31,7 @@ def simulate(scenario: str | Path | None, *, overrides: dict | None = None, step
     Argument      Description
     ============= ============================================================================================
     scenario      scenario file (TOML, scenarios/README.md) or SSP package (``.ssp``, docs/ssp.md), or the name
-                  of a shipped scenario (``"default"``: :mod:`ehsm.shipped`); None with ``resume`` (the
+                  of a shipped scenario (``"default"``: :mod:`ehsm.scenario.shipped`); None with ``resume`` (the
                   checkpoint's scenario)
     overrides     scenario keys to change before validation, dotted: ``{"experiment.stop": 0.5,
                   "components.pid.parameters.Kp": 20.0}`` (``ehsm run --set``)
@@ -50,10 +50,10 @@ def simulate(scenario: str | Path | None, *, overrides: dict | None = None, step
                   ``quality.step_halving``)
     yes           run even when the estimated wall time is above 1 h or the results above 1 GB
     models        names usable as ``model = "name"`` in the scenario -> slave factories (Python slaves)
-    checkpoints   a :class:`~ehsm.checkpoint.Schedule` (``Schedule(at=(t, ...), every=s, every_wall=s,
+    checkpoints   a :class:`~ehsm.execution.checkpoint.Schedule` (``Schedule(at=(t, ...), every=s, every_wall=s,
                   on_interrupt=True)``) or the same as a dict ``{"at": [t, ...], "every": s, ...}``
                   (docs/checkpoints.md; needs ``out``)
-    resume        a checkpoint (file or :class:`~ehsm.checkpoint.Checkpoint`) to continue, bit for bit (needs
+    resume        a checkpoint (file or :class:`~ehsm.execution.checkpoint.Checkpoint`) to continue, bit for bit (needs
                   ``out``)
     start_from    a checkpoint to branch from with ``overrides`` applied at its time (needs ``out``)
     handle_sigint SIGINT ends the run at the next step with status ``interrupted`` instead of raising
@@ -64,7 +64,7 @@ def simulate(scenario: str | Path | None, *, overrides: dict | None = None, step
     ============= ============================================================================================
 
     Raises :class:`~ehsm.errors.ScenarioError` (every problem of an invalid scenario at once, before anything
-    runs), :class:`~ehsm.checkpoint.CheckpointError` for a checkpoint refused, ``OSError`` when ``out`` is not
+    runs), :class:`~ehsm.errors.CheckpointError` for a checkpoint refused, ``OSError`` when ``out`` is not
     writable, ``ValueError`` for arguments that need ``out`` and for checkpoint options that are not times or
     positive periods. A failed run is not an exception: it returns a Result with status ``failed`` and the time
     series up to the failure. The same scenario and arguments give the same time series, bit for bit, with or
@@ -80,12 +80,12 @@ def simulate(scenario: str | Path | None, *, overrides: dict | None = None, step
             labels[key] = names.get(arg, f"{arg}={value!r}")
     given_dir = fmu_dir
     if scenario is not None:
-        from .shipped import resolve
+        from ehsm.scenario.shipped import resolve
 
         scenario, fmu_dir = resolve(scenario, fmu_dir)
     if fmu_dir is not None and scenario is not None:
-        from .shipped import fmu_dir_source
-        from .scenario.reader import fmu_dir_overrides
+        from ehsm.scenario.reader import fmu_dir_overrides
+        from ehsm.scenario.shipped import fmu_dir_source
 
         moved = fmu_dir_overrides(scenario, fmu_dir)
         label = names.get("fmu_dir", f"fmu_dir={str(given_dir)!r}") if given_dir is not None else fmu_dir_source()

@@ -12,6 +12,11 @@ class EhsmError(Exception):
     """Base class of every error the command line reports as a message and a non-zero exit status."""
 
 
+class CheckpointError(EhsmError):
+    """A checkpoint that cannot be used: damaged, truncated, of a newer format, of another scenario or other
+    FMUs, or of a state an FMU cannot restore. ``ehsm run`` exits 2 with the message."""
+
+
 @dataclass(frozen=True)
 class Problem:
     """One finding of the scenario validation: where (``file``: the scenario file, or the override that caused it

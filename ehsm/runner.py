@@ -1,7 +1,7 @@
 """:func:`run`: the one flow every run of a scenario goes through (``ehsm run``, :func:`ehsm.simulate`,
 :func:`run_scenario`, each run of a sweep, the report's): load and check the scenario, build the execution and run
 it, gather the outcome (the master's and the FMUs' warnings, the coupling quality with the step-halving estimate
-and the accuracy verdict, the manifest) into one :class:`Result`, and hand the outputs to a sink (:mod:`ehsm.output`:
+and the accuracy verdict, the manifest) into one :class:`Result`, and hand the outputs to a sink (:mod:`ehsm.results.output`:
 kept in memory, or a folder staged and published whole). SCENARIO is a scenario file (TOML) or an SSP package
 (``.ssp``, read by :mod:`ehsm.ssp.read`, docs/ssp.md).
 
@@ -13,7 +13,7 @@ or stopped by a stop condition, 1 the run failed (the partial results are on dis
 checkpoint is refused, 130 interrupted (SIGINT; the partial results are on disk, and a checkpoint with
 ``--checkpoint-on-interrupt``).
 
-Checkpoints (docs/checkpoints.md): a :class:`~ehsm.checkpoint.Schedule` writes them; ``resume`` continues a run bit
+Checkpoints (docs/checkpoints.md): a :class:`~ehsm.execution.checkpoint.Schedule` writes them; ``resume`` continues a run bit
 for bit; ``start_from`` runs a branch with tunable parameters or input signals changed at the checkpoint's time.
 """
 from __future__ import annotations
@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from .checkpoint import Schedule
+    from ehsm.execution.checkpoint import Schedule
 
 EXIT = {"completed": 0, "stopped": 0, "failed": 1, "interrupted": 130}
 
@@ -119,7 +119,7 @@ LIMITS = {"wall_s": 3600.0, "result_bytes": 2 ** 30}
 def scale_estimate(system) -> dict:
     """A-priori estimate of a run's wall time and result size, from its schedule and recording (upper bounds for
     the variable-step algorithms, which take at most one step per tick)."""
-    from .algorithms import algorithm_class, tick_length
+    from ehsm.execution.algorithms import algorithm_class, tick_length
 
     exp = system.experiment
     ticks = (exp.stop - exp.start) / tick_length(exp)
@@ -134,7 +134,7 @@ def scale_estimate(system) -> dict:
 def _check_scale(system) -> None:
     """Refuse, before anything is instantiated, a run whose estimated wall time or result size is beyond
     :data:`LIMITS` (the estimate and the keys to change are in the message; ``--yes`` runs it anyway)."""
-    from .errors import ScenarioError
+    from ehsm.errors import ScenarioError
 
     est = scale_estimate(system)
     over = []
@@ -155,9 +155,9 @@ def _execute(system, progress, handle_sigint: bool, stream: Path | None = None, 
              checkpoint_meta=None, resume=None, fork=None):
     """Run the system; ``progress``: False, True, or the Progress observer that already reported earlier phases;
     ``stream``: the CSV the recorder writes while the run goes; ``checkpoints``, ``checkpoint_meta``, ``resume``,
-    ``fork``: as :class:`~ehsm.execution.Execution` takes them."""
-    from .execution import Execution
-    from .observers import BondMonitor, Progress, Recorder
+    ``fork``: as :class:`~ehsm.execution.loop.Execution` takes them."""
+    from ehsm.execution.loop import Execution
+    from ehsm.observers import BondMonitor, Progress, Recorder
 
     rec = Recorder(system.recording.variables, system.recording.decimation, stream=stream)
     bonds = BondMonitor(system.bonds) if system.bonds else None
@@ -184,21 +184,22 @@ def _execute(system, progress, handle_sigint: bool, stream: Path | None = None, 
 def run(scenario: str | Path | None, sink, *, overrides: dict | None = None, labels: dict[str, str] | None = None,
         models: dict | None = None, progress=False, step_halving: bool | None = None, yes: bool = False,
         handle_sigint: bool = False, checkpoints: Schedule | None = None, resume=None, start_from=None) -> Result:
-    """Validate and run a scenario, gather its outcome and hand it to ``sink`` (:mod:`ehsm.output`); the same
+    """Validate and run a scenario, gather its outcome and hand it to ``sink`` (:mod:`ehsm.results.output`); the same
     scenario and options give the same time series, bit for bit, whatever the sink.
 
     ``labels`` name each override in problems (key -> label, such as ``--set KEY=VALUE``;
     :func:`ehsm.scenario.reader.override_labels`); ``progress``: False, True, or None for when stderr is a terminal;
     ``step_halving``: None for the scenario's ``quality.step_halving``; ``yes``: run even beyond :data:`LIMITS`;
     ``handle_sigint``: SIGINT ends the run with status ``interrupted`` at the next step. ``resume`` (a checkpoint
-    file, :class:`~ehsm.checkpoint.Checkpoint` or its bytes) continues the run it was taken from (``scenario`` may
+    file, :class:`~ehsm.execution.checkpoint.Checkpoint` or its bytes) continues the run it was taken from (``scenario`` may
     be None: the checkpoint's), bit for bit; ``start_from`` runs a branch from it with ``overrides`` applied at its
     time (tunable parameters and input signals only). Raises :class:`~ehsm.errors.ScenarioError` for an invalid
-    scenario and :class:`~ehsm.checkpoint.CheckpointError` for a checkpoint refused, before anything runs; a run
+    scenario and :class:`~ehsm.errors.CheckpointError` for a checkpoint refused, before anything runs; a run
     that fails returns a Result with status ``failed`` and everything up to the failure."""
-    from .checkpoint import CheckpointError, metadata
-    from .errors import Problem, ScenarioError
-    from .observers import Progress
+    from ehsm.errors import Problem, ScenarioError
+    from ehsm.errors import CheckpointError
+    from ehsm.execution.checkpoint import metadata
+    from ehsm.observers import Progress
 
     ckpt, ckpt_source, new_overrides = None, None, None
     path, labels = scenario, dict(labels or {})
@@ -240,7 +241,7 @@ def run(scenario: str | Path | None, sink, *, overrides: dict | None = None, lab
                 _check_scale(system)
             schedule = _schedule(checkpoints, system, scratch, ckpt)
             if ckpt is not None:
-                from .checkpoint import check_identity
+                from ehsm.execution.checkpoint import check_identity
                 check_identity(ckpt, system, ckpt_source, overrides if resume is not None else None)
                 _check_restorable(system, f"{ckpt_source}: refused")
                 if start_from is not None:
@@ -280,9 +281,9 @@ def run_scenario(path, out_dir=None, *, plot: bool = False, overrides: dict | No
                  progress: bool | None = None, step_halving: bool | None = None, handle_sigint: bool = False,
                  yes: bool = False, checkpoints: Schedule | None = None, resume=None, start_from=None,
                  override_sources: dict[str, str] | None = None) -> Result:
-    """:func:`run` into the folder ``out_dir`` (default ``results/<scenario name>``; :class:`~ehsm.output.FolderSink`):
+    """:func:`run` into the folder ``out_dir`` (default ``results/<scenario name>``; :class:`~ehsm.results.output.FolderSink`):
     results, manifest, quality report, warnings, checkpoints (and plots with ``plot``)."""
-    from .output import FolderSink
+    from ehsm.results.output import FolderSink
 
     return run(path, FolderSink(out_dir, plot=plot), overrides=overrides, labels=override_sources, models=models,
                progress=progress, step_halving=step_halving, yes=yes, handle_sigint=handle_sigint,
@@ -293,10 +294,10 @@ def _outcome(path, system, overrides, models, ex, result, rec, bonds, step_halvi
     """What a finished run says besides its time series: the master's warnings, each FMU's logged warnings
     (component -> (count, lines)), the quality report (with the step-halving estimate when asked for; its rerun
     unpacks an SSP package into ``scratch``) and the manifest. Nothing is written."""
-    from .observers import build_manifest, compare_runs
-    from .algorithms import algorithm_class
-    from .control import control_summary
-    from .observers.quality import THRESHOLDS, VERDICTS, coupling_advice, judge_accuracy
+    from ehsm.execution.algorithms import algorithm_class
+    from ehsm.observers import build_manifest, compare_runs
+    from ehsm.results.control import control_summary
+    from ehsm.observers.quality import THRESHOLDS, VERDICTS, coupling_advice, judge_accuracy
 
     warnings = [str(w) for w in system.warnings] + list(ex.algorithm.notes)
     for s in ex.slaves:
@@ -328,9 +329,9 @@ def _outcome(path, system, overrides, models, ex, result, rec, bonds, step_halvi
 
 
 def _read_checkpoint(source):
-    """(checkpoint, name for messages) from a file or a :class:`~ehsm.checkpoint.Checkpoint` (or its bytes, as a
+    """(checkpoint, name for messages) from a file or a :class:`~ehsm.execution.checkpoint.Checkpoint` (or its bytes, as a
     sweep ships it to its workers)."""
-    from .checkpoint import Checkpoint, decode, read
+    from ehsm.execution.checkpoint import Checkpoint, decode, read
 
     if isinstance(source, Checkpoint):
         return source, "the checkpoint"
@@ -341,7 +342,7 @@ def _read_checkpoint(source):
 
 def _check_restorable(system, what: str) -> None:
     """Refuse, before running, checkpoints with a component whose model cannot save and restore its state."""
-    from .checkpoint import CheckpointError
+    from ehsm.errors import CheckpointError
 
     bad = [f"component '{n}' ({c.info.name}) cannot " + ("get and set its state (canGetAndSetFMUstate = false)"
            if not c.info.can_get_set_state else "serialize its state (canSerializeFMUstate = false)")
@@ -353,7 +354,7 @@ def _check_restorable(system, what: str) -> None:
 def _schedule(schedule: Schedule | None, system, scratch: Path, ckpt) -> Schedule | None:
     """``schedule`` writing into ``scratch/checkpoints`` (None when it asks for no checkpoint), checked against the
     run: its times inside it, every component able to serialize its state."""
-    from .errors import Problem, ScenarioError
+    from ehsm.errors import Problem, ScenarioError
 
     if schedule is None or not schedule.active:
         return None
@@ -377,8 +378,8 @@ def _fork_changes(ckpt, source: str, system, new_overrides: dict, path, models, 
     for the manifest (each parameter's ``before`` is filled in by the run, from the value its FMU holds at the
     checkpoint). Only :data:`FORKABLE` may differ from the run the checkpoint was taken from; an input signal
     that differs before the checkpoint's time is noted (the checkpoint run's values stand up to it)."""
-    from .errors import ScenarioError
-    from .varref import VarRef
+    from ehsm.errors import ScenarioError
+    from ehsm.varref import VarRef
 
     problems = []
     for key in new_overrides:
@@ -412,7 +413,7 @@ def _fork_changes(ckpt, source: str, system, new_overrides: dict, path, models, 
     if any(k == "inputs" for k in new_overrides):
         prefix_system = _load_system(path, ckpt.meta["identity"]["scenario"]["overrides"], models, stage, labels)
         old = {str(i.target): i.signal for i in prefix_system.inputs}
-        from .algorithms import TimeBase, tick_length
+        from ehsm.execution.algorithms import TimeBase, tick_length
         exp = system.experiment
         dt = tick_length(exp)
         tb = TimeBase(exp.start, dt, int(round((exp.stop - exp.start) / dt)))
@@ -429,12 +430,12 @@ def _load_system(path, overrides, models, out: Path, labels: dict[str, str] | No
     """A scenario file (TOML), or an SSP package (``.ssp``, docs/ssp.md) unpacked into ``out/ssp``; ``labels``
     name the overrides in problems."""
     if Path(path).suffix.lower() == ".ssp":
-        from .files import check_writable
-        from .ssp.read import load_ssp
+        from ehsm.files import check_writable
+        from ehsm.ssp.read import load_ssp
 
         check_writable(out)
         return load_ssp(path, out / "ssp", overrides, models, labels)
-    from .scenario.system import load_system
+    from ehsm.scenario.system import load_system
 
     return load_system(path, overrides, models, labels)
 
@@ -442,7 +443,7 @@ def _load_system(path, overrides, models, out: Path, labels: dict[str, str] | No
 def _step_halving(path, system, overrides, models, rec, out, compare_runs) -> dict:
     """Rerun at H/2 (tolerances / 4 for the variable-step scheme, whose step scales as tol^(1/2)) recording the
     same variables on the same time points, and compare."""
-    from .algorithms import algorithm_class
+    from ehsm.execution.algorithms import algorithm_class
 
     exp = system.experiment
     algorithm = algorithm_class(exp)

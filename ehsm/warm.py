@@ -8,11 +8,12 @@ def compile_helpers() -> None:
     runs of steps, the bond monitor's and the recorder's kernels, each called once on dummy arguments."""
     import numpy as np
 
-    from .algorithms.adaptive import relative_change
-    from .call_batch import warm as warm_call_batch
-    from .observers.quality import BondMonitor, bond_accounts, bond_step
-    from .observers.recorder import record_row
-    from .step_runs import all_finite, warm as warm_step_runs
+    from ehsm.execution.algorithms.adaptive import relative_change
+    from ehsm.execution.call_batch import warm as warm_call_batch
+    from ehsm.execution.step_runs import all_finite
+    from ehsm.execution.step_runs import warm as warm_step_runs
+    from ehsm.observers.quality import BondMonitor, bond_accounts, bond_step
+    from ehsm.observers.recorder import record_row
 
     relative_change(np.zeros(1), np.zeros(1, dtype=np.intp), np.zeros(1), np.zeros(1), 1e-6, 1e-4)
     all_finite(np.zeros(1))

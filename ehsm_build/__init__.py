@@ -7,7 +7,7 @@ own, not a part of ``ehsm_fmi``, because ``ehsm_fmi`` is bundled into every FMU'
 while this runs only at build time (pythonfmu's builders, fmpy's validator, a C++ compiler) and must stay out of the
 FMUs; and not a part of the master ``ehsm``, which reads FMUs without knowing how they are made
 (``tests/master/test_layers.py``). The ``ehsm`` command reaches it by a module name in its table of subcommands
-(``ehsm.cli.COMMANDS``), imported only when ``ehsm build`` or ``ehsm host-env`` runs.
+(``ehsm.commands.cli.COMMANDS``), imported only when ``ehsm build`` or ``ehsm host-env`` runs.
 
 What it may import (checked by ``tests/master/test_layers.py``): ``ehsm_format``, ``ehsm_physics``, ``ehsm_fmi``, and
 of the master only :data:`MASTER_MODULES`, inside the functions that need them.

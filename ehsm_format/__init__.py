@@ -1,6 +1,6 @@
 """The model-description vocabulary both sides of the FMI boundary share, with no dependency: the FMUs write it
 (``ehsm_physics`` declares ports and constraints, ``ehsm_fmi`` writes them into the model description) and the
-master reads it (``ehsm.ports``, ``ehsm.parameters``) without importing anything of the physics.
+master reads it (``ehsm.slaves.ports``, ``ehsm.scenario.parameters``) without importing anything of the physics.
 
 - the annotation names: :data:`TOOL` (FMI 2.0 ``VendorAnnotations/Tool``, FMI 3.0 terminal annotations),
   :data:`TERMINAL_KIND` (FMI 3.0 terminal kinds), :data:`CONSTRAINTS_TOOL` (declared parameter constraints);

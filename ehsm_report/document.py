@@ -271,7 +271,7 @@ current is a constant speed). Against the monolithic reference: largest angle er
     def scaling(self):
         import numpy as np
 
-        from ehsm.metrics import step_metrics
+        from ehsm.results.metrics import step_metrics
         self.add("## The paper's PID gains under a feedback scaling")
         keys = [f"kfb_{k:g}" for k in KFB_GRID]
         if not self.need(*keys, "ref_pid_long"):
@@ -361,7 +361,7 @@ not gone.""")
 
     # Fig. 14 ----------------------------------------------------------------------------------------------
     def fig14(self):
-        from ehsm.metrics import step_metrics
+        from ehsm.results.metrics import step_metrics
         self.add("## Fig. 14: EHSM under the paper's PID against open loop (`scenarios/fig14_pid.toml`)")
         if not self.need("fig14", "ref_pid", "ref_open_cl"):
             return
@@ -434,7 +434,7 @@ over the 150 ms.""")
 
     # Fig. 15 and tuning --------------------------------------------------------------------------------------
     def fig15(self, tune: dict | None):
-        from ehsm.metrics import step_metrics
+        from ehsm.results.metrics import step_metrics
         self.add("## Fig. 15: PD-PI against PID (`scenarios/fig15_pdpi.toml`)")
         key = f"fig15_H{H_DEFAULT:g}"
         if not self.need(key, "ref_pid", "ref_pdpi"):
@@ -472,7 +472,7 @@ Gains: PID Kp = 21 mA/rad, Ki = 5 mA/(rad.s), Kd = 0; PD-PI K_pc = {g['K_pc']:g}
 K_pi = {g['K_pi']:g} mA/rad, K_ii = {g['K_ii']:g} mA/(rad.s); both with K_fb = {g['K_fb']:g}, N = 1000 1/s,
 +-10 mA. Metrics of the 1 rad step over the 0.3 s horizon (rise time 10-90 %, overshoot and 2 % settling band
 measured against the set point, steady-state error = set point minus the mean of the last 20 ms, IAE and ITAE of
-the angle error in rad; definitions in `ehsm/metrics.py`):
+the angle error in rad; definitions in `ehsm/results/metrics.py`):
 """)
         self.add(table(["controller", "rise time [ms]", "overshoot", "settling [ms]", "error at 0.3 s [rad]",
                         "IAE [rad.s]", "ITAE [rad.s2]"], rows))
@@ -524,7 +524,7 @@ optimum, as is, nearly, the overshoot bound); the integral gain is what removes 
     def land_band(self):
         import numpy as np
 
-        from ehsm.metrics import step_metrics
+        from ehsm.results.metrics import step_metrics
         from ehsm_physics.servo_valve import ServoValve
 
         self.add("## Near null: the servo valve's land geometry and the closed-loop figures")
@@ -677,7 +677,7 @@ the 1 rad step (closed loop); the order is log2 of the ratio of successive maxim
 **Gauss-Seidel with the line delays the master sets.** Under Gauss-Seidel one side of each bond steps on the
 other's outputs of the same macro step, so a wave makes the round trip in H instead of 2H: a line of delay H would
 carry only half its volume V = B T_line / Zc, an error of order one. The master therefore sets T_line = H/2
-(line_delay_steps = 1/2) on every C-type side under Gauss-Seidel (ehsm.bonds). The PID loop of Fig. 14 (the
+(line_delay_steps = 1/2) on every C-type side under Gauss-Seidel (ehsm.scenario.bonds). The PID loop of Fig. 14 (the
 single-axis loop of `fig14_pid_literal.toml` with K_fb = 0.1, 80 ms after the step) under Gauss-Seidel:
 {'; '.join(f'H = {H:g} s: max angle error {e[0]:.2%} of the step' for H, e in gs)}, against
 {fmt(jac.get(H_DEFAULT, math.nan), '{:.3%}')} for the same PID loop under Jacobi at 1e-5 s (Fig. 15, above).""")
@@ -759,7 +759,7 @@ Dask sweep over the HPS relief setting is `ehsm sweep scenarios/fig17_sweep.toml
 
     # default -------------------------------------------------------------------------------------------------
     def default(self):
-        from ehsm.metrics import step_metrics
+        from ehsm.results.metrics import step_metrics
         from ehsm.scenario.reader import read_document
 
         self.add("## The default scenario (`scenarios/default.toml`): HPS-fed axes, PD-PI and PID side by side")

@@ -175,8 +175,8 @@ def test_architecture_doc_quotes_the_defaults_of_simulate_and_of_algorithm():
     import inspect
 
     import ehsm
-    from ehsm.algorithms import Jacobi
-    from ehsm.algorithms.base import Algorithm
+    from ehsm.execution.algorithms import Jacobi
+    from ehsm.execution.algorithms.base import Algorithm
     from ehsm.runner import LIMITS
 
     text = (DOCS / "architecture.md").read_text()
@@ -202,7 +202,7 @@ def test_validate_doc_quotes_the_defaults_of_the_command_and_the_function():
     import inspect
 
     from ehsm.validate import validate_fmu
-    from ehsm.validate.command import add_arguments
+    from ehsm.commands.validate import add_arguments
 
     parser = argparse.ArgumentParser()
     add_arguments(parser)
@@ -255,7 +255,7 @@ def test_scenario_guide_quotes_the_linear_inputs_gain_of_the_generated_block():
 
 
 def test_robustness_doc_quotes_the_archive_limits():
-    from ehsm.archive import Limits
+    from ehsm.slaves.archive import Limits
 
     lim = Limits()   # the defaults (EHSM_MAX_FMU_BYTES may raise the instance's total)
     text = flat((DOCS / "robustness.md").read_text())

@@ -32,7 +32,7 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
-from ehsm.metrics import step_metrics
+from ehsm.results.metrics import step_metrics
 from ehsm_report.paper import reference_model
 
 T_STEP = 0.02

@@ -7,13 +7,15 @@ step, ``finish(execution)`` once at the end, whatever the outcome. A run resumed
 An observer whose per-step work a run of compiled steps can do says so with ``compiled_step()`` (its arrays and
 its kernel, :class:`~ehsm.observers.base.CompiledStep`); one that may be called once per run of steps sets
 ``every_step = False``.
+
+May import: base, slaves (ehsm.layers).
 """
 from __future__ import annotations
 
-from .base import CompiledStep, Observer
-from .manifest import build_manifest
-from .progress import Progress
-from .quality import BondMonitor, compare_runs
-from .recorder import Recorder
+from ehsm.observers.base import CompiledStep, Observer
+from ehsm.observers.manifest import build_manifest
+from ehsm.observers.progress import Progress
+from ehsm.observers.quality import BondMonitor, compare_runs
+from ehsm.observers.recorder import Recorder
 
 __all__ = ["Observer", "CompiledStep", "Recorder", "Progress", "BondMonitor", "compare_runs", "build_manifest"]

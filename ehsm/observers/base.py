@@ -8,12 +8,12 @@ from typing import Callable
 
 @dataclass(frozen=True)
 class CompiledStep:
-    """An observer's per-step work as a compiled run of steps (:mod:`ehsm.step_runs`) does it, instead of calling
+    """An observer's per-step work as a compiled run of steps (:mod:`ehsm.execution.step_runs`) does it, instead of calling
     ``step_complete`` after every step: the same operations, so the results are the same bit for bit."""
 
     kernel: Callable
     """The compiled function the run calls after every step, ``kernel(outputs, t, *arrays)``: one of the kernels
-    the run knows (:data:`ehsm.step_runs.KERNELS`)."""
+    the run knows (:data:`ehsm.execution.step_runs.KERNELS`)."""
     prepare: Callable[[int], tuple]
     """Called before a run of up to k steps (the observer started): the arrays the kernel reads and updates in
     place."""
@@ -23,7 +23,7 @@ class CompiledStep:
 
 class Observer:
     checkpoint_key: str | None = None
-    """Name of the observer's state in a checkpoint (:mod:`ehsm.checkpoint`); None for an observer without state
+    """Name of the observer's state in a checkpoint (:mod:`ehsm.execution.checkpoint`); None for an observer without state
     that matters to the results (the progress display)."""
     every_step = True
     """False when ``step_complete`` may be called once after a run of several steps instead of after each of them

@@ -14,7 +14,7 @@ import importlib.util
 import sys
 import time
 
-from .base import Observer
+from ehsm.observers.base import Observer
 
 
 class Compilations:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .base import CompiledStep, Observer
+from ehsm.observers.base import CompiledStep, Observer
 
 
 @dataclass(frozen=True)
@@ -242,7 +242,7 @@ class BondMonitor(Observer):
         return {"t": self.t, **{k: np.array(getattr(self, k), float) for k in self.ACCOUNTS}}
 
     def resume(self, execution, state):
-        from ..checkpoint import CheckpointError
+        from ehsm.errors import CheckpointError
 
         self.start(execution)
         if state is None or any(np.shape(state[k]) != np.shape(getattr(self, k)) for k in self.ACCOUNTS):

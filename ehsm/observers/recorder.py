@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from .base import CompiledStep, Observer
+from ehsm.observers.base import CompiledStep, Observer
 
 MAT_HEADER = b"MATLAB 5.0 MAT-file, written by ehsm".ljust(116)
 """The 116-byte text field of ``results.mat`` (scipy writes its creation time there)."""
@@ -99,7 +99,7 @@ class Recorder(Observer):
                 "last_t": self._last_t, "rows": self.data}
 
     def resume(self, execution, state):
-        from ..checkpoint import CheckpointError
+        from ehsm.errors import CheckpointError
 
         if state is None or state["variables"] != self.variables or state["decimation"] != self.decimation:
             raise CheckpointError("the checkpoint recorded other variables or another decimation than this "
@@ -126,7 +126,7 @@ class Recorder(Observer):
         self.committed()
 
     def reserve(self, rows: int) -> None:
-        """Room for ``rows`` more rows in the buffer (a run of compiled steps writes them, :mod:`ehsm.step_runs`)."""
+        """Room for ``rows`` more rows in the buffer (a run of compiled steps writes them, :mod:`ehsm.execution.step_runs`)."""
         while self.n + rows > len(self.buf):
             self.buf = np.concatenate([self.buf, np.zeros_like(self.buf)])
 

@@ -12,8 +12,11 @@
 - :mod:`.compat`: what the system asks of the chosen algorithm.
 - :mod:`.delays`: the TLM line delays the master sets from the schedule.
 
-What it may import: the master's lower layers (errors, slave, units, bonds, parameters, locate, varref, shipped)
-and, inside functions, the algorithm registry (:mod:`ehsm.algorithms`, which does not import this package); nothing
-that runs a system (runner, execution, api, cli). Its modules import each other, never this ``__init__``, which
-imports nothing: ``ehsm.scenario.signals`` loads without the rest.
+- :mod:`.bonds`: hydraulic bonds between TLM ports and their rest pressures; :mod:`.parameters`: parameter values
+  against their declared ranges and constraints; :mod:`.locate`: the line of a key in the file; :mod:`.shipped`:
+  the scenarios shipped with the package, by name.
+
+Its modules import each other, never this ``__init__``, which imports nothing: ``ehsm.scenario.signals`` loads
+without the rest. May import: base, slaves, observers, execution (ehsm.layers); the execution only for the
+algorithm registry (each algorithm's options and capabilities), inside functions.
 """

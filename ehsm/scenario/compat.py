@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import re
 
-from .components import Component
-from .experiment import Experiment
-from .reader import Reader
+from ehsm.scenario.components import Component
+from ehsm.scenario.experiment import Experiment
+from ehsm.scenario.reader import Reader
 
 
 def check_algorithm(r: Reader, exp: Experiment, algorithm, components: dict[str, Component], loops) -> None:
     """What the system asks of the algorithm (loops, step multiples, the stepping order), then the algorithm's own
     checks of its options (``Options.validate``)."""
-    from ..algorithms import REGISTRY
+    from ehsm.execution.algorithms import REGISTRY
 
     for loop in loops:
         if not algorithm.solves_loops:

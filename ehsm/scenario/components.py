@@ -1,7 +1,7 @@
 """Components: each one an FMU or an in-process slave factory, its parameters checked against its model
 description, and the rule on factories.
 
-A scenario may name a factory as ``model = "package.module:function"``: only a :class:`~ehsm.slave.Slave` subclass
+A scenario may name a factory as ``model = "package.module:function"``: only a :class:`~ehsm.slaves.slave.Slave` subclass
 or a function annotated to return one is accepted, so that a scenario file cannot call an arbitrary function; names
 given to the Python API (``models``) are taken as they are.
 """
@@ -13,11 +13,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from ..errors import did_you_mean
-from ..parameters import constraint_problems, range_problem
-from ..shipped import BUILD_HINT
-from ..slave import ModelInfo, Slave, fmu_slave, read_model_info
-from .reader import Reader, check_value_type
+from ehsm.errors import did_you_mean
+from ehsm.scenario.parameters import constraint_problems, range_problem
+from ehsm.scenario.reader import Reader, check_value_type
+from ehsm.scenario.shipped import BUILD_HINT
+from ehsm.slaves.slave import ModelInfo, Slave, fmu_slave, read_model_info
 
 
 @dataclass

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .. import units as U
-from ..slave import ModelInfo
-from ..varref import VarRef
-from .components import Component
-from .reader import Reader
+from ehsm import units as U
+from ehsm.scenario.components import Component
+from ehsm.scenario.reader import Reader
+from ehsm.slaves.slave import ModelInfo
+from ehsm.varref import VarRef
 
 
 @dataclass

@@ -1,7 +1,7 @@
 """The TLM line delays the master sets from the schedule that runs the system.
 
 A TLM line carries the volume it stands for only when its delay is half of the exchange round trip of
-the schedule that runs (:meth:`ehsm.algorithms.base.Algorithm.round_trip_steps`: 2 steps under Jacobi, 1 under
+the schedule that runs (:meth:`ehsm.execution.algorithms.base.Algorithm.round_trip_steps`: 2 steps under Jacobi, 1 under
 Gauss-Seidel), measured in the slower partner's step. The master therefore sets, on every component with C-type
 ports, ``line_delay_steps = k``: the delay in the component's own steps, so it follows --step, step halving, sweeps
 over the step and adaptive steps, with ``k = round_trip / 2 * max(m_C, m_Q) / m_C`` for step multiples m. A
@@ -10,7 +10,7 @@ delay ``T_line``) is accepted only on a fixed step with ``T_line = k H``. Otherw
 is only the delay of the impedance published before the first step (the FMU cannot know the host's step then), so
 a third-party host running the same FMUs and parameters reproduces the master bit for bit.
 
-The bonds themselves, and the pressure each line rests at before t = 0, are :mod:`ehsm.bonds`.
+The bonds themselves, and the pressure each line rests at before t = 0, are :mod:`ehsm.scenario.bonds`.
 """
 from __future__ import annotations
 

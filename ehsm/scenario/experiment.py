@@ -6,9 +6,9 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import did_you_mean
-from .reader import Reader
-from .signals import StopCondition
+from ehsm.errors import did_you_mean
+from ehsm.scenario.reader import Reader
+from ehsm.scenario.signals import StopCondition
 
 
 @dataclass
@@ -21,9 +21,9 @@ class Experiment:
     tolerance: float | None
     stop_when: list[StopCondition]
     call_timeout: float | None = None
-    """Abort the run when no FMU call returns for this many seconds (the watchdog of ehsm.execution)."""
+    """Abort the run when no FMU call returns for this many seconds (the watchdog of ehsm.execution.loop)."""
     params: Any = None
-    """``options`` typed: an instance of the algorithm's ``Options`` (:mod:`ehsm.algorithms`)."""
+    """``options`` typed: an instance of the algorithm's ``Options`` (:mod:`ehsm.execution.algorithms`)."""
 
 
 def read_experiment(r: Reader, data: dict) -> dict:
@@ -46,7 +46,7 @@ def read_experiment(r: Reader, data: dict) -> dict:
         r.error("experiment.call_timeout", f"expected a positive number of seconds, got {call_timeout}")
         call_timeout = None
     ok = None not in (start, stop, step, alg, options) and stop_when is not None
-    from ..algorithms import REGISTRY
+    from ehsm.execution.algorithms import REGISTRY
 
     if alg is not None and alg not in REGISTRY:
         r.error("experiment.algorithm", f"unknown algorithm '{alg}'; expected one of: {', '.join(REGISTRY)}"

@@ -2,8 +2,8 @@
 dependencies, which only an algorithm that iterates can solve (:mod:`ehsm.scenario.compat`)."""
 from __future__ import annotations
 
-from .components import Component
-from .connections import Connection
+from ehsm.scenario.components import Component
+from ehsm.scenario.connections import Connection
 
 
 def find_loops(components: dict[str, Component], connections: list[Connection]) -> list[list[str]]:

@@ -9,12 +9,13 @@ the file and the key's line.
 from __future__ import annotations
 
 import hashlib
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import Problem, ScenarioError, did_you_mean
-from ..locate import key_line, key_lines
+import tomllib
+
+from ehsm.errors import Problem, ScenarioError, did_you_mean
+from ehsm.scenario.locate import key_line, key_lines
 
 
 @dataclass(frozen=True)

@@ -18,11 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ehsm.scenario.parameters import range_problem
+from ehsm.scenario.reader import Reader, check_value_type
+from ehsm.varref import VarRef
 from ehsm_format import signals as _laws
-
-from ..parameters import range_problem
-from ..varref import VarRef
-from .reader import Reader, check_value_type
 
 
 class Signal:

@@ -17,19 +17,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from .. import units as U
-from ..bonds import Bond, PortBond, check_bonded_parameters, own_rest_pressures, read_bonds, read_boundaries
-from ..errors import Problem, ScenarioError, did_you_mean
-from ..slave import Slave
-from ..varref import VarRef
-from .compat import check_algorithm, check_quality
-from .components import Component, read_components
-from .connections import Connection, read_connections
-from .delays import own_line_delays
-from .experiment import Experiment, read_experiment
-from .loops import find_loops
-from .reader import Reader, apply_overrides, attribute, override_labels, read_document
-from .signals import Event, Input, read_events, read_inputs, read_stop_conditions
+from ehsm import units as U
+from ehsm.errors import Problem, ScenarioError, did_you_mean
+from ehsm.scenario.bonds import Bond, PortBond, check_bonded_parameters, own_rest_pressures, read_bonds, read_boundaries
+from ehsm.scenario.compat import check_algorithm, check_quality
+from ehsm.scenario.components import Component, read_components
+from ehsm.scenario.connections import Connection, read_connections
+from ehsm.scenario.delays import own_line_delays
+from ehsm.scenario.experiment import Experiment, read_experiment
+from ehsm.scenario.loops import find_loops
+from ehsm.scenario.reader import Reader, apply_overrides, attribute, override_labels, read_document
+from ehsm.scenario.signals import Event, Input, read_events, read_inputs, read_stop_conditions
+from ehsm.slaves.slave import Slave
+from ehsm.varref import VarRef
 
 TOP_KEYS = ("title", "description", "experiment", "components", "connections", "inputs", "events", "recording",
             "plots", "bonds", "quality", "sweep")  # [sweep] is read by ehsm.sweep; a single run ignores it
@@ -41,7 +41,7 @@ class Plot:
     variables: list[VarRef]
     file: str
     labels: list[str] = field(default_factory=list)
-    """Legend entries, one per variable (default: the variable description and the component, ehsm.plotting)."""
+    """Legend entries, one per variable (default: the variable description and the component, ehsm.results.plotting)."""
     units: list[str] = field(default_factory=list)
     """Display units chosen for the panels of their dimension (default: the model descriptions' display units)."""
 
@@ -74,7 +74,7 @@ class SystemStructure:
     data_files: dict[str, str] = field(default_factory=dict)
     raw: dict = field(default_factory=dict)
     port_bonds: list[PortBond] = field(default_factory=list)
-    """The TLM bonds between declared ports (:mod:`ehsm.bonds`), expanded into ``connections``."""
+    """The TLM bonds between declared ports (:mod:`ehsm.scenario.bonds`), expanded into ``connections``."""
     line_delays: list[str] = field(default_factory=list)
     """What the master set on each component with C-type ports (``line_delay_steps``, ``T_line``) and why."""
     override_keys: dict[str, str] = field(default_factory=dict)
@@ -174,7 +174,7 @@ def system_from_data(data: dict, path: Path, sha256: str, base: Path, overrides:
     experiment = None
     line_delays: list[str] = []
     if exp.get("ok"):
-        from ..algorithms import REGISTRY
+        from ehsm.execution.algorithms import REGISTRY
 
         algorithm = REGISTRY[exp["algorithm"]]
         experiment = Experiment(exp["start"], exp["stop"], exp["step"], exp["algorithm"], exp["options"],
@@ -231,7 +231,7 @@ def _read_quality(r, data: dict, recording) -> dict:
 def _output_interval(data: dict) -> tuple[float, int] | None:
     """(step, decimation) the scenario file itself gives, before overrides; None if they are not numbers or its
     algorithm has a variable step (its decimation counts the steps taken: no fixed interval)."""
-    from ..algorithms import REGISTRY
+    from ehsm.execution.algorithms import REGISTRY
 
     exp, rec = data.get("experiment"), data.get("recording", {})
     step = exp.get("step") if isinstance(exp, dict) else None

@@ -5,9 +5,11 @@
 - :mod:`ehsm.ssp.read`: an ``.ssp`` (ours or another tool's) -> the :class:`~ehsm.scenario.system.SystemStructure` the
   master runs, through the same validation as a scenario file;
 - :mod:`ehsm.ssp.schema`: validation against the normative SSP 1.0 XML schemas;
-- :mod:`ehsm.ssp.command`: ``ehsm export-ssp``.
+- :mod:`ehsm.commands.ssp`: ``ehsm export-ssp``.
 
 The mapping and what other tools do with a package: docs/ssp.md.
+
+May import: base, slaves, observers, execution, scenario (ehsm.layers).
 """
 from __future__ import annotations
 

@@ -37,10 +37,10 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import EHSM_ANNOTATION, EHSM_NS, FMU_TYPE, NS, OSP_ANNOTATION, OSP_NS, PARAMETER_SET_TYPE, SSD_NAME
-from .. import units as U
-from ..algorithms import algorithm_class
-from ..errors import Problem, ScenarioError
+from ehsm import units as U
+from ehsm.errors import Problem, ScenarioError
+from ehsm.execution.algorithms import algorithm_class
+from ehsm.ssp import EHSM_ANNOTATION, EHSM_NS, FMU_TYPE, NS, OSP_ANNOTATION, OSP_NS, PARAMETER_SET_TYPE, SSD_NAME
 
 ANNOTATED_SECTIONS = ("title", "description", "inputs", "events", "recording", "plots", "bonds", "quality")
 """Scenario tables carried whole (as JSON) in the org.ehsm.experiment annotation."""
@@ -95,7 +95,7 @@ def export_ssp(scenario, out, overrides: dict | None = None, override_source=Non
     overrides as ``override_source`` says (:func:`ehsm.scenario.system.load_system`). Raises
     :class:`~ehsm.errors.ScenarioError` for an invalid scenario or one that cannot be exported (in-process models);
     the file is written atomically and checked against the SSP 1.0 schemas before it replaces ``out``."""
-    from ..scenario.system import load_system
+    from ehsm.scenario.system import load_system
 
     system = load_system(scenario, overrides, override_source=override_source)
     out = Path(out)
@@ -123,7 +123,7 @@ SOURCE_FMU = "SignalSource.fmu"
 def signal_source_fmu(system) -> Path:
     """The SignalSource FMU: next to the scenario's FMUs, else in ``$EHSM_FMU_DIR``, else in ``./dist``;
     ScenarioError naming where it was looked for."""
-    from ..shipped import FMU_DIR_ENV
+    from ehsm.scenario.shipped import FMU_DIR_ENV
 
     folders = [c.fmu.parent for c in system.components.values() if c.fmu is not None]
     if os.environ.get(FMU_DIR_ENV):
@@ -197,8 +197,8 @@ class _Plan:
     def _sources(self) -> dict[str, tuple]:
         """Per exported signal, its SignalSource component: name -> (the Input it carries, its signal). Constant
         signals stay parameter values."""
-        from ..scenario.components import Component
-        from ..slave import read_model_info
+        from ehsm.scenario.components import Component
+        from ehsm.slaves.slave import read_model_info
 
         out: dict[str, tuple] = {}
         inputs = [i for i in self.system.inputs if i.signal.kind != "constant"]
@@ -297,8 +297,8 @@ class _Plan:
 
     def connections(self) -> list:
         """The scenario's connections, then each SignalSource's output to the input it drives."""
-        from ..scenario.connections import Connection
-        from ..varref import VarRef
+        from ehsm.scenario.connections import Connection
+        from ehsm.varref import VarRef
 
         return list(self.system.connections) + [Connection(VarRef(cname, "y"), inp.target, "Real")
                                                 for cname, (inp, _) in self.sources.items()]
@@ -351,7 +351,7 @@ class _Plan:
         """An ssv:ParameterSet of (component, variable) entries; ``bare`` names them without the component."""
         from lxml import etree
 
-        from ..version import __version__
+        from ehsm.version import __version__
 
         root = etree.Element(_tag("ssv", "ParameterSet"), nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]},
                              version="1.0", name=set_name, generationTool=f"ehsm {__version__}")
@@ -373,7 +373,7 @@ class _Plan:
     def ssd(self):
         from lxml import etree
 
-        from ..version import __version__
+        from ehsm.version import __version__
 
         system, name = self.system, self.name
         root = etree.Element(_tag("ssd", "SystemStructureDescription"),
@@ -446,7 +446,7 @@ class _Plan:
         """Under an algorithm that steps the slaves one after another (Gauss-Seidel), the SignalSources step last,
         so that a driven input gets the signal at the start of its step, as from the scenario; the master's order
         of the other slaves is kept (``experiment.options.order``, explicit). Other algorithms are warned about."""
-        from ..algorithms.base import dependency_order
+        from ehsm.execution.algorithms.base import dependency_order
 
         exp = self.system.experiment
         if exp.algorithm != "gauss-seidel":
@@ -511,7 +511,7 @@ def _write_archive(out: Path, ssd, ssvs: dict, fmus: dict[str, Path], blobs: dic
     """Write the zip next to ``out``, check it against the schemas, then move it into place."""
     from lxml import etree
 
-    from .schema import validate_package
+    from ehsm.ssp.schema import validate_package
 
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")

@@ -1,8 +1,8 @@
 """An SSP 1.0 package (``.ssp``, ours or another tool's) read into the master's
 :class:`~ehsm.scenario.system.SystemStructure`: ``load_ssp("x.ssp", workdir)``.
 
-The archive is unpacked by :func:`ehsm.archive.extract_archive` (no absolute path, ``..``, link, special file or zip
-bomb; nothing is written outside ``workdir``) and every XML document is parsed by :func:`ehsm.archive.parse_xml` (no
+The archive is unpacked by :func:`ehsm.slaves.archive.extract_archive` (no absolute path, ``..``, link, special file or zip
+bomb; nothing is written outside ``workdir``) and every XML document is parsed by :func:`ehsm.slaves.archive.parse_xml` (no
 DTD, no entity, no network). ``SystemStructure.ssd`` must be valid against the SSP 1.0 schema. The package is then
 turned into the tables of a scenario file and validated by :func:`ehsm.scenario.system.system_from_data`, exactly as a
 TOML scenario is: types, units, causality, doubly driven inputs, algebraic loops. Every problem is reported at once in a
@@ -31,9 +31,9 @@ import tempfile
 from pathlib import Path, PurePosixPath
 from urllib.parse import unquote, urlsplit
 
-from . import EHSM_ANNOTATION, EHSM_NS, FMU_TYPE, NS, OSP_ANNOTATION, OSP_NS, PARAMETER_SET_TYPE, SSD_NAME
-from .. import units as U
-from ..errors import Problem, ScenarioError
+from ehsm import units as U
+from ehsm.errors import Problem, ScenarioError
+from ehsm.ssp import EHSM_ANNOTATION, EHSM_NS, FMU_TYPE, NS, OSP_ANNOTATION, OSP_NS, PARAMETER_SET_TYPE, SSD_NAME
 
 MARKER = ".ehsm-ssp"
 """File that marks a folder as an extraction of ours (the only kind :func:`load_ssp` replaces)."""
@@ -50,7 +50,7 @@ def _q(prefix: str, name: str) -> str:
 def extract_package(path: Path, workdir: Path) -> Path:
     """Unpack ``path`` into ``workdir`` (replacing an earlier extraction of ours there) and return it. The archive
     is unpacked into a fresh temporary folder next to ``workdir`` and renamed into place only when complete."""
-    from ..archive import ArchiveError, extract_archive
+    from ehsm.slaves.archive import ArchiveError, extract_archive
 
     workdir = Path(workdir)
     if workdir.exists() and not (workdir / MARKER).is_file():
@@ -79,7 +79,7 @@ def load_ssp(path, workdir, overrides: dict | None = None, models=None, override
     (:func:`ehsm.scenario.system.load_system`). Raises :class:`~ehsm.errors.ScenarioError`."""
     import hashlib
 
-    from ..scenario.system import system_from_data
+    from ehsm.scenario.system import system_from_data
 
     path = Path(path)
     if not path.is_file():
@@ -136,7 +136,7 @@ class _PackageReader:
 
     def _document(self, reference: str, where: str):
         """The root element of an XML document of the package, or None (problem recorded)."""
-        from ..archive import ArchiveError, parse_xml
+        from ehsm.slaves.archive import ArchiveError, parse_xml
 
         target = self._inside(reference, where)
         if target is None:
@@ -167,7 +167,7 @@ class _PackageReader:
     # --- the system ----------------------------------------------------------------------------------------------
 
     def read(self) -> dict:
-        from .schema import ssd_problems
+        from ehsm.ssp.schema import ssd_problems
 
         ssd = self._document(SSD_NAME, SSD_NAME)
         if ssd is None:
@@ -226,7 +226,7 @@ class _PackageReader:
         return U.parse_unit(unit)
 
     def _component(self, el) -> dict | None:
-        from ..slave import read_model_info
+        from ehsm.slaves.slave import read_model_info
 
         name = el.get("name")
         where = f"ssd:Component[{name}]"
@@ -307,7 +307,7 @@ class _PackageReader:
             self._binding(b, f"ssd:System/ssd:ParameterBinding[{k + 1}]", components, None)
 
     def _binding(self, b, where: str, components: dict, comp: str | None) -> None:
-        from .schema import ssv_problems
+        from ehsm.ssp.schema import ssv_problems
 
         if b.get("type", PARAMETER_SET_TYPE) != PARAMETER_SET_TYPE:
             self.error(where, f"type {b.get('type')!r} is not supported ({PARAMETER_SET_TYPE} only)")

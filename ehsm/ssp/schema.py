@@ -4,14 +4,14 @@
 every parameter set it binds (a ``.ssv`` in the archive, or an ``ssv:ParameterSet`` inline in a
 ``ParameterValues`` element, which the XSD 1.0 schema itself only checks laxly) against
 ``SystemStructureParameterValues.xsd``. Each function returns a list of problems (empty: valid), never raises for an
-invalid document; the archive and XML are read through :mod:`ehsm.archive` (no DTD, no entities, no network).
+invalid document; the archive and XML are read through :mod:`ehsm.slaves.archive` (no DTD, no entities, no network).
 """
 from __future__ import annotations
 
 import functools
 from pathlib import Path, PurePosixPath
 
-from . import NS, SSD_NAME
+from ehsm.ssp import NS, SSD_NAME
 
 SSD_XSD = "SystemStructureDescription.xsd"
 SSV_XSD = "SystemStructureParameterValues.xsd"
@@ -50,7 +50,7 @@ def ssv_problems(root, where: str) -> list[str]:
 
 def validate_package(path) -> list[str]:
     """Every schema problem of an SSP archive: the SSD, each bound .ssv, each inline parameter set."""
-    from ..archive import ArchiveError, check_archive, parse_xml, read_member
+    from ehsm.slaves.archive import ArchiveError, check_archive, parse_xml, read_member
 
     where = str(path)
     try:

@@ -23,9 +23,9 @@ from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import EhsmError, Problem, ScenarioError
-from .spec import SweepSpec, load_sweep
-from .worker import FINAL, read_status, run_variant, write_status
+from ehsm.errors import EhsmError, Problem, ScenarioError
+from ehsm.sweep.spec import SweepSpec, load_sweep
+from ehsm.sweep.worker import FINAL, read_status, run_variant, write_status
 
 
 class SweepError(EhsmError):
@@ -144,7 +144,7 @@ def _prepare(spec: SweepSpec, base: dict | None = None) -> tuple[str, dict, obje
     """Validate the base scenario (with the ``--set`` overrides ``base``) and the first variant's values; make
     sure every metric's variable is recorded. Returns the fingerprint, the overrides added to every variant
     (``base`` included) and the system (for the plots' units)."""
-    from ..scenario.system import load_system
+    from ehsm.scenario.system import load_system
 
     base = dict(base or {})
     _check_base(spec, base)
@@ -224,7 +224,7 @@ def run_sweep(scenario, out_dir=None, *, workers: int | None = None, scheduler: 
     (else one is made from ``workers`` / ``scheduler``). ``retry_failed`` reruns failed and invalid variants too.
     ``overrides``: scenario keys set in every variant (``ehsm sweep --set``; a key a factor varies is refused).
     Raises ScenarioError for an invalid scenario or sweep section."""
-    from .gather import gather, write_table
+    from ehsm.sweep.gather import gather, write_table
 
     plan = plan_sweep(scenario, out_dir, overrides=overrides, retry_failed=retry_failed)
     spec, out, fingerprint, extra, system = plan.spec, plan.out_dir, plan.fingerprint, plan.extra, plan.system
@@ -248,7 +248,7 @@ def run_sweep(scenario, out_dir=None, *, workers: int | None = None, scheduler: 
     rows, columns = gather(spec, runs)
     files = write_table(rows, columns, out)
     if plots:
-        from .plots import plot_sweep
+        from ehsm.sweep.plots import plot_sweep
         files.update(plot_sweep(spec, rows, out / "plots", system))
     return SweepResult(spec, out, rows, columns, ran, skipped, files)
 
@@ -257,8 +257,9 @@ def _fork(client, spec, folder: Path, extra: dict, fingerprint: str):
     """The shared prefix of a forked sweep: the base scenario run once on a worker up to ``fork_at``, its
     checkpoint in ``fork/``; reused when it was written under the same fingerprint. Returns the checkpoint's
     bytes, scattered to every worker (a Dask future)."""
-    from ..checkpoint import CheckpointError, read
-    from .worker import run_prefix
+    from ehsm.errors import CheckpointError
+    from ehsm.execution.checkpoint import read
+    from ehsm.sweep.worker import run_prefix
 
     st = read_status(folder)
     ckpt = Path(st["checkpoint"]) if st and st.get("status") == "stopped" and st.get("fingerprint") == fingerprint \
@@ -284,7 +285,7 @@ def _fork(client, spec, folder: Path, extra: dict, fingerprint: str):
 def _execute(client, spec, todo, runs, extra, fingerprint, progress, n_skipped, checkpoint=None) -> list[str]:
     from distributed import as_completed
 
-    from .progress import ProgressBar
+    from ehsm.sweep.progress import ProgressBar
 
     token = uuid.uuid4().hex[:8]
     tasks = {}

@@ -11,8 +11,8 @@ import csv
 import json
 from pathlib import Path
 
-from .spec import SweepSpec
-from .worker import read_status
+from ehsm.sweep.spec import SweepSpec
+from ehsm.sweep.worker import read_status
 
 HEAD = ("run_id", "status")
 TAIL = ("reason", "error", "final_time", "wall_time_s", "cpu_time_s", "folder")

@@ -6,7 +6,7 @@ variable, at most six) against the first factor, one line per combination of the
 LHS samples, each metric against every factor as a scatter. Runs that did not complete are left out.
 
 With the validated system at hand (``system``, as :func:`ehsm.sweep.execute.run_sweep` passes it), axes carry
-units from the model descriptions, shown in their display units (:mod:`ehsm.plotting`): a metric of a variable in
+units from the model descriptions, shown in their display units (:mod:`ehsm.results.plotting`): a metric of a variable in
 the variable's display unit (``steady``, ``mean``, ``rms``, ``value_at``, ``final``, ``max``, ``min``), ``integral``
 in the unit times s, times in s, ``overshoot`` in %; a factor in the display unit of the parameter or input it sets
 when its declared ``unit`` has that dimension, else in its declared unit.
@@ -18,7 +18,7 @@ import json
 import re
 from pathlib import Path
 
-from .spec import SweepPlot, SweepSpec
+from ehsm.sweep.spec import SweepPlot, SweepSpec
 
 MAX_LINES = 12
 TIME_KINDS = ("crossing_time", "rise_time", "settling_time")
@@ -48,7 +48,7 @@ def _variable(system, name: str):
 
 def _shown(info, var, unit: str | None = None) -> tuple[str, object]:
     """(display unit, values in ``unit`` (default: the variable's) -> display values) of a variable."""
-    from ..plotting import display_unit, unit_dimension
+    from ehsm.results.plotting import display_unit, unit_dimension
 
     shown = display_unit(info, var)
     dim = unit_dimension(info, unit or var.unit)

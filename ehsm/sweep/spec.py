@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import Problem, ScenarioError
-from ..scenario.reader import read_document
-from .summary import METRIC_KINDS, Metric
+from ehsm.errors import Problem, ScenarioError
+from ehsm.scenario.reader import read_document
+from ehsm.sweep.summary import METRIC_KINDS, Metric
 
 METHODS = ("grid", "random", "lhs")
 SWEEP_KEYS = ("method", "samples", "seed", "name", "factors", "metrics", "plots", "fork_at")

@@ -18,7 +18,7 @@ interpolated between recorded points. A metric that does not exist for the signa
 - ``settling_time``: from ``start`` to the time after which ``|y - yf| <= band |yf - y0|`` holds to the end
   (``band`` 0.02).
 
-Crossing, rise, overshoot and settling are those of :mod:`ehsm.metrics` (the figures' step metrics) with the
+Crossing, rise, overshoot and settling are those of :mod:`ehsm.results.metrics` (the figures' step metrics) with the
 steady value ``yf`` as the target.
 """
 from __future__ import annotations
@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import metrics as shared
+from ehsm.results import metrics as shared
 
 OPTIONS = {
     "steady": ("window",),
@@ -141,7 +141,7 @@ def crossing_time(t, y, level, start=None) -> float:
 
 
 def _step(t, y, start, window, **options) -> shared.StepMetrics | None:
-    """The step metrics of :mod:`ehsm.metrics` for the response from ``start``, measured against its steady value
+    """The step metrics of :mod:`ehsm.results.metrics` for the response from ``start``, measured against its steady value
     ``yf`` (the sweep has no set point); None where they do not exist (``yf == y0``, too few samples)."""
     if len(t) < 2:
         return None

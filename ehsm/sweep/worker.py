@@ -68,18 +68,18 @@ def run_variant(task: dict, checkpoint: bytes | None = None) -> dict:
 def run_prefix(task: dict) -> dict:
     """Run a forked sweep's shared prefix: the base scenario up to ``task["fork_at"]``, ending with a checkpoint
     there (status ``stopped``, ``checkpoint``: its path)."""
-    from ..checkpoint import Schedule
+    from ehsm.execution.checkpoint import Schedule
 
     with _PROCESS_LOCK:
         return _run(task, None, Schedule(at=(task["fork_at"],), halt_after_last=True))
 
 
 def _run(task: dict, checkpoint: bytes | None = None, checkpoints=None) -> dict:
-    """One run into ``task["folder"]``, with ``checkpoints`` (a :class:`~ehsm.checkpoint.Schedule`) written."""
-    from ..api import simulate
-    from ..checkpoint import CheckpointError
-    from ..errors import ScenarioError
-    from .summary import summary
+    """One run into ``task["folder"]``, with ``checkpoints`` (a :class:`~ehsm.execution.checkpoint.Schedule`) written."""
+    from ehsm.api import simulate
+    from ehsm.errors import ScenarioError
+    from ehsm.errors import CheckpointError
+    from ehsm.sweep.summary import summary
 
     folder = Path(task["folder"])
     if folder.exists():

@@ -6,6 +6,8 @@ objects (severity, rule = section of the FMI 2.0 standard, variable, line of ``m
 static checks of the archive, the model description and the binary's exports (:mod:`.static`), dynamic checks in a
 child process that a crashing or hanging FMU cannot take down (:mod:`.dynamic`), and for a scenario file the master's
 own pre-run validation (:mod:`.system`).
+
+May import: base, slaves, observers, execution, scenario (ehsm.layers).
 """
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from .report import Finding, Report
+from ehsm.validate.report import Finding, Report
 
 __all__ = ["Finding", "Report", "validate_fmu", "validate_scenario", "validate_path"]
 
@@ -23,10 +25,10 @@ def validate_fmu(path: str | Path, dynamic: bool = True, steps: int = 50, timeou
     gets fmpy's validation and a few checks of its own (:mod:`.fmi3`; the report says what was not checked).
     Severities: error (the standard forbids it), warning (a defect the standard does not forbid outright: what
     ``--strict`` also fails on), info (a note: a measurement, or a usage the standard's own examples make)."""
-    from .dynamic import check_dynamic
-    from .fmi3 import check_fmu3, fmi_version
-    from .ports import check_ports
-    from .static import check_fmu
+    from ehsm.validate.dynamic import check_dynamic
+    from ehsm.validate.fmi3 import check_fmu3, fmi_version
+    from ehsm.validate.ports import check_ports
+    from ehsm.validate.static import check_fmu
 
     report = Report(str(path), "fmu")
     if (fmi_version(path) or "").startswith("3."):
@@ -53,7 +55,7 @@ def validate_fmu(path: str | Path, dynamic: bool = True, steps: int = 50, timeou
 
 def validate_scenario(path: str | Path) -> Report:
     """Check one scenario file with the master's own validation."""
-    from .system import check_scenario
+    from ehsm.validate.system import check_scenario
 
     findings, summary = check_scenario(path)
     return Report(str(path), "scenario", findings, system=summary)
@@ -63,7 +65,7 @@ def validate_path(path: str | Path, **options) -> Report:
     """Dispatch on the kind of file: an FMU (a zip archive, usually ``.fmu``) or a scenario (TOML)."""
     p = Path(path)
     if not p.exists():
-        from .report import error
+        from ehsm.validate.report import error
 
         return Report(str(path), "unknown", [error("input", "no such file", check="input")])
     if p.suffix.lower() == ".fmu" or (p.is_file() and zipfile.is_zipfile(p)):

@@ -30,8 +30,8 @@ import threading
 import time
 from pathlib import Path
 
-from .report import Finding, error, info
-from .static import FmuModel
+from ehsm.validate.report import Finding, error, info
+from ehsm.validate.static import FmuModel
 
 CHILD = Path(__file__).with_name("child.py")
 MAX_BAD_INPUTS = 6

@@ -6,7 +6,7 @@ This is much less than the FMI 2.0 path, and the report says so in an info findi
   for the naming convention, unique value references, legal causality / variability / initial combinations,
   required and forbidden start values, units and display units defined, the ModelStructure (Outputs and
   InitialUnknowns complete), exactly one independent variable;
-- the archive's safety checks of :mod:`ehsm.archive` (as for every FMU);
+- the archive's safety checks of :mod:`ehsm.slaves.archive` (as for every FMU);
 - a ``<CoSimulation>`` element, and a binary ``binaries/<platform tuple>/<modelIdentifier>.<so|dll|dylib>`` for this
   platform (rule ``FMI3 2.5``, the standard's FMU distribution section).
 
@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .report import Finding, error, info
+from ehsm.validate.report import Finding, error, info
 
 SCOPE = ("FMI 3.0 FMU: checked by fmpy's validator (schema, names, value references, causality/variability/initial, "
          "start values, units, ModelStructure, one independent variable), the archive checks and the presence of "
@@ -28,7 +28,7 @@ SCOPE = ("FMI 3.0 FMU: checked by fmpy's validator (schema, names, value referen
 def fmi_version(path: str | Path) -> str | None:
     """The ``fmiVersion`` of an FMU's model description, read safely; None when it cannot be read (the static
     checks then report why)."""
-    from ..archive import check_archive, parse_xml, read_member
+    from ehsm.slaves.archive import check_archive, parse_xml, read_member
 
     try:
         check_archive(path)
@@ -44,7 +44,7 @@ def check_fmu3(path: str | Path, workdir: str | Path) -> tuple[list[Finding], di
     from fmpy import read_model_description
     from fmpy.validation import validate_fmu
 
-    from ..archive import ArchiveError, extract_archive
+    from ehsm.slaves.archive import ArchiveError, extract_archive
 
     path, root = Path(path), Path(workdir)
     try:

@@ -1,16 +1,16 @@
-"""TLM port declarations (:mod:`ehsm.ports`) checked against the FMU's variables, and listed for the summary."""
+"""TLM port declarations (:mod:`ehsm.slaves.ports`) checked against the FMU's variables, and listed for the summary."""
 from __future__ import annotations
 
 from pathlib import Path
 
-from .report import Finding, error, info
+from ehsm.validate.report import Finding, error, info
 
 
 def check_ports(path: str | Path) -> tuple[list[Finding], list[dict]]:
     """Findings on the declared ports (an error per inconsistency) and one summary row per port. An FMU that
     declares no ports gets neither: ports are optional."""
-    from ..ports import port_problems
-    from ..slave import read_model_info
+    from ehsm.slaves.ports import port_problems
+    from ehsm.slaves.slave import read_model_info
 
     try:
         model = read_model_info(path)

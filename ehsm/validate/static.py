@@ -13,8 +13,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import binary
-from .report import Finding, error, info, warning
+from ehsm.validate import binary
+from ehsm.validate.report import Finding, error, info, warning
 
 TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
 BASE_TYPE = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean", "String": "String"}
@@ -160,7 +160,7 @@ def check_fmu(path: str | Path, workdir: str | Path) -> tuple[list[Finding], Fmu
     path = Path(path)
     root = Path(workdir)
     findings: list[Finding] = []
-    from ..archive import ArchiveError, extract_archive, parse_xml
+    from ehsm.slaves.archive import ArchiveError, extract_archive, parse_xml
 
     try:
         extract_archive(path, root)  # members checked first: no absolute paths, '..', links, zip bombs

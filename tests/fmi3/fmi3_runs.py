@@ -1,4 +1,4 @@
-"""Child process of tests/fmi3/test_fmi3_run.py: FMI 3.0 FMUs through the master's slave (ehsm.slave.fmu_slave), in a
+"""Child process of tests/fmi3/test_fmi3_run.py: FMI 3.0 FMUs through the master's slave (ehsm.slaves.slave.fmu_slave), in a
 process of their own. Writes ``result.json`` into OUT_DIR (the file is complete or absent).
 
     python fmi3_runs.py state FMU_DIR OUT_DIR
@@ -17,7 +17,7 @@ H = 1e-5
 
 
 def _started(path: Path, name: str, values: dict):
-    from ehsm.slave import fmu_slave
+    from ehsm.slaves.slave import fmu_slave
 
     s = fmu_slave(name, path)
     s.instantiate()

@@ -132,7 +132,7 @@ def test_entry_script_carries_the_declaration_and_nothing_else(fmi_builds, tmp_p
 
 def test_build_command_fmi3(tmp_path):
     """``ehsm build --fmi 3`` end to end: build, validation and the smoke run in a fresh process."""
-    from ehsm.cli import main
+    from ehsm.commands.cli import main
 
     assert main(["build", "--fmi", "3", "--out", str(tmp_path), "--only", "PID", "--only", "Throttle"]) == 0
     assert sorted(p.name for p in tmp_path.glob("*.fmu")) == ["PID.fmu", "Throttle.fmu"]
@@ -167,8 +167,8 @@ def test_ehsm_validate_delegates_to_fmpy_and_says_what_it_checked(fmi_builds, tm
 def test_ports_are_declared_alike_in_both_builds(fmi_builds, name):
     # FMI 2.0: VendorAnnotations org.ehsm.ports; FMI 3.0: terminalsAndIcons.xml (Terminals). The master reads both
     # into the same ports, and both are consistent with the variables.
-    from ehsm.ports import port_problems
-    from ehsm.slave import read_model_info
+    from ehsm.slaves.ports import port_problems
+    from ehsm.slaves.slave import read_model_info
 
     two, three = (read_model_info(fmi_builds[v] / f"{name}.fmu") for v in (2, 3))
     assert port_problems(two) == [] and port_problems(three) == []

@@ -37,7 +37,7 @@ def closed_loop(fmi_builds, tmp_path_factory):
     procs = {}
     for fmi in (2, 3):
         out = tmp_path_factory.mktemp(f"loop_fmi{fmi}")
-        cmd = [sys.executable, "-m", "ehsm.cli", "run", str(ROOT / "scenarios" / "default.toml"),
+        cmd = [sys.executable, "-m", "ehsm.commands.cli", "run", str(ROOT / "scenarios" / "default.toml"),
                "--fmu-dir", str(fmi_builds[fmi]), "--out", str(out)] + [a for o in OVERRIDES for a in ("--set", o)]
         procs[fmi] = (out, subprocess.Popen(cmd, cwd=out, env=_env(), stdout=subprocess.PIPE,
                                             stderr=subprocess.PIPE, text=True))

@@ -1,7 +1,7 @@
 """Helpers of the FMU tests: fmpy instances with one shared logger, and the physics counterpart of every FMU.
 
 fmpy's native logger proxy is process-wide: every instance in the process uses the one callbacks structure of
-``ehsm.slave.LOGBOOK`` (fmi-notes), which keeps the messages per instance name.
+``ehsm.slaves.slave.LOGBOOK`` (fmi-notes), which keeps the messages per instance name.
 """
 from __future__ import annotations
 
@@ -39,14 +39,14 @@ BOUNDARY = {
 
 def callbacks():
     """The process-wide callbacks structure of the master's slave layer (one for every instance in the process)."""
-    from ehsm.slave import LOGBOOK
+    from ehsm.slaves.slave import LOGBOOK
 
     return LOGBOOK.callbacks_structure()
 
 
 def messages(instance: str) -> list[str]:
     """Messages the FMU logged for one instance, as ``[STATUS] category: text``."""
-    from ehsm.slave import LOGBOOK
+    from ehsm.slaves.slave import LOGBOOK
 
     return LOGBOOK.take(instance)
 
@@ -177,8 +177,8 @@ def printed_rows(stdout: str) -> list[list[float]]:
 
 def master_run(fmu: Path, values: dict, outputs: list[str], steps: int, h: float,
                name: str = "slave") -> list[list[float]]:
-    """The same calls through the master's slave (ehsm.slave.FmuSlave): values set before initialisation."""
-    from ehsm.slave import FmuSlave
+    """The same calls through the master's slave (ehsm.slaves.slave.FmuSlave): values set before initialisation."""
+    from ehsm.slaves.slave import FmuSlave
 
     slave = FmuSlave(name, fmu)
     slave.instantiate()

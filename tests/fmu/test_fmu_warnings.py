@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import textwrap
 
-from ehsm.cli import main
+from ehsm.commands.cli import main
 
 
 def test_fmu_warnings_are_counted_summarised_and_kept(toy_fmu, tmp_path, capsys):

@@ -12,7 +12,7 @@ from ehsm_build.host_env import exit_status, host_environment
 
 
 def _host_env_run(*command: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ehsm.cli", "host-env", "--run", *command], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "ehsm.commands.cli", "host-env", "--run", *command], capture_output=True,
                           text=True, timeout=60)
 
 

@@ -69,7 +69,7 @@ def test_build_fails_loudly_naming_the_fmu(tmp_path):
 
 
 def test_build_command_builds_validates_and_smoke_runs(tmp_path):
-    from ehsm.cli import main
+    from ehsm.commands.cli import main
 
     assert main(["build", "--out", str(tmp_path), "--only", "PID", "--only", "Throttle"]) == 0
     assert sorted(p.name for p in tmp_path.glob("*.fmu")) == ["PID.fmu", "Throttle.fmu"]
@@ -77,7 +77,7 @@ def test_build_command_builds_validates_and_smoke_runs(tmp_path):
 
 def test_build_fills_the_kernel_cache_and_says_so(tmp_path, monkeypatch, capsys):
     """The smoke run compiles into the cache; a second build finds every kernel there and says so."""
-    from ehsm.cli import main
+    from ehsm.commands.cli import main
 
     monkeypatch.setenv("EHSM_CACHE_DIR", str(tmp_path / "cache"))
     args = ["build", "--out", str(tmp_path / "out"), "--only", "PID", "--only", "Throttle"]

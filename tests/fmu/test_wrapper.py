@@ -3,7 +3,7 @@ parameter refused at initialisation as Error (issue 16), a missing package as a 
 cache and the fall-back to pythonfmu's stock binary.
 
 The FMUs are the session's (``conftest.built``, built by ``ehsm_build.build.build_fmu`` with this binary); the C host is
-``chost.c``. The reference run is the master's own slave (``ehsm.slave.FmuSlave``, what ``ehsm run`` drives, on
+``chost.c``. The reference run is the master's own slave (``ehsm.slaves.slave.FmuSlave``, what ``ehsm run`` drives, on
 fmpy) in this process, with the same calls in the same order: the outputs must be bit-identical (same code, same
 kernels, same IEEE arithmetic on the same machine; ``%.17g`` round-trips a double exactly).
 """

@@ -10,9 +10,9 @@ import sys
 import tempfile
 import time
 
-from ehsm.execution import Execution
+from ehsm.execution.loop import Execution
 from ehsm.observers import Recorder
-from ehsm.slave import Binding, ModelInfo, Slave, VariableInfo
+from ehsm.slaves.slave import Binding, ModelInfo, Slave, VariableInfo
 from ehsm.scenario.system import load_system
 
 

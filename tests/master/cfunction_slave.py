@@ -1,6 +1,6 @@
-"""Slaves behind FMI 2.0 C entry points made here (ctypes callbacks around ehsm.mock's linear slave), for the tests
+"""Slaves behind FMI 2.0 C entry points made here (ctypes callbacks around ehsm.slaves.mock's linear slave), for the tests
 of the compiled call batch and the compiled runs of steps: the same slave called from Python (its own methods
-call the entry points through ctypes, as ehsm.slave.FmuSlave calls an FMU's) or by a batch."""
+call the entry points through ctypes, as ehsm.slaves.slave.FmuSlave calls an FMU's) or by a batch."""
 from __future__ import annotations
 
 import ctypes
@@ -9,8 +9,8 @@ import textwrap
 from ctypes import CFUNCTYPE, POINTER, c_double, c_int, c_size_t, c_uint, c_void_p
 
 from ehsm.errors import SlaveError, SlaveFailure
-from ehsm.mock import LinearSlave
-from ehsm.slave import Binding, Fmi2Calls
+from ehsm.slaves.mock import LinearSlave
+from ehsm.slaves.slave import Binding, Fmi2Calls
 from ehsm.scenario.system import load_system
 
 SET = CFUNCTYPE(c_int, c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double))
@@ -18,8 +18,8 @@ STEP = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)
 
 
 class CFunctionSlave(LinearSlave):
-    """ehsm.mock's linear slave behind fmi2SetReal / fmi2GetReal / fmi2DoStep C entry points, which its own Python
-    methods call through ctypes as ehsm.slave.FmuSlave calls an FMU's. ``warn_at``: doStep returns Warning from
+    """ehsm.slaves.mock's linear slave behind fmi2SetReal / fmi2GetReal / fmi2DoStep C entry points, which its own Python
+    methods call through ctypes as ehsm.slaves.slave.FmuSlave calls an FMU's. ``warn_at``: doStep returns Warning from
     then on; ``fail_at``: Error; ``nan_at``: fmi2GetReal gives NaN (with status OK)."""
 
     def __init__(self, name, warn_at=None, nan_at=None, **options):

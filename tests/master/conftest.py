@@ -1,4 +1,4 @@
-"""Helpers for the master tests: scenario files written into tmp_path, mock slaves from ehsm.mock."""
+"""Helpers for the master tests: scenario files written into tmp_path, mock slaves from ehsm.slaves.mock."""
 from __future__ import annotations
 
 import textwrap

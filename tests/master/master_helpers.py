@@ -7,10 +7,10 @@ connections = ["motor.y -> valve.u", "valve.y -> motor.u"]
 stop = 0.3
 step = 0.1
 [components.motor]
-model = "ehsm.mock:linear"
+model = "ehsm.slaves.mock:linear"
 options = { A = [[0.0]], B = [[1.0]], C = [[1.0]], D = [[0.0]], x0 = [1.0], inputs = ["u"], outputs = ["y"] }
 [components.valve]
-model = "ehsm.mock:linear"
+model = "ehsm.slaves.mock:linear"
 options = { A = [[0.0]], B = [[-1.0]], C = [[1.0]], D = [[0.0]], x0 = [0.0], inputs = ["u"], outputs = ["y"] }
 """
 """A two-mock loop (an integrator and a negative-gain integrator), every line of it a place a problem can point at."""
@@ -27,9 +27,9 @@ def oscillator(algorithm: str, step: float, stop: float = 1.0, extra: str = "") 
     algorithm = "{algorithm}"
     {extra}
     [components.a]
-    model = "ehsm.mock:linear"
+    model = "ehsm.slaves.mock:linear"
     options = {{ A = [[0.0]], B = [[1.0]], C = [[1.0]], D = [[0.0]], x0 = [1.0], inputs = ["u"], outputs = ["y"] }}
     [components.b]
-    model = "ehsm.mock:linear"
+    model = "ehsm.slaves.mock:linear"
     options = {{ A = [[0.0]], B = [[-1.0]], C = [[1.0]], D = [[0.0]], x0 = [0.0], inputs = ["u"], outputs = ["y"] }}
     """

@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from ehsm.errors import ScenarioError
-from ehsm.execution import Execution
+from ehsm.execution.loop import Execution
 from ehsm.observers import Recorder
 from ehsm.scenario.system import load_system
 
@@ -25,10 +25,10 @@ def damped(step=1e-3, stop=20.0, options="", extra="", a_extra=""):
     options = {{ coupling = "gauss-seidel", order = ["a", "b"]{options} }}
     {extra}
     [components.a]
-    model = "ehsm.mock:linear"
+    model = "ehsm.slaves.mock:linear"
     options = {{ A = [[0.0]], B = [[1.0]], C = [[1.0]], D = [[0.0]], x0 = [1.0], inputs = ["u"], outputs = ["y"]{a_extra} }}
     [components.b]
-    model = "ehsm.mock:linear"
+    model = "ehsm.slaves.mock:linear"
     options = {{ A = [[-1.0]], B = [[-1.0, 1.0]], C = [[1.0]], D = [[0.0, 0.0]], x0 = [0.0], inputs = ["u", "f"], outputs = ["y"] }}
     [[inputs]]
     to = "b.f"

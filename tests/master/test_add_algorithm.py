@@ -1,5 +1,5 @@
 """Adding an algorithm touches one place (docs/architecture.md): a trivial one, declared in this file and
-registered, is validated, run on the mock slaves (ehsm.mock) and checked against the analytic first steps."""
+registered, is validated, run on the mock slaves (ehsm.slaves.mock) and checked against the analytic first steps."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from ehsm import algorithms
-from ehsm.algorithms import Algorithm, Options
+from ehsm.execution import algorithms
+from ehsm.execution.algorithms import Algorithm, Options
 from ehsm.errors import ScenarioError
-from ehsm.execution import Execution
+from ehsm.execution.loop import Execution
 from ehsm.observers import Recorder
 from ehsm.scenario.system import load_system
 

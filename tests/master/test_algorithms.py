@@ -1,6 +1,6 @@
 """Algorithms on mock slaves against analytic solutions.
 
-The mocks integrate their own linear dynamics exactly over a step with the input held (ehsm.mock), so every
+The mocks integrate their own linear dynamics exactly over a step with the input held (ehsm.slaves.mock), so every
 error measured here is the coupling error of the algorithm.
 """
 from __future__ import annotations
@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ehsm.algorithms import Jacobi
-from ehsm.execution import Execution
+from ehsm.execution.algorithms import Jacobi
+from ehsm.execution.loop import Execution
 from ehsm.observers import Recorder
 from ehsm.scenario.system import load_system
 
@@ -67,10 +67,10 @@ step = 0.1
 algorithm = "{alg}"
 options = {options}
 [components.s1]
-model = "ehsm.mock:linear"
+model = "ehsm.slaves.mock:linear"
 options = {{ D = [[{a}]], inputs = ["u"], outputs = ["y"], bias = {{ y = {b} }} }}
 [components.s2]
-model = "ehsm.mock:linear"
+model = "ehsm.slaves.mock:linear"
 options = {{ D = [[{c}]], inputs = ["u"], outputs = ["y"], bias = {{ y = {d} }} }}
 [[events]]
 time = 0.5
@@ -159,14 +159,14 @@ def test_multirate_sample_and_hold(scenario):
     stop = 0.4
     step = {H}
     [components.ramp]
-    model = "ehsm.mock:linear"
+    model = "ehsm.slaves.mock:linear"
     options = {{ A = [[0.0]], C = [[1.0]], x0 = [0.0], bias = {{ x0 = 1.0 }}, outputs = ["y"] }}
     [components.slow]
-    model = "ehsm.mock:linear"
+    model = "ehsm.slaves.mock:linear"
     step_multiple = 4
     options = {{ D = [[1.0]], inputs = ["u"], outputs = ["y"] }}
     [components.fast]
-    model = "ehsm.mock:linear"
+    model = "ehsm.slaves.mock:linear"
     options = {{ D = [[1.0]], inputs = ["u"], outputs = ["y"] }}
     """)
     system, ex, rec = run(p)
@@ -191,10 +191,10 @@ def test_inputs_events_and_stop_condition(scenario, tmp_path):
     step = 0.02
     stop_when = ["i.y > 0.5"]
     [components.i]
-    model = "ehsm.mock:linear"
+    model = "ehsm.slaves.mock:linear"
     options = { A = [[0.0]], B = [[1.0]], C = [[1.0]], x0 = [0.0], inputs = ["u"], outputs = ["y"] }
     [components.g]
-    model = "ehsm.mock:linear"
+    model = "ehsm.slaves.mock:linear"
     options = { D = [[1.0]], inputs = ["u"], outputs = ["y"] }
     [[inputs]]
     to = "i.u"

@@ -1,4 +1,4 @@
-"""Compiled call batches (ehsm/call_batch.py) on slaves behind FMI 2.0 C entry points (cfunction_slave.py), against
+"""Compiled call batches (ehsm/execution/call_batch.py) on slaves behind FMI 2.0 C entry points (cfunction_slave.py), against
 the same slaves called from Python: the same values bit for bit, the same failure, the warnings recorded, the
 watchdog's counter counted; and when the calls stay in Python."""
 from __future__ import annotations
@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import ehsm.call_batch as call_batch
-from ehsm.execution import Execution
+import ehsm.execution.call_batch as call_batch
+from ehsm.execution.loop import Execution
 from ehsm.observers import Recorder
 from ehsm.scenario.system import load_system
 
@@ -133,7 +133,7 @@ def test_a_signals_constant_span_holds_its_value(signal):
 def test_an_algorithm_with_its_own_do_step_is_not_bypassed(tmp_path):
     """A subclass that steps its own way (tests/ssp/ssp_schedules.py makes Jacobi follow another tool's time
     stamps) gets no batch and no runs of steps: every one of its steps is its own."""
-    from ehsm.algorithms import Jacobi
+    from ehsm.execution.algorithms import Jacobi
 
     class OwnSteps(Jacobi):
         seen = 0

@@ -16,8 +16,9 @@ import numpy as np
 import pytest
 import scipy.io
 
-from ehsm.checkpoint import CheckpointError, Schedule, decode, encode, read, unpack, write
-from ehsm.cli import main
+from ehsm.errors import CheckpointError
+from ehsm.execution.checkpoint import Schedule, decode, encode, read, unpack, write
+from ehsm.commands.cli import main
 from ehsm.runner import run_scenario
 from master_helpers import oscillator
 
@@ -133,7 +134,7 @@ def test_sigint_writes_a_checkpoint_and_resume_completes_the_run(scenario, tmp_p
     and ``ehsm run --resume`` from it gives the uninterrupted run's files."""
     path = _osc(scenario, "adaptive", stop=8.0, extra=ADAPTIVE.replace("0.064", "0.002"))
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "ehsm.cli", "run", str(path), "--out", str(out),
+    proc = subprocess.Popen([sys.executable, "-m", "ehsm.commands.cli", "run", str(path), "--out", str(out),
                              "--checkpoint-on-interrupt"], cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     stream = out.with_name("run.partial") / "results.csv"      # written once the run is stepping
@@ -159,7 +160,7 @@ def test_after_a_kill_the_last_periodic_checkpoint_resumes(scenario, tmp_path):
     ``<out>.partial/checkpoints`` (atomic writes), and the run resumed from the last one is the whole run."""
     path = _osc(scenario, "adaptive", stop=8.0, extra=ADAPTIVE.replace("0.064", "0.002"))
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "ehsm.cli", "run", str(path), "--out", str(out),
+    proc = subprocess.Popen([sys.executable, "-m", "ehsm.commands.cli", "run", str(path), "--out", str(out),
                              "--checkpoint-every", "0.5"], cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)},
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     folder = out.with_name("run.partial") / "checkpoints"
@@ -229,7 +230,7 @@ def test_refusals(scenario, tmp_path):
 
 
 def test_format_round_trip_and_checks():
-    from ehsm.checkpoint import Checkpoint
+    from ehsm.execution.checkpoint import Checkpoint
 
     ck = Checkpoint({"tick": 3, "time": 0.5, "x": [1.0, float("inf")]}, {"a": np.arange(6.0).reshape(2, 3)},
                     {"fmu": b"\x00\x01"})
@@ -244,7 +245,7 @@ def test_a_checkpoint_that_cannot_be_written_does_not_stop_the_run(scenario, tmp
     """A full disk at a checkpoint: noted in warnings.txt, no file left behind, the run completes."""
     import errno
 
-    import ehsm.checkpoint as checkpoint
+    import ehsm.execution.checkpoint as checkpoint
 
     def full(path, ckpt):
         raise OSError(errno.ENOSPC, "No space left on device")

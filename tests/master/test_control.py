@@ -1,5 +1,5 @@
-"""Control summary (ehsm.control, issue 31): closed-loop axes found from the wiring of any slaves, their step metrics
-and the limit-cycle detector. The loops are ehsm.mock linear slaves: a gain controller u = K (r - f) on an
+"""Control summary (ehsm.results.control, issue 31): closed-loop axes found from the wiring of any slaves, their step metrics
+and the limit-cycle detector. The loops are ehsm.slaves.mock linear slaves: a gain controller u = K (r - f) on an
 integrating or a doubly integrating plant, whose responses are known in closed form."""
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import ehsm
-from ehsm.control import closed_loops, control_line, limit_cycle
+from ehsm.results.control import closed_loops, control_line, limit_cycle
 from ehsm.scenario.system import load_system
 
 
@@ -21,10 +21,10 @@ connections = ["ctl.u -> plant.u", "plant.y -> ctl.f"]
 stop = {stop}
 step = {step}
 [components.ctl]
-model = "ehsm.mock:linear"
+model = "ehsm.slaves.mock:linear"
 options = {{ D = [[10.0, -10.0]], inputs = ["r", "f"], outputs = ["u"], units = {{ r = "rad", f = "rad", u = "A" }} }}
 [components.plant]
-model = "ehsm.mock:linear"
+model = "ehsm.slaves.mock:linear"
 options = {plant}
 [[inputs]]
 to = "ctl.r"
@@ -60,7 +60,7 @@ def test_an_open_chain_is_no_loop(tmp_path):
     """The same controller whose feedback comes from a component its output never reaches: no closed loop."""
     text = loop(INTEGRATOR).replace('"plant.y -> ctl.f"', '"src.y -> ctl.f"') + """
 [components.src]
-model = "ehsm.mock:linear"
+model = "ehsm.slaves.mock:linear"
 options = { A = [[0.0]], B = [[1.0]], C = [[1.0]], x0 = [0.0], inputs = ["u"], outputs = ["y"], units = { u = "A", y = "rad" } }
 """
     assert closed_loops(load_system(_write(tmp_path, text))) == []

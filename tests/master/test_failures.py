@@ -7,8 +7,8 @@ import signal
 
 import numpy as np
 
-from ehsm.cli import main
-from ehsm.mock import LinearSlave
+from ehsm.commands.cli import main
+from ehsm.slaves.mock import LinearSlave
 from ehsm.runner import run_scenario
 
 from master_helpers import oscillator
@@ -46,7 +46,7 @@ class _Interrupting(LinearSlave):
 
 
 def test_sigint_writes_what_there_is(scenario, tmp_path):
-    text = oscillator("jacobi", 0.1).replace('model = "ehsm.mock:linear"', 'model = "interrupting"', 1)
+    text = oscillator("jacobi", 0.1).replace('model = "ehsm.slaves.mock:linear"', 'model = "interrupting"', 1)
     res = run_scenario(scenario(text), tmp_path / "o", models={"interrupting": _Interrupting},
                        handle_sigint=True)
     assert res.status == "interrupted" and res.exit_code == 130 and res.out_dir == tmp_path / "o.failed"
@@ -56,11 +56,11 @@ def test_sigint_writes_what_there_is(scenario, tmp_path):
 
 
 def test_finite_check_of_the_outputs():
-    # The per-step check (ehsm.execution.all_finite): any NaN or inf, anywhere; finite values whose sum overflows are
+    # The per-step check (ehsm.execution.loop.all_finite): any NaN or inf, anywhere; finite values whose sum overflows are
     # fine (the check a sum made called the element-wise check for them).
     import numpy as np
 
-    from ehsm.execution import all_finite
+    from ehsm.execution.loop import all_finite
 
     assert all_finite(np.zeros(0)) and all_finite(np.array([1.0, -2.0])) and all_finite(np.array([1e308, 1e308]))
     for bad in (np.nan, np.inf, -np.inf):

@@ -1,7 +1,7 @@
-"""Input schemes (``experiment.options.inputs``, ehsm/algorithms/extrapolation.py) on mock slaves: the observed
+"""Input schemes (``experiment.options.inputs``, ehsm/execution/algorithms/extrapolation.py) on mock slaves: the observed
 order of the coupling, the per-connection choice the manifest reports, the history in checkpoints.
 
-The mocks integrate their own linear dynamics exactly over a step with the input held (ehsm.mock), so the error
+The mocks integrate their own linear dynamics exactly over a step with the input held (ehsm.slaves.mock), so the error
 measured is the coupling error. The benchmark axis on the project's FMUs: tests/scenarios/test_coupling_order.py.
 """
 from __future__ import annotations
@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ehsm.checkpoint import Schedule, read, unpack
+from ehsm.execution.checkpoint import Schedule, read, unpack
 from ehsm.errors import ScenarioError
-from ehsm.execution import Execution
+from ehsm.execution.loop import Execution
 from ehsm.observers import Recorder
 from ehsm.runner import run_scenario
 from ehsm.scenario.system import load_system

@@ -9,7 +9,7 @@ statement, including the ones inside functions that run only on some paths (a ru
 importing every module in a fresh interpreter finds what comes in transitively through a third package (the syntax
 tree of ``ehsm/`` cannot see that). ``importlib.import_module`` with a name computed at run time is how the CLI
 reaches ``ehsm_build`` for ``ehsm build`` and ``ehsm host-env`` and ``ehsm_report`` for ``ehsm report``, each only
-when that command runs (``ehsm.cli.COMMANDS``); it is not an import of the master.
+when that command runs (``ehsm.commands.cli.COMMANDS``); it is not an import of the master.
 """
 from __future__ import annotations
 
@@ -194,3 +194,82 @@ def test_no_import_cycle_through_function_level_imports_but_the_known_ones():
     assert found <= set(LAZY_CYCLES), f"new import cycles: {[sorted(c) for c in found - set(LAZY_CYCLES)]}"
     assert found == set(LAZY_CYCLES), f"cycles gone, remove them from LAZY_CYCLES: " \
                                       f"{[sorted(c) for c in set(LAZY_CYCLES) - found]}"
+
+
+def _master_modules() -> dict[str, Path]:
+    """Every module of ehsm by dotted name (a package by its own name)."""
+    out = {}
+    for path in sorted(MASTER.rglob("*.py")):
+        parts = list(path.relative_to(ROOT).with_suffix("").parts)
+        out[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    return out
+
+
+def _targets(node: ast.AST, modules: dict[str, Path]):
+    """The modules of ehsm an import statement names (``from ehsm.execution import loop`` names ehsm.execution.loop)."""
+    if isinstance(node, ast.Import):
+        yield from (a.name for a in node.names if a.name.split(".")[0] == "ehsm")
+    elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module and node.module.split(".")[0] == "ehsm":
+        for a in node.names:
+            yield f"{node.module}.{a.name}" if f"{node.module}.{a.name}" in modules else node.module
+
+
+def test_every_module_of_the_master_is_in_one_group_of_the_layers():
+    from ehsm.layers import FACADE, LAYERS, group_of
+
+    members = [m for layer in LAYERS for _, ms, _ in layer for m in ms]
+    assert len(members) == len(set(members)), "a module or package stands in two groups of ehsm.layers"
+    modules = _master_modules()
+    assert all(m in modules for m in members), [m for m in members if m not in modules]
+    orphans = [m for m in modules if m != FACADE and group_of(m) is None]
+    assert not orphans, f"modules of ehsm in no group of ehsm.layers.LAYERS: {orphans}"
+
+
+def test_every_import_of_the_master_goes_down_the_layers():
+    """A module imports its own group or a lower layer's, inside functions too; only the facade (ehsm/__init__.py)
+    may import any layer, and no module imports the facade."""
+    from ehsm.layers import FACADE, LAYERS, group_of
+
+    modules = _master_modules()
+    found = []
+    for name, path in modules.items():
+        if name == FACADE:
+            continue
+        layer, group = group_of(name)
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            for target in _targets(node, modules):
+                rel = f"{path.relative_to(ROOT).as_posix()}:{node.lineno}: {group} imports {target}"
+                if target == FACADE:
+                    found.append(rel + " (the facade)")
+                    continue
+                to_layer, to_group = group_of(target)
+                if to_group != group and to_layer >= layer:
+                    found.append(rel + f" ({to_group}, {'the same' if to_layer == layer else 'a higher'} layer)")
+    names = " < ".join("/".join(g[0] for g in layer) for layer in LAYERS)
+    assert not found, f"imports against the layers ({names}):\n" + "\n".join(found)
+
+
+def test_every_package_of_the_master_says_what_it_may_import():
+    from ehsm.layers import LAYERS
+
+    below: list[str] = []
+    missing = []
+    for layer in LAYERS:
+        for group, ms, _ in layer:
+            stated = "May import: " + (", ".join(below) if below else "nothing of ehsm") + " (ehsm.layers)"
+            for m in ms:
+                init = MASTER.parent / m.replace(".", "/") / "__init__.py"
+                if init.is_file() and stated not in " ".join((ast.get_docstring(ast.parse(init.read_text())) or "").split()):
+                    missing.append(f"{m}: its docstring should say '{stated}'")
+        below += [g[0] for g in layer]
+    assert not missing, "\n".join(missing)
+
+
+def test_the_architecture_doc_shows_the_layers_as_they_are():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("layer_table", ROOT / "tools" / "layer_table.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    text = tool.DOC.read_text()
+    assert text == tool.updated(text), "docs/architecture.md's layer table is stale: run python tools/layer_table.py"

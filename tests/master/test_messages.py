@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from ehsm.cli import main
+from ehsm.commands.cli import main
 from master_helpers import MOCK_AXIS
 
 ROOT = Path(__file__).resolve().parents[2]

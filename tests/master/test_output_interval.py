@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import ehsm
-from ehsm.cli import main
+from ehsm.commands.cli import main
 from ehsm.errors import ScenarioError
 
 from master_helpers import oscillator

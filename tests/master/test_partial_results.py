@@ -8,8 +8,8 @@ import json
 import re
 from pathlib import Path
 
-from ehsm.cli import main
-from ehsm.checkpoint import Schedule
+from ehsm.commands.cli import main
+from ehsm.execution.checkpoint import Schedule
 from ehsm.runner import run_scenario
 
 from master_helpers import oscillator

@@ -1,7 +1,7 @@
-"""Run plots (ehsm.plotting, issue 16 item 5): display units from the model description, y labels with units, one
+"""Run plots (ehsm.results.plotting, issue 16 item 5): display units from the model description, y labels with units, one
 panel per dimension on a shared time axis, magnitudes split, set points drawn, labels, no offset notation.
 
-The slaves are ehsm.mock linear models (y = D u) whose model info declares display units the way this project's
+The slaves are ehsm.slaves.mock linear models (y = D u) whose model info declares display units the way this project's
 FMUs do (``Pa`` -> ``bar``, ``m`` -> ``mm``), so the values drawn are known exactly."""
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from ehsm.errors import ScenarioError
-from ehsm.mock import LinearSlave, linear
-from ehsm.plotting import figure, plot_run
+from ehsm.slaves.mock import LinearSlave, linear
+from ehsm.results.plotting import figure, plot_run
 from ehsm.runner import run_scenario
 from ehsm.scenario.system import load_system
 

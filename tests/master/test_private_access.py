@@ -13,7 +13,7 @@ import ehsm
 ROOT = Path(ehsm.__file__).parent
 
 THIRD_PARTY = {
-    ("slave.py", "self._fmu._functions"):
+    ("slaves/slave.py", "self._fmu._functions"):
         "fmpy's FMU2Slave / FMU3Slave keep the loaded FMI functions only in _functions (no public accessor); the "
         "slave calls them directly, and hands their addresses to the compiled call batch",
     ("validate/static.py", "from fmpy.validation import _validate_variable_names"):

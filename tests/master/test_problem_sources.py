@@ -10,7 +10,7 @@ import textwrap
 import pytest
 
 import ehsm.api
-from ehsm.cli import main
+from ehsm.commands.cli import main
 from ehsm.errors import ScenarioError, did_you_mean
 from master_helpers import MOCK_AXIS
 
@@ -26,7 +26,7 @@ def run(path, tmp_path, capsys, *extra) -> tuple[int, list[str]]:
 
 
 def test_a_missing_component_is_one_problem_not_one_per_reference(scenario, tmp_path, capsys):
-    text = AXIS.replace('model = "ehsm.mock:linear"', 'fmu = "missing.fmu"', 1) + """\
+    text = AXIS.replace('model = "ehsm.slaves.mock:linear"', 'fmu = "missing.fmu"', 1) + """\
 [[inputs]]
 to = "motor.u2"
 signal = "constant"
@@ -45,7 +45,7 @@ variables = ["motor.y"]
 
 
 def test_options_naming_a_missing_component_add_no_problem(scenario, tmp_path, capsys):
-    text = AXIS.replace('model = "ehsm.mock:linear"', 'fmu = "missing.fmu"', 1).replace(
+    text = AXIS.replace('model = "ehsm.slaves.mock:linear"', 'fmu = "missing.fmu"', 1).replace(
         "step = 0.1", 'step = 0.1\nalgorithm = "adaptive"\noptions = { monitor = ["motor.y", "valve.y"], order = '
                       '["valve", "motor"] }')
     code, lines = run(scenario(text), tmp_path, capsys)
@@ -54,7 +54,7 @@ def test_options_naming_a_missing_component_add_no_problem(scenario, tmp_path, c
 
 def test_an_unknown_component_is_still_reported_with_the_declared_ones(scenario, tmp_path, capsys):
     path = scenario(AXIS.replace('"valve.y -> motor.u"', '"valv.y -> motor.u"')
-                    .replace('model = "ehsm.mock:linear"', 'fmu = "missing.fmu"', 1))
+                    .replace('model = "ehsm.slaves.mock:linear"', 'fmu = "missing.fmu"', 1))
     code, lines = run(path, tmp_path, capsys)
     assert code == 2 and len(lines) == 2, lines
     assert lines[1] == (f"{path}:1: [connections[1].from] unknown component 'valv' (components: motor, valve); "
@@ -116,7 +116,7 @@ def test_a_stop_off_the_step_grid_names_the_nearest_valid_values(scenario, tmp_p
 
 
 def test_a_missing_fmu_in_the_fmu_dir_names_fmu_dir(scenario, tmp_path, capsys):
-    path = scenario(AXIS.replace('model = "ehsm.mock:linear"', 'fmu = "motor.fmu"', 1))
+    path = scenario(AXIS.replace('model = "ehsm.slaves.mock:linear"', 'fmu = "motor.fmu"', 1))
     (tmp_path / "fmus").mkdir()
     code, lines = run(path, tmp_path, capsys, "--fmu-dir", str(tmp_path / "fmus"))
     assert code == 2 and len(lines) == 1
@@ -160,7 +160,7 @@ def test_a_shipped_scenario_without_fmus_names_the_folder_it_looked_in(tmp_path,
 
 
 def test_key_lines_of_a_scenario_file():
-    from ehsm.locate import key_line
+    from ehsm.scenario.locate import key_line
 
     lines = textwrap.dedent('''\
         title = "x"

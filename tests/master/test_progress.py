@@ -6,7 +6,7 @@ import re
 
 from numba import njit
 
-from ehsm.algorithms import TimeBase
+from ehsm.execution.algorithms import TimeBase
 from ehsm.observers import Progress
 
 

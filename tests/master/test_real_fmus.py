@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ehsm.runner import run_scenario
-from ehsm.slave import extract_cached, read_model_info
+from ehsm.slaves.slave import extract_cached, read_model_info
 
 from master_helpers import oscillator
 from master_fmu_factory import build
@@ -122,12 +122,12 @@ def test_fmu_failure_mid_run(fmus, scenario, tmp_path):
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
 def test_fmu_calls_in_a_compiled_batch_match_the_python_calls(fmus, scenario, monkeypatch, algorithm):
     """The integrator oscillator with nothing but Real exchanged: its FMI calls made by a compiled call batch
-    (ehsm/call_batch.py) give the Python path's values bit for bit, and the benchmarks' call timer counts the same
+    (ehsm/execution/call_batch.py) give the Python path's values bit for bit, and the benchmarks' call timer counts the same
     calls per FMU on both paths."""
-    import ehsm.call_batch as call_batch
-    from ehsm.execution import Execution
+    import ehsm.execution.call_batch as call_batch
+    from ehsm.execution.loop import Execution
     from ehsm.observers import Recorder
-    from ehsm.slave import timed_calls
+    from ehsm.slaves.slave import timed_calls
     from ehsm.scenario.system import load_system
 
     system = load_system(scenario(fmu_oscillator(fmus, algorithm, '["a.x", "b.x"]')))
@@ -149,7 +149,7 @@ def test_fmu_calls_in_a_compiled_batch_match_the_python_calls(fmus, scenario, mo
 
 
 def test_an_integer_output_keeps_the_fmu_calls_in_python(fmus, scenario):
-    from ehsm.execution import Execution
+    from ehsm.execution.loop import Execution
     from ehsm.scenario.system import load_system
 
     ex = Execution(load_system(scenario(f"""

@@ -57,7 +57,7 @@ def _start(tmp_path):
     doc = tmp_path / "docs" / "validation.md"
     (doc.parent / "validation").mkdir(parents=True)
     doc.write_text("the previous report\n")
-    proc = subprocess.Popen([sys.executable, "-m", "ehsm.cli", "report", "--only", "kfb_*", "--jobs", "2",
+    proc = subprocess.Popen([sys.executable, "-m", "ehsm.commands.cli", "report", "--only", "kfb_*", "--jobs", "2",
                              "--work", str(tmp_path / "work"), "--out", str(doc)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline = time.monotonic() + 240
@@ -136,7 +136,7 @@ def test_ctrl_c_in_process_with_one_job_at_a_time(tmp_path):
     doc = tmp_path / "docs" / "validation.md"
     (doc.parent / "validation").mkdir(parents=True)
     doc.write_text("the previous report\n")
-    proc = subprocess.Popen([sys.executable, "-m", "ehsm.cli", "report", "--only", "kfb_*", "--jobs", "1",
+    proc = subprocess.Popen([sys.executable, "-m", "ehsm.commands.cli", "report", "--only", "kfb_*", "--jobs", "1",
                              "--work", str(tmp_path / "work"), "--out", str(doc)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     seen = []
@@ -158,7 +158,7 @@ def test_a_finished_report_writes_the_document_last_and_whole(tmp_path):
     the measured duration, the worker count, the load and that it is partial."""
     doc = tmp_path / "docs" / "validation.md"
     doc.parent.mkdir()
-    proc = subprocess.run([sys.executable, "-m", "ehsm.cli", "report", "--only", "ref_fig13", "--jobs", "1",
+    proc = subprocess.run([sys.executable, "-m", "ehsm.commands.cli", "report", "--only", "ref_fig13", "--jobs", "1",
                            "--work", str(tmp_path / "work"), "--out", str(doc)],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr

@@ -1,4 +1,4 @@
-"""Compiled runs of steps (ehsm/step_runs.py) against the same execution one step at a time, on slaves behind FMI 2.0
+"""Compiled runs of steps (ehsm/execution/step_runs.py) against the same execution one step at a time, on slaves behind FMI 2.0
 C entry points (cfunction_slave.py): the recorded rows, the slaves' calls and times, the failures, warnings and
 non-finite outputs, events and the watchdog's counter the same; and when the steps stay one at a time."""
 from __future__ import annotations
@@ -8,8 +8,8 @@ import io
 import numpy as np
 import pytest
 
-import ehsm.step_runs as step_runs
-from ehsm.execution import Execution
+import ehsm.execution.step_runs as step_runs
+from ehsm.execution.loop import Execution
 from ehsm.observers import Progress, Recorder
 
 from cfunction_slave import scenario

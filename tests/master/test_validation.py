@@ -5,13 +5,13 @@ import json
 
 import pytest
 
-from ehsm.cli import main
+from ehsm.commands.cli import main
 from ehsm.errors import ScenarioError
 from ehsm.scenario.system import load_system
 
 from master_helpers import oscillator
 
-MOCK = 'model = "ehsm.mock:linear"'
+MOCK = 'model = "ehsm.slaves.mock:linear"'
 
 
 def cli(path, tmp_path, capsys, *extra):
@@ -60,10 +60,10 @@ CASES = {
         step = 0.1
         algorithm = "gauss-seidel"
         [components.s1]
-        model = "ehsm.mock:linear"
+        model = "ehsm.slaves.mock:linear"
         options = { D = [[0.5]], inputs = ["u"], outputs = ["y"] }
         [components.s2]
-        model = "ehsm.mock:linear"
+        model = "ehsm.slaves.mock:linear"
         options = { D = [[0.5]], inputs = ["u"], outputs = ["y"] }
         """, "experiment.algorithm", "algebraic loop (direct feedthrough cycle) through s1.u, s1.y, s2.u, s2.y"),
     "unknown_key": (oscillator("jacobi", 0.1).replace("[experiment]", "[experiment]\nsteps = 3"),

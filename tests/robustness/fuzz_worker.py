@@ -61,7 +61,7 @@ class Runner:
         return self.fmus[path]
 
     def run(self, path: str, ops: list) -> dict:
-        from ehsm.slave import LOGBOOK
+        from ehsm.slaves.slave import LOGBOOK
         from fmpy.fmi2 import fmi2FMUstate
 
         fmu, observed, names = self.load(path)

@@ -1,7 +1,7 @@
 """Soak runs in a fresh process, measured: resident memory (VmRSS) and open file descriptors.
 
 ``python soak.py cycles N FMU...``: N instantiate / setupExperiment / initialise / 10 doStep / getReal /
-terminate / free cycles of every FMU through the master's :class:`ehsm.slave.FmuSlave` (extracted once into the
+terminate / free cycles of every FMU through the master's :class:`ehsm.slaves.slave.FmuSlave` (extracted once into the
 SHA-keyed cache). ``python soak.py loop SCENARIO STOP``: one closed-loop run of a scenario to ``STOP`` seconds
 with memory sampled every 500 communication steps. Each prints one ``SOAK {json}`` line.
 
@@ -32,7 +32,7 @@ def fds() -> int:
 def cycles(n: int, paths: list[str]) -> dict:
     import numpy as np
 
-    from ehsm.slave import FmuSlave, read_model_info
+    from ehsm.slaves.slave import FmuSlave, read_model_info
 
     out = {}
     path0 = len(sys.path)
@@ -71,7 +71,7 @@ def cycles(n: int, paths: list[str]) -> dict:
 
 
 def loop(scenario: str, stop: float, out_dir: str) -> dict:
-    from ehsm.execution import Execution
+    from ehsm.execution.loop import Execution
     from ehsm.observers import Observer, Recorder
     from ehsm.scenario.system import load_system
 

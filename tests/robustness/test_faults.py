@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ehsm.cli import main
+from ehsm.commands.cli import main
 from ehsm.runner import run_scenario
 
 FAIL_AT = 0.1
@@ -56,10 +56,10 @@ def mock_scenario(tmp_path: Path, stop: float = 1.0, step: float = 1e-3, name: s
     stop = {stop}
     step = {step}
     [components.a]
-    model = "ehsm.mock:linear"
+    model = "ehsm.slaves.mock:linear"
     options = {{ A = [[0.0]], B = [[1.0]], C = [[1.0]], x0 = [1.0], inputs = ["u"], outputs = ["y"] }}
     [components.b]
-    model = "ehsm.mock:linear"
+    model = "ehsm.slaves.mock:linear"
     options = {{ A = [[0.0]], B = [[-1.0]], C = [[1.0]], x0 = [0.0], inputs = ["u"], outputs = ["y"] }}
     [recording]
     formats = ["csv", "mat"]
@@ -114,7 +114,7 @@ def test_hung_fmu_is_aborted_by_the_call_timeout(tmp_path, fmus, faulty_fmu, fmu
     out = tmp_path / "out"
     scen = faulty_scenario(tmp_path, faulty_fmu, fmus["PID"], 3, extra="call_timeout = 5.0")
     t0 = time.monotonic()
-    proc = subprocess.run([sys.executable, "-m", "ehsm.cli", "run", str(scen), "--out", str(out)],
+    proc = subprocess.run([sys.executable, "-m", "ehsm.commands.cli", "run", str(scen), "--out", str(out)],
                           capture_output=True, text=True, timeout=120)
     wall = time.monotonic() - t0
     assert proc.returncode == 1, proc.stderr
@@ -272,7 +272,7 @@ def test_sigint_during_a_closed_loop_run(tmp_path, fmus, fmu_cache):
     local.write_text(text)
     out = tmp_path / "out"
     env = dict(os.environ, EHSM_CACHE_DIR=str(fmu_cache))
-    proc = subprocess.Popen([sys.executable, "-m", "ehsm.cli", "run", str(local), "--out", str(out), "--progress"],
+    proc = subprocess.Popen([sys.executable, "-m", "ehsm.commands.cli", "run", str(local), "--out", str(out), "--progress"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     fd = proc.stderr.fileno()
     os.set_blocking(fd, False)

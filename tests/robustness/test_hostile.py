@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from ehsm.archive import ArchiveError, check_archive, extract_archive, parse_xml
-from ehsm.cli import main
-from ehsm.slave import extract_cached, read_model_info
+from ehsm.slaves.archive import ArchiveError, check_archive, extract_archive, parse_xml
+from ehsm.commands.cli import main
+from ehsm.slaves.slave import extract_cached, read_model_info
 
 TAG = f"ehsm_escape_{uuid.uuid4().hex[:8]}"
 ESCAPES = [Path("/tmp") / f"{TAG}_abs.txt", Path("/tmp") / f"{TAG}_link"]
@@ -201,7 +201,7 @@ def test_scenario_plot_file_cannot_leave_the_output_folder(tmp_path, capsys, fil
         stop = 0.1
         step = 0.01
         [components.a]
-        model = "ehsm.mock:linear"
+        model = "ehsm.slaves.mock:linear"
         options = {{ A = [[0.0]], B = [[1.0]], C = [[1.0]], x0 = [1.0], inputs = ["u"], outputs = ["y"] }}
         [[plots]]
         variables = ["a.y"]

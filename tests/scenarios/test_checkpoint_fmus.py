@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 import scipy.io
 
-from ehsm.checkpoint import Schedule, read, unpack, write
-from ehsm.cli import main
+from ehsm.execution.checkpoint import Schedule, read, unpack, write
+from ehsm.commands.cli import main
 from ehsm.errors import ScenarioError
 from ehsm.runner import run_scenario
 from ehsm.sweep import run_sweep
@@ -103,7 +103,7 @@ def test_branch_with_a_tunable_parameter_equals_an_event_at_that_time(fmus, tmp_
         **ov, "events": [{"time": read(ck).time, "set": {"pid.Kp": 30.0}}]})
     assert (branch.out_dir / "results.csv").read_bytes() == (event.out_dir / "results.csv").read_bytes()
     assert (branch.out_dir / "results.csv").read_bytes() != (first.out_dir / "results.csv").read_bytes()
-    from ehsm.slave import read_model_info
+    from ehsm.slaves.slave import read_model_info
     kp = float(read_model_info(fmus["PID"]).variables["Kp"].start)  # the scenario leaves Kp at the FMU's start
     assert branch.manifest["checkpoints"]["resumed_from"]["branch"]["changed_parameters"] == {
         "pid.Kp": {"before": kp, "after": 30.0}}

@@ -1,5 +1,5 @@
 """The coupling order on the benchmark axis (scenarios/bench_axis.toml on a fixed Gauss-Seidel step, T_line = H / 2)
-against the monolithic reference, for held and linear inputs (ehsm/algorithms/extrapolation.py); the full sweep
+against the monolithic reference, for held and linear inputs (ehsm/execution/algorithms/extrapolation.py); the full sweep
 is bench/coupling_order.py (docs/performance.md, "Higher-order coupling")."""
 import numpy as np
 import pytest
@@ -43,7 +43,7 @@ def test_linear_inputs_raise_the_order_on_the_axis(run, theta_ref):
 
 def test_the_manifest_reports_the_choice_per_connection(run, theta_ref):
     """What ``ehsm run`` prints and the manifest stores: two signal connections moved, every TLM member held."""
-    from ehsm.algorithms.extrapolation import summary
+    from ehsm.execution.algorithms.extrapolation import summary
 
     _, res = error_pct(run, theta_ref, 4e-4, "linear")
     assert summary(res.manifest["master"]["coupling"]) == (

@@ -15,7 +15,7 @@ STEP_TIME, STEP = 0.05, 0.5
 
 
 def test_a_loop_wired_with_every_default_settles_within_a_tenth_of_a_second(run):
-    from ehsm.metrics import step_metrics
+    from ehsm.results.metrics import step_metrics
 
     data = tomllib.loads((SCENARIOS / "fmu_defaults.toml").read_text())
     assert all("parameters" not in spec for spec in data["components"].values())  # really no parameter set

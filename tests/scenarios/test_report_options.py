@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from ehsm.cli import main
+from ehsm.commands.cli import main
 from ehsm_report.jobs import jobs
 from ehsm_report.paper import FLOW_SETTLED, SCEN
 

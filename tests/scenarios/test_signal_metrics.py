@@ -1,10 +1,10 @@
-"""ehsm.metrics against closed-form step responses."""
+"""ehsm.results.metrics against closed-form step responses."""
 import math
 
 import numpy as np
 import pytest
 
-from ehsm.metrics import crossing_time, step_metrics
+from ehsm.results.metrics import crossing_time, step_metrics
 
 TAU = 0.01
 t = np.linspace(0.0, 0.3, 30001)   # 10 us samples: interpolation error of the crossings below 1e-9 s

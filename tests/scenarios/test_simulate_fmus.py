@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 import ehsm
-from ehsm.cli import main
+from ehsm.commands.cli import main
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 

@@ -1,5 +1,5 @@
 """The shipped open-loop and closed-loop scenarios (the project's FMUs, TLM bonds, the bond monitor, the recorder
-every 10th step) made in compiled runs of steps (ehsm/step_runs.py) and one step at a time: results.csv and the
+every 10th step) made in compiled runs of steps (ehsm/execution/step_runs.py) and one step at a time: results.csv and the
 bond accounts of quality.json the same, byte for byte."""
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-import ehsm.step_runs as step_runs
+import ehsm.execution.step_runs as step_runs
 
 
 @pytest.mark.parametrize("name, stop", [("fig13_open_loop", 0.03), ("fig14_pid", 0.06)])

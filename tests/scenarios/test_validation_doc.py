@@ -61,6 +61,6 @@ def test_the_source_digest_follows_the_physics_and_ignores_caches(tmp_path, monk
     motor = physics / "motor.py"
     motor.write_text(motor.read_text().replace("=", "= ", 1))
     assert source_digest() != before                      # a physics change does
-    copies["ehsm.metrics"].unlink()
-    with pytest.raises(FileNotFoundError, match="ehsm.metrics"):
+    copies["ehsm.results.metrics"].unlink()
+    with pytest.raises(FileNotFoundError, match="ehsm.results.metrics"):
         source_digest()

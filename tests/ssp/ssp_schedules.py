@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ehsm.algorithms import Jacobi
-from ehsm.execution import Execution
+from ehsm.execution.algorithms import Jacobi
+from ehsm.execution.loop import Execution
 from ehsm.observers import Recorder
 
 

@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ehsm.execution import Execution
+from ehsm.execution.loop import Execution
 from ssp_schedules import _ToolJacobi, run_recorded
 from test_ssp_shipped_hosts import CASES, HELD_INPUTS, ROOT, _export, _worst
 

@@ -2,8 +2,8 @@
 the package (SHA-256) and the FMUs it holds, the resumed run's results are the uninterrupted run's, bit for bit."""
 from __future__ import annotations
 
-from ehsm.cli import main
-from ehsm.checkpoint import Schedule
+from ehsm.commands.cli import main
+from ehsm.execution.checkpoint import Schedule
 from ehsm.runner import run_scenario
 from ssp_hand_written import hand_written_package
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from ehsm.cli import main
+from ehsm.commands.cli import main
 from ehsm.ssp import EHSM_ANNOTATION, EHSM_NS, NS, OSP_ANNOTATION, OSP_NS
 from ehsm.ssp.schema import validate_package
 from ssp_hand_written import hand_written_package
@@ -155,7 +155,7 @@ def test_export_command(axes_scenario, tmp_path, capsys):
 def test_export_refuses_in_process_models(tmp_path, capsys):
     scenario = tmp_path / "mock.toml"
     scenario.write_text('connections = []\n[experiment]\nstop = 1.0\nstep = 0.1\n[components.a]\n'
-                        'model = "ehsm.mock:linear"\noptions = { A = [[0.0]], B = [[1.0]], C = [[1.0]], x0 = [1.0], '
+                        'model = "ehsm.slaves.mock:linear"\noptions = { A = [[0.0]], B = [[1.0]], C = [[1.0]], x0 = [1.0], '
                         'inputs = ["u"], outputs = ["y"] }\n')
     assert main(["export-ssp", str(scenario), "-o", str(tmp_path / "m.ssp")]) == 2
     assert "in-process model" in capsys.readouterr().err

@@ -10,7 +10,7 @@ import zipfile
 
 import pytest
 
-from ehsm.cli import main
+from ehsm.commands.cli import main
 from ssp_hand_written import HAND_WRITTEN_SSV, hand_written_package
 
 
@@ -148,7 +148,7 @@ def test_the_installed_command_exits_2_without_traceback(loop_package, folders):
     tmp_path, sentinel = folders
     bad = _rewrite(loop_package, tmp_path / "bad.ssp", extra=(("resources/../../escaped.txt", "x"),))
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "ehsm.cli", "run", str(bad), "--out", str(out)],
+    proc = subprocess.run([sys.executable, "-m", "ehsm.commands.cli", "run", str(bad), "--out", str(out)],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr
     assert "contains '..'" in proc.stderr and "Traceback" not in proc.stderr

@@ -171,7 +171,7 @@ def test_docs_ssp_quotes_the_masters_own_start_against_each_tool(third_party, lo
     the largest difference of the seven variables relative to each one's peak, each tool's run against one
     master run, as quoted; below the 1e-6 of a peak every host must reach (the start-up is the system's, not the
     master's: docs/fmus.md, "Start-up")."""
-    from ehsm.execution import Execution
+    from ehsm.execution.loop import Execution
     from ehsm.ssp.read import load_ssp
 
     text = " ".join((HERE.parents[1] / "docs" / "ssp.md").read_text().split())

@@ -48,7 +48,7 @@ HELD_INPUTS = {"experiment.options.inputs": "hold"}
 
 
 def _runs(package: Path, variables, tmp_path: Path, stop: float, step: float) -> dict[str, np.ndarray]:
-    from ehsm.execution import Execution
+    from ehsm.execution.loop import Execution
     from ehsm.ssp.read import load_ssp
 
     tools = {tool: ThirdPartyRun(tool, package, tmp_path, step=step, stop=stop,
@@ -88,7 +88,7 @@ def test_every_host_runs_the_exported_shipped_scenario_alike(name, ssp_fmus, tmp
 def test_a_parameter_changed_in_the_package_changes_every_host_alike(ssp_fmus, tmp_path):
     """fig13_open_loop with a load torque on the motor: every tool follows the changed package as the master does,
     and the change is far above the agreement (a tool that ignored the parameter set would fail)."""
-    from ehsm.execution import Execution
+    from ehsm.execution.loop import Execution
     from ehsm.ssp.read import load_ssp
 
     variables = CASES["fig13_open_loop"]

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ehsm.cli import main
+from ehsm.commands.cli import main
 from ehsm.ssp.export import export_ssp
 from ehsm.ssp.schema import validate_package
 

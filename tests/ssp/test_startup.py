@@ -63,7 +63,7 @@ def axis(ssp_fmus, tmp_path_factory):
 
 def _state_at_start(path, overrides):
     """The variables of AT_T0 at t = 0, as the master records the start point of a run of one step."""
-    from ehsm.execution import Execution
+    from ehsm.execution.loop import Execution
     from ehsm.observers import Recorder
     from ehsm.scenario.system import load_system
     from ehsm.varref import VarRef
@@ -122,7 +122,7 @@ class _NoPasses:
     """The master's own schedule without its exchanges in initialisation mode."""
 
     def __new__(cls, system, observers=()):
-        from ehsm.execution import Execution
+        from ehsm.execution.loop import Execution
 
         ex = Execution(system, observers)
         ex.INITIALIZATION_PASSES = 0
@@ -132,7 +132,7 @@ class _NoPasses:
 def test_the_initialisation_exchange_changes_nothing(axis, tmp_path):
     """The master with its three exchange passes in initialisation mode, without them, and with no exchange at all
     before the first step (every connected input 0.0, fmpy's simulate_ssp): bit for bit the same run."""
-    from ehsm.execution import Execution
+    from ehsm.execution.loop import Execution
     from ehsm.scenario.system import load_system
 
     runs = {label: run_recorded(load_system(axis), execution, RUN)

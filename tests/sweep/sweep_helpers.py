@@ -11,10 +11,10 @@ stop = {stop}
 step = 0.001
 algorithm = "{algorithm}"
 [components.lag]
-model = "ehsm.mock:linear"
+model = "ehsm.slaves.mock:linear"
 options = {{ A = [[-10.0]], B = [[10.0]], C = [[1.0]], x0 = [0.0], inputs = ["u"], outputs = ["y"] {lag_extra} }}
 [components.acc]
-model = "ehsm.mock:linear"
+model = "ehsm.slaves.mock:linear"
 options = {{ A = [[0.0]], B = [[1.0]], C = [[1.0]], x0 = [0.0], inputs = ["u"], outputs = ["z"] }}
 [[inputs]]
 signal = "step"

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ehsm.cli import main
+from ehsm.commands.cli import main
 from ehsm.errors import ScenarioError
 from ehsm.sweep import load_sweep, run_sweep
 from sweep_helpers import lag

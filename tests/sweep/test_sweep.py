@@ -146,7 +146,7 @@ def test_existing_scheduler_by_address(scenario, tmp_path, client):
 def test_cli_sweep_with_a_failure_exits_1(scenario, tmp_path):
     path = scenario(lag(FAIL.replace("[10.0, 0.25, 20.0, 30.0]", "[10.0, 0.25]")))
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
-    p = subprocess.run([sys.executable, "-m", "ehsm.cli", "sweep", str(path), "--workers", "1", "--out",
+    p = subprocess.run([sys.executable, "-m", "ehsm.commands.cli", "sweep", str(path), "--workers", "1", "--out",
                         str(tmp_path / "cli")], capture_output=True, text=True, env=env, timeout=120)
     assert p.returncode == 1, p.stderr
     assert "1 completed, 1 failed" in p.stderr and "Traceback" not in p.stderr

@@ -2,7 +2,7 @@
 ``--dry-run`` (the variants listed with their values, nothing run or written)."""
 from __future__ import annotations
 
-from ehsm.cli import main
+from ehsm.commands.cli import main
 from ehsm.runner import run_scenario
 from ehsm.sweep import load_sweep, run_sweep
 from sweep_helpers import lag

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from ehsm.mock import LinearSlave, linear
+from ehsm.slaves.mock import LinearSlave, linear
 from ehsm.sweep import load_sweep
 from ehsm.sweep.plots import factor_scale, metric_scale, plot_sweep
 from ehsm.scenario.system import load_system
@@ -60,7 +60,7 @@ def shown(name, **options) -> LinearSlave:
 @pytest.fixture
 def sweep(scenario):
     text = lag(SWEEP, lag_extra=', units = { u = "Pa", y = "Pa", bias_y = "Pa" }').replace(
-        'model = "ehsm.mock:linear"', 'model = "shown"', 1)
+        'model = "ehsm.slaves.mock:linear"', 'model = "shown"', 1)
     path = scenario(text)
     return load_sweep(path), load_system(path, models={"shown": shown})
 

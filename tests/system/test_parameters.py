@@ -5,12 +5,12 @@ from __future__ import annotations
 import pytest
 
 from conftest import SCENARIOS, fmu_overrides
-from ehsm.cli import main
+from ehsm.commands.cli import main
 
 
 @pytest.fixture
 def no_instantiation(monkeypatch):
-    from ehsm import slave
+    from ehsm.slaves import slave
 
     def refuse(self):
         raise AssertionError(f"{self.name} instantiated although the scenario is invalid")

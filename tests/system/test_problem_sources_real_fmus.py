@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import textwrap
 
-from ehsm.cli import main
+from ehsm.commands.cli import main
 
 
 def _scenario(tmp_path, fmus, valve: str):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import HELD, SCENARIOS, fmu_overrides, set_args
-from ehsm.cli import main
+from ehsm.commands.cli import main
 from ehsm.errors import ScenarioError
 from ehsm.scenario.system import load_system
 

@@ -6,7 +6,7 @@ import textwrap
 
 import pytest
 
-from ehsm.cli import main
+from ehsm.commands.cli import main
 
 
 def scenario(tmp_path, fmus, bonds: str, connections: str = "", extra: str = "", experiment: str = "",

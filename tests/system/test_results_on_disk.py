@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from conftest import SCENARIOS, fmu_overrides
-from ehsm.cli import main
+from ehsm.commands.cli import main
 
 
 def _args(fmus, out, *extra):
@@ -51,7 +51,7 @@ def test_a_completed_run_replaces_the_folder_whole(fmus, tmp_path):
 
 def test_the_csv_streamed_during_the_run_survives_sigkill(fmus, tmp_path):
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "ehsm.cli", *_args(fmus, out, "--set", "experiment.stop=2.0",
+    proc = subprocess.Popen([sys.executable, "-m", "ehsm.commands.cli", *_args(fmus, out, "--set", "experiment.stop=2.0",
                                                                        "--set", "recording.decimation=1")],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     csv = out.with_name("out.partial") / "results.csv"

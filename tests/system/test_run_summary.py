@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from conftest import HELD, SCENARIOS, fmu_overrides, set_args
-from ehsm.cli import main
+from ehsm.commands.cli import main
 
 
 def _cli(fmus, scenario: str, out, *extra: str) -> tuple[int, str]:
@@ -46,7 +46,7 @@ def default(fmus, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def figures(fmus, default):
-    from ehsm.plotting import figure
+    from ehsm.results.plotting import figure
     from ehsm.scenario.system import load_system
 
     out, _ = default

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from ehsm.cli import main
+from ehsm.commands.cli import main
 
 CORPUS_NAMES = sorted(p.stem for p in (Path(__file__).parent / "corpus").glob("*.c"))
 

@@ -21,7 +21,7 @@ NAMES = fmu_names()
 @pytest.fixture(scope="session")
 def project_fmus(tmp_path_factory) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("project_fmus")
-    proc = subprocess.run([sys.executable, "-m", "ehsm.cli", "build", "--out", str(out), "--no-smoke"],
+    proc = subprocess.run([sys.executable, "-m", "ehsm.commands.cli", "build", "--out", str(out), "--no-smoke"],
                           capture_output=True, text=True, timeout=600, cwd=ROOT)
     if proc.returncode != 0:
         pytest.fail(f"ehsm build failed:\n{proc.stdout}\n{proc.stderr}")

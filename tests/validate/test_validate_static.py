@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from ehsm.locate import key_line
+from ehsm.scenario.locate import key_line
 from ehsm.validate import validate_fmu, validate_path
 from ehsm.validate.binary import exported_functions
 from ehsm.validate.static import REQUIRED_FUNCTIONS
@@ -112,10 +112,10 @@ stop = 1.0
 step = 0.1
 algorithm = "{algorithm}"
 [components.s1]
-model = "ehsm.mock:linear"
+model = "ehsm.slaves.mock:linear"
 options = {{ D = [[0.5]], inputs = ["u"], outputs = ["y"] }}
 [components.s2]
-model = "ehsm.mock:linear"
+model = "ehsm.slaves.mock:linear"
 options = {{ D = [[0.5]], inputs = ["u"], outputs = ["y"] }}
 """
 

@@ -12,7 +12,7 @@ import shutil
 
 import pytest
 
-from ehsm.cli import main
+from ehsm.commands.cli import main
 
 HAVE_GCC = shutil.which("gcc") is not None and platform.system() == "Linux"
 
