@@ -39,4 +39,5 @@ def test_tuned_pdpi_meets_its_constraints_and_beats_the_pid(tune):
     assert g["K_pi"] == 21.0 and g["K_fb"] == PID_GAINS["K_fb"]
     import tomllib
     default = tomllib.loads((ROOT / "scenarios" / "default.toml").read_text())["components"]["pdpi"]["parameters"]
-    assert default == g
+    # theta_interpolation is the coupling (the controller's linear angle inside a step), not a gain of the tuning
+    assert {k: v for k, v in default.items() if k != "theta_interpolation"} == g
