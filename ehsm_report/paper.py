@@ -20,9 +20,9 @@ SCENARIO_FILES = ("fig02_hps.toml", "fig06_ehsv.toml", "fig09_motor.toml", "fig1
 """Every scenario file the report is produced from (their hashes are written into the document)."""
 
 FMU_SCRIPTS = "FMU scripts"   # the folder ehsm build reads them from (ehsm_build.build.FMU_SRC)
-RESULT_SOURCES = ("ehsm_physics", "ehsm_fmi", "ehsm_format", "ehsm_report", "ehsm.execution.algorithms", "ehsm.execution.loop",
-                  "ehsm.execution.call_batch", "ehsm.execution.step_runs", "ehsm.scenario.bonds", "ehsm.scenario.delays", "ehsm.units",
-                  "ehsm.scenario.signals", "ehsm.results.metrics", FMU_SCRIPTS)
+RESULT_SOURCES = ("ehsm_physics", "ehsm_fmi", "ehsm_format", "ehsm_report", "ehsm.execution.algorithms",
+                  "ehsm.execution.loop", "ehsm.execution.call_batch", "ehsm.execution.step_runs", "ehsm.scenario.bonds",
+                  "ehsm.scenario.delays", "ehsm.units", "ehsm.scenario.signals", "ehsm.results.metrics", FMU_SCRIPTS)
 """The code the report's figures depend on besides the scenario files (packages and modules by import name, found
 wherever they are installed, and the FMU scripts), digested into one hash by :func:`source_digest`: the physics, its FMI
 wrappers, the FMU scripts and the vocabulary they share with the master (what the FMUs compute), the report itself (its
