@@ -28,9 +28,9 @@ machine being shared); headline figures are medians over ``--repeats`` repetitio
 
 - ``per_step_ratio_vs_plain_loop`` = loop time per step of (c0) / of (b) (same steps);
 - ``master_overhead_share`` on (c0) = 1 - (time inside FMU calls during the loop) / (loop time), from an extra
-  (c0) run per repetition with the FMU calls timed where they are made (:func:`ehsm.slaves.slave.timed_calls`): by the compiled call
-  batch around each call (:mod:`ehsm.execution.call_batch`, the path (c0) takes: the JSON's ``calls`` says so), else at the
-  slave layer's single call point;
+  (c0) run per repetition with the FMU calls timed where they are made (:func:`ehsm.slaves.slave.timed_calls`): by the
+  compiled call batch around each call (:mod:`ehsm.execution.call_batch`, the path (c0) takes: the JSON's ``calls`` says
+  so), else at the slave layer's single call point;
 - ``speedup_vs_plain_loop`` = loop time of (b) / of (c); valid when (c)'s error is not above (b)'s
   (``speedup_at_equal_or_better_error``);
 - ``ratio_vs_matched_reference`` = loop time of (c) / solve time of (a) at the matched rtol;

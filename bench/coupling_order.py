@@ -6,8 +6,8 @@ rtol 1e-8). Error: max over the 1 ms grid of |theta - theta_ref| / |theta_ref(st
 
 1. Step sweep on a fixed step (Gauss-Seidel motor, controller, valve, supply; T_line = H / 2 through
    ``line_delay_steps = 0.5``, as the master sets it) for H = 5e-5 ... 8e-4 s, with ``inputs = "hold"`` (zero-order
-   hold, the FMI default) and ``inputs = "linear"`` (:mod:`ehsm.execution.algorithms.extrapolation`). Printed: the error per
-   H, the order between neighbouring steps log2(e(2H) / e(H)), and the least-squares order over 5e-5 ... 4e-4 s.
+   hold, the FMI default) and ``inputs = "linear"`` (:mod:`ehsm.execution.algorithms.extrapolation`). Printed: the error
+   per H, the order between neighbouring steps log2(e(2H) / e(H)), and the least-squares order over 5e-5 ... 4e-4 s.
 2. Analysis, at H = 1e-4 and 2e-4 s: the linear scheme on one connection at a time (the others held), with the
    controller's input at the middle instead of the end of the step, and with the TLM members moved too: which
    tells where the first-order error comes from and which rule holds.

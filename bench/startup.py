@@ -11,8 +11,8 @@ Every figure is measured in a fresh Python process, from its spawn to the end of
   ``CosimExecution.step``);
 - ``import_s``: the import of the physics package and its subsystem modules (timed inside the process).
 
-Each figure is repeated (``--repeat``; cold runs ``--cold-repeat``, host runs ``--host-repeat``) and reported as median, min and max; the
-machine is shared, so compare figures of one run only. Needs the FMUs built (``ehsm build``).
+Each figure is repeated (``--repeat``; cold runs ``--cold-repeat``, host runs ``--host-repeat``) and reported as median,
+min and max; the machine is shared, so compare figures of one run only. Needs the FMUs built (``ehsm build``).
 
     .venv/bin/python bench/startup.py [--json] [--repeat N] [--cold-repeat N] [--host-repeat N] [--fmu-dir DIR]
     .venv/bin/python bench/startup.py --update-doc [--before OLD.json]   # rewrite the table in docs/performance.md

@@ -1,9 +1,9 @@
 """:func:`run`: the one flow every run of a scenario goes through (``ehsm run``, :func:`ehsm.simulate`,
 :func:`run_scenario`, each run of a sweep, the report's): load and check the scenario, build the execution and run
 it, gather the outcome (the master's and the FMUs' warnings, the coupling quality with the step-halving estimate
-and the accuracy verdict, the manifest) into one :class:`Result`, and hand the outputs to a sink (:mod:`ehsm.results.output`:
-kept in memory, or a folder staged and published whole). SCENARIO is a scenario file (TOML) or an SSP package
-(``.ssp``, read by :mod:`ehsm.ssp.read`, docs/ssp.md).
+and the accuracy verdict, the manifest) into one :class:`Result`, and hand the outputs to a sink
+(:mod:`ehsm.results.output`: kept in memory, or a folder staged and published whole). SCENARIO is a scenario file (TOML)
+or an SSP package (``.ssp``, read by :mod:`ehsm.ssp.read`, docs/ssp.md).
 
 Output folder: ``results.csv`` / ``results.mat`` (recorded variables), ``manifest.json`` (provenance),
 ``quality.json`` (coupling quality), ``warnings.txt`` (the master's), ``fmu_warnings.txt`` (every message of
@@ -13,8 +13,8 @@ or stopped by a stop condition, 1 the run failed (the partial results are on dis
 checkpoint is refused, 130 interrupted (SIGINT; the partial results are on disk, and a checkpoint with
 ``--checkpoint-on-interrupt``).
 
-Checkpoints (docs/checkpoints.md): a :class:`~ehsm.execution.checkpoint.Schedule` writes them; ``resume`` continues a run bit
-for bit; ``start_from`` runs a branch with tunable parameters or input signals changed at the checkpoint's time.
+Checkpoints (docs/checkpoints.md): a :class:`~ehsm.execution.checkpoint.Schedule` writes them; ``resume`` continues a
+run bit for bit; ``start_from`` runs a branch with tunable parameters or input signals changed at the checkpoint's time.
 """
 from __future__ import annotations
 
@@ -191,8 +191,8 @@ def run(scenario: str | Path | None, sink, *, overrides: dict | None = None, lab
     :func:`ehsm.scenario.reader.override_labels`); ``progress``: False, True, or None for when stderr is a terminal;
     ``step_halving``: None for the scenario's ``quality.step_halving``; ``yes``: run even beyond :data:`LIMITS`;
     ``handle_sigint``: SIGINT ends the run with status ``interrupted`` at the next step. ``resume`` (a checkpoint
-    file, :class:`~ehsm.execution.checkpoint.Checkpoint` or its bytes) continues the run it was taken from (``scenario`` may
-    be None: the checkpoint's), bit for bit; ``start_from`` runs a branch from it with ``overrides`` applied at its
+    file, :class:`~ehsm.execution.checkpoint.Checkpoint` or its bytes) continues the run it was taken from (``scenario``
+    may be None: the checkpoint's), bit for bit; ``start_from`` runs a branch from it with ``overrides`` applied at its
     time (tunable parameters and input signals only). Raises :class:`~ehsm.errors.ScenarioError` for an invalid
     scenario and :class:`~ehsm.errors.CheckpointError` for a checkpoint refused, before anything runs; a run
     that fails returns a Result with status ``failed`` and everything up to the failure."""
@@ -281,8 +281,9 @@ def run_scenario(path, out_dir=None, *, plot: bool = False, overrides: dict | No
                  progress: bool | None = None, step_halving: bool | None = None, handle_sigint: bool = False,
                  yes: bool = False, checkpoints: Schedule | None = None, resume=None, start_from=None,
                  override_sources: dict[str, str] | None = None) -> Result:
-    """:func:`run` into the folder ``out_dir`` (default ``results/<scenario name>``; :class:`~ehsm.results.output.FolderSink`):
-    results, manifest, quality report, warnings, checkpoints (and plots with ``plot``)."""
+    """:func:`run` into the folder ``out_dir`` (default ``results/<scenario name>``;
+    :class:`~ehsm.results.output.FolderSink`): results, manifest, quality report, warnings, checkpoints (and plots
+    with ``plot``)."""
     from ehsm.results.output import FolderSink
 
     return run(path, FolderSink(out_dir, plot=plot), overrides=overrides, labels=override_sources, models=models,
@@ -329,8 +330,8 @@ def _outcome(path, system, overrides, models, ex, result, rec, bonds, step_halvi
 
 
 def _read_checkpoint(source):
-    """(checkpoint, name for messages) from a file or a :class:`~ehsm.execution.checkpoint.Checkpoint` (or its bytes, as a
-    sweep ships it to its workers)."""
+    """(checkpoint, name for messages) from a file or a :class:`~ehsm.execution.checkpoint.Checkpoint` (or its bytes, as
+    a sweep ships it to its workers)."""
     from ehsm.execution.checkpoint import Checkpoint, decode, read
 
     if isinstance(source, Checkpoint):

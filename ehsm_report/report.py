@@ -15,11 +15,11 @@ so an interrupted report leaves the previous ``docs/validation.md`` as it was. `
 whose keys match (shell patterns, ``--list`` shows the keys with what each runs) and writes no document unless
 ``--out`` is given; such a partial document holds only the sections whose runs were made.
 
-Files: the scenarios are the shipped ones (package data, :mod:`ehsm.scenario.shipped`); their FMUs come from ``--fmu-dir``,
-``$EHSM_FMU_DIR`` or ``./dist`` (a missing one is refused before anything runs, saying how to build it); the runs go to
-``--work``, else under the document's folder when ``--out`` is given (``DIR/runs``), else ``results/report``; the
-document to ``--out DIR`` (``DIR/validation.md``, figures in ``DIR/validation/``) or, in a checkout's root,
-``docs/validation.md``. Nothing is written into the installation.
+Files: the scenarios are the shipped ones (package data, :mod:`ehsm.scenario.shipped`); their FMUs come from
+``--fmu-dir``, ``$EHSM_FMU_DIR`` or ``./dist`` (a missing one is refused before anything runs, saying how to build it);
+the runs go to ``--work``, else under the document's folder when ``--out`` is given (``DIR/runs``), else
+``results/report``; the document to ``--out DIR`` (``DIR/validation.md``, figures in ``DIR/validation/``) or, in a
+checkout's root, ``docs/validation.md``. Nothing is written into the installation.
 
 Part of the application :mod:`ehsm_report`, not of the master ``ehsm``; the paper's constants are in
 :mod:`ehsm_report.paper`. Step metrics: :mod:`ehsm.results.metrics`. PD-PI tuning: ``tools/tune_pdpi.py`` (its log, if

@@ -2,8 +2,8 @@
 
 Reads the arguments, runs the scenario through the Python API (:mod:`ehsm.api`, which runs
 :func:`ehsm.runner.run` into a folder) and prints the outcome: status, FMU warnings, coupling quality (with advice
-when it is not ok), the control summary of each closed-loop axis (:mod:`ehsm.results.control`), input schemes, checkpoints
-written and the output folder. The output files and exit statuses are those of :mod:`ehsm.runner` and
+when it is not ok), the control summary of each closed-loop axis (:mod:`ehsm.results.control`), input schemes,
+checkpoints written and the output folder. The output files and exit statuses are those of :mod:`ehsm.runner` and
 :mod:`ehsm.results.output`. Its own module so that the runner, which the API wraps, does not import the API back.
 """
 from __future__ import annotations

@@ -10,8 +10,8 @@ and unit conversions the exchange already holds: the master's Python work per st
 
 Nothing else changes. The values, their order and the calls are those of the Python path (results are
 bit-identical: tests/master/test_call_batch.py). Every status still goes through the slave's status check (for an
-FMU its choke point :meth:`ehsm.slaves.slave.FmuSlave._check`, given by :meth:`ehsm.slaves.slave.Slave.fmi2_calls`): the batch
-stops at the first call that does not return OK and hands its status back; a Warning is recorded there and the
+FMU its choke point :meth:`ehsm.slaves.slave.FmuSlave._check`, given by :meth:`ehsm.slaves.slave.Slave.fmi2_calls`): the
+batch stops at the first call that does not return OK and hands its status back; a Warning is recorded there and the
 batch goes on from the next call, anything worse raises the slave's :class:`~ehsm.errors.SlaveError` with its log,
 at the time of the failing call. The benchmarks' call timer (:func:`ehsm.slaves.slave.timed_calls`) is kept by the batch
 (the clock read around each call) and the watchdog's call counter (``experiment.call_timeout``) counted by it.
@@ -19,8 +19,8 @@ at the time of the failing call. The benchmarks' call timer (:func:`ehsm.slaves.
 Which slaves: those that give their FMI 2.0 entry points (:meth:`ehsm.slaves.slave.Slave.fmi2_calls`: in-process FMI 2.0
 FMUs) and exchange Real values only. Anything else (FMI 3.0, mock or remote slaves, Integer or Boolean
 connections, an input scheme that moves the inputs along the step) keeps the Python path; :func:`unbatchable` says
-why, :meth:`ehsm.execution.algorithms.fixed.FixedStep.prepare` decides, and the run's manifest (``settings.calls``) says which
-path ran.
+why, :meth:`ehsm.execution.algorithms.fixed.FixedStep.prepare` decides, and the run's manifest (``settings.calls``) says
+which path ran.
 """
 from __future__ import annotations
 

@@ -2,9 +2,9 @@
 observers together, and runs it from start to stop (or to a stop condition, a failure or an interrupt).
 
 The loop is libcosim's ``execution::step``, repeated: the events due, ``algorithm.advance`` (one step, or a run of
-compiled steps for a fixed step: :meth:`ehsm.execution.algorithms.fixed.FixedStep.prepare` decides), the observers. Around
-it, components of their own: the checkpoint writer (:class:`ehsm.execution.checkpoint.Checkpointing`) and the call watchdog
-(:class:`ehsm.execution.watchdog.Watchdog`).
+compiled steps for a fixed step: :meth:`ehsm.execution.algorithms.fixed.FixedStep.prepare` decides), the observers.
+Around it, components of their own: the checkpoint writer (:class:`ehsm.execution.checkpoint.Checkpointing`) and the
+call watchdog (:class:`ehsm.execution.watchdog.Watchdog`).
 
 Nothing is lost on failure: :meth:`Execution.run` never raises for a slave or algorithm failure; it returns an
 :class:`ExecutionResult` with status ``failed`` and the error, the observers keep everything up to the last
@@ -69,10 +69,10 @@ class ExecutionResult:
 
 
 class Execution:
-    """``checkpoints``: a :class:`~ehsm.execution.checkpoint.Schedule` of checkpoints to write (``checkpoint_meta(tick, t,
-    reason)`` gives their identity, :func:`ehsm.execution.checkpoint.metadata`); ``resume``: a
-    :class:`~ehsm.execution.checkpoint.Checkpoint` to continue from, with ``fork`` (component -> {variable: value}) set at
-    its time, before the scenario's events there."""
+    """``checkpoints``: a :class:`~ehsm.execution.checkpoint.Schedule` of checkpoints to write (``checkpoint_meta(tick,
+    t, reason)`` gives their identity, :func:`ehsm.execution.checkpoint.metadata`); ``resume``: a
+    :class:`~ehsm.execution.checkpoint.Checkpoint` to continue from, with ``fork`` (component -> {variable: value}) set
+    at its time, before the scenario's events there."""
 
     def __init__(self, system, observers=(), algorithm: algs.Algorithm | None = None, checkpoints=None,
                  checkpoint_meta=None, resume=None, fork: dict | None = None):

@@ -1,8 +1,8 @@
 """Runs of fixed steps in one compiled call.
 
 Between two points where Python must act (an event, an input breakpoint, a checkpoint, a progress line, an
-interrupt), a fixed-step schedule whose calls are a compiled call batch (:mod:`ehsm.execution.call_batch`) repeats the same
-work every step: the batch's calls, the check that every published output is finite, and the per-step work of
+interrupt), a fixed-step schedule whose calls are a compiled call batch (:mod:`ehsm.execution.call_batch`) repeats the
+same work every step: the batch's calls, the check that every published output is finite, and the per-step work of
 the observers ``ehsm run`` attaches, the recorder's row every ``decimation`` steps and the bond monitor's energy
 accounts. Made from Python, that is still a handful of Python calls per step, which between real FMUs (whose own
 code evicts the master's from the caches at every call) cost several times what they cost alone. A
@@ -10,16 +10,16 @@ code evicts the master's from the caches at every call) cost several times what 
 
 Nothing changes in what is computed: the same calls in the same order, the same times (``start + tick * dt``),
 the recorder's rows and the bond accounts by the same operations (each observer's own kernel, which it gives through
-:meth:`ehsm.observers.base.Observer.compiled_step` with its arrays), so results are bit-identical to the step-by-step path
-(tests/master/test_step_runs.py). A call that does not return OK ends the run after the last completed step and
+:meth:`ehsm.observers.base.Observer.compiled_step` with its arrays), so results are bit-identical to the step-by-step
+path (tests/master/test_step_runs.py). A call that does not return OK ends the run after the last completed step and
 goes through the slave's status check as in a single step (a Warning is recorded and the run goes on with the
 rest of that step); an output that is not finite ends it after its step, before the observers see it, and the
 execution reports it as it does after any step. Between runs, the execution handles events, breakpoints,
 checkpoints, interrupts and the observers' Python work (the recorder's streamed CSV, the progress line).
 
-When (decided once, by :meth:`ehsm.execution.algorithms.fixed.FixedStep.prepare`): the calls are a call batch of a single
-phase, the run has no stop conditions, and every observer with per-step work gives it compiled (the recorder of Real
-variables, the bond monitor) or may be called once per run (the progress display); :func:`unrunnable` says which
+When (decided once, by :meth:`ehsm.execution.algorithms.fixed.FixedStep.prepare`): the calls are a call batch of a
+single phase, the run has no stop conditions, and every observer with per-step work gives it compiled (the recorder of
+Real variables, the bond monitor) or may be called once per run (the progress display); :func:`unrunnable` says which
 observer does not. The signals driving inputs must keep their
 value over a run (:meth:`ehsm.scenario.signals.Signal.constant_span`): a run ends where one may change, so a signal that
 declares no span (a ramp, a sine) makes runs of one step.
@@ -58,8 +58,8 @@ def all_finite(values) -> bool:
 def run_steps(tick, k, start_op, t0, dt, macro, outputs, inputs, ints, floats, refs, signs, has_store, accounts,
               bonds_t, rec_idx, rec_cols, rec_buf, rec_state, rec_t):
     """Up to k steps from ``tick`` (each ``macro`` ticks; the first from the batch's call ``start_op``): the calls
-    (:func:`~ehsm.execution.call_batch.make_calls`), the finite check, then the observers' kernels (:data:`KERNELS`) with
-    their arrays: the bond accounts when there are bonds (``refs.shape[1]``), the recorder's rows when there is a
+    (:func:`~ehsm.execution.call_batch.make_calls`), the finite check, then the observers' kernels (:data:`KERNELS`)
+    with their arrays: the bond accounts when there are bonds (``refs.shape[1]``), the recorder's rows when there is a
     recorder (its decimation ``rec_state[2]`` not 0). Returns (steps completed with their observers' work, why it
     stopped: 0 all done, 1 a call's status (the call's index in the batch's header), 2 an output not finite after
     the step that follows the completed ones)."""

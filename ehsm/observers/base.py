@@ -8,8 +8,8 @@ from typing import Callable
 
 @dataclass(frozen=True)
 class CompiledStep:
-    """An observer's per-step work as a compiled run of steps (:mod:`ehsm.execution.step_runs`) does it, instead of calling
-    ``step_complete`` after every step: the same operations, so the results are the same bit for bit."""
+    """An observer's per-step work as a compiled run of steps (:mod:`ehsm.execution.step_runs`) does it, instead of
+    calling ``step_complete`` after every step: the same operations, so the results are the same bit for bit."""
 
     kernel: Callable
     """The compiled function the run calls after every step, ``kernel(outputs, t, *arrays)``: one of the kernels
@@ -23,8 +23,8 @@ class CompiledStep:
 
 class Observer:
     checkpoint_key: str | None = None
-    """Name of the observer's state in a checkpoint (:mod:`ehsm.execution.checkpoint`); None for an observer without state
-    that matters to the results (the progress display)."""
+    """Name of the observer's state in a checkpoint (:mod:`ehsm.execution.checkpoint`); None for an observer without
+    state that matters to the results (the progress display)."""
     every_step = True
     """False when ``step_complete`` may be called once after a run of several steps instead of after each of them
     (a progress display)."""

@@ -11,8 +11,8 @@ when the axis does not settle inside the band by the end of the run or keeps osc
 Limit cycle: from the response's first arrival at the target, the response minus its mean swings across
 +-half its peak-to-peak excursion at least :data:`MIN_SWINGS` times, that excursion is above
 :data:`NOISE` x the band, and the swing of that window's second half is at least :data:`SUSTAINED` x that of its
-first (an oscillation that does not die out; ``growing`` above :data:`GROWING` x). Its amplitude is half the peak-to-peak swing of that second
-half, its period twice the mean time between swings.
+first (an oscillation that does not die out; ``growing`` above :data:`GROWING` x). Its amplitude is half the
+peak-to-peak swing of that second half, its period twice the mean time between swings.
 """
 from __future__ import annotations
 

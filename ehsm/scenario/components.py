@@ -1,9 +1,9 @@
 """Components: each one an FMU or an in-process slave factory, its parameters checked against its model
 description, and the rule on factories.
 
-A scenario may name a factory as ``model = "package.module:function"``: only a :class:`~ehsm.slaves.slave.Slave` subclass
-or a function annotated to return one is accepted, so that a scenario file cannot call an arbitrary function; names
-given to the Python API (``models``) are taken as they are.
+A scenario may name a factory as ``model = "package.module:function"``: only a :class:`~ehsm.slaves.slave.Slave`
+subclass or a function annotated to return one is accepted, so that a scenario file cannot call an arbitrary function;
+names given to the Python API (``models``) are taken as they are.
 """
 from __future__ import annotations
 

@@ -107,8 +107,8 @@ def sha256_file(path: str | os.PathLike) -> str:
 
 def read_model_info(fmu_path: str | os.PathLike) -> ModelInfo:
     """Read an FMU's model description (no extraction). The archive and its XML are checked first
-    (:func:`ehsm.slaves.archive.check_fmu`: :class:`~ehsm.slaves.archive.ArchiveError` for a hostile or damaged file); then
-    raises whatever fmpy raises on a broken description."""
+    (:func:`ehsm.slaves.archive.check_fmu`: :class:`~ehsm.slaves.archive.ArchiveError` for a hostile or damaged file);
+    then raises whatever fmpy raises on a broken description."""
     from fmpy import read_model_description
 
     from ehsm.slaves.archive import check_fmu
@@ -241,8 +241,8 @@ class Slave:
     watchdog of ``experiment.call_timeout``; None without one."""
 
     def fmi2_calls(self) -> "Fmi2Calls | None":
-        """The FMI 2.0 entry points for a compiled call batch (:mod:`ehsm.execution.call_batch`), or None: this slave's calls
-        go through its Python methods."""
+        """The FMI 2.0 entry points for a compiled call batch (:mod:`ehsm.execution.call_batch`), or None: this slave's
+        calls go through its Python methods."""
         return None
 
     def instantiate(self) -> None: raise NotImplementedError
@@ -373,8 +373,8 @@ LOGBOOK = _LogBook()
 class CallTimer:
     """Wall time spent inside FMU calls (``time.perf_counter``), in total and per slave: ``by_slave[name] =
     [seconds, calls]``. Only slaves created while :func:`timed_calls` is active are timed; the others run the
-    untimed call path, so the instrument costs nothing when it is off. A compiled call batch (:mod:`ehsm.execution.call_batch`)
-    times its calls itself, into the array it :meth:`attach` es."""
+    untimed call path, so the instrument costs nothing when it is off. A compiled call batch
+    (:mod:`ehsm.execution.call_batch`) times its calls itself, into the array it :meth:`attach` es."""
 
     def __init__(self):
         self._accounts: dict[str, list] = {}

@@ -24,9 +24,9 @@ An input driven by a step, ramp, sine or table signal becomes a component of the
 (:mod:`ehsm_physics.signal_source`, found next to the scenario's FMUs, else in ``$EHSM_FMU_DIR`` or ``./dist``):
 its law in the parameter set, its output ``y`` connected to the input, like any other component, so that every
 tool runs the scenario's stimulus (a table goes into the package's copy of that FMU, ``resources/tables/``). A
-constant signal is its value in the parameter set. An unconnected input that the scenario gives a value appears in the parameter set only:
-declared as an ``input`` connector that nothing drives, fmpy's ``simulate_ssp`` would set it to 0 at every step.
-The mapping in full: docs/ssp.md.
+constant signal is its value in the parameter set. An unconnected input that the scenario gives a value appears in the
+parameter set only: declared as an ``input`` connector that nothing drives, fmpy's ``simulate_ssp`` would set it to 0 at
+every step. The mapping in full: docs/ssp.md.
 """
 from __future__ import annotations
 

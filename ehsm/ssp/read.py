@@ -1,11 +1,12 @@
 """An SSP 1.0 package (``.ssp``, ours or another tool's) read into the master's
 :class:`~ehsm.scenario.system.SystemStructure`: ``load_ssp("x.ssp", workdir)``.
 
-The archive is unpacked by :func:`ehsm.slaves.archive.extract_archive` (no absolute path, ``..``, link, special file or zip
-bomb; nothing is written outside ``workdir``) and every XML document is parsed by :func:`ehsm.slaves.archive.parse_xml` (no
-DTD, no entity, no network). ``SystemStructure.ssd`` must be valid against the SSP 1.0 schema. The package is then
-turned into the tables of a scenario file and validated by :func:`ehsm.scenario.system.system_from_data`, exactly as a
-TOML scenario is: types, units, causality, doubly driven inputs, algebraic loops. Every problem is reported at once in a
+The archive is unpacked by :func:`ehsm.slaves.archive.extract_archive` (no absolute path, ``..``, link, special file or
+zip bomb; nothing is written outside ``workdir``) and every XML document is parsed by
+:func:`ehsm.slaves.archive.parse_xml` (no DTD, no entity, no network). ``SystemStructure.ssd`` must be valid against the
+SSP 1.0 schema. The package is then turned into the tables of a scenario file and validated by
+:func:`ehsm.scenario.system.system_from_data`, exactly as a TOML scenario is: types, units, causality, doubly driven
+inputs, algebraic loops. Every problem is reported at once in a
 :class:`~ehsm.errors.ScenarioError` naming the document and the element.
 
 What is read (docs/ssp.md): one flat ``ssd:System`` of FMU components (``source`` a relative path inside the

@@ -6,8 +6,8 @@ variable, at most six) against the first factor, one line per combination of the
 LHS samples, each metric against every factor as a scatter. Runs that did not complete are left out.
 
 With the validated system at hand (``system``, as :func:`ehsm.sweep.execute.run_sweep` passes it), axes carry
-units from the model descriptions, shown in their display units (:mod:`ehsm.results.plotting`): a metric of a variable in
-the variable's display unit (``steady``, ``mean``, ``rms``, ``value_at``, ``final``, ``max``, ``min``), ``integral``
+units from the model descriptions, shown in their display units (:mod:`ehsm.results.plotting`): a metric of a variable
+in the variable's display unit (``steady``, ``mean``, ``rms``, ``value_at``, ``final``, ``max``, ``min``), ``integral``
 in the unit times s, times in s, ``overshoot`` in %; a factor in the display unit of the parameter or input it sets
 when its declared ``unit`` has that dimension, else in its declared unit.
 """

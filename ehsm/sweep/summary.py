@@ -141,8 +141,8 @@ def crossing_time(t, y, level, start=None) -> float:
 
 
 def _step(t, y, start, window, **options) -> shared.StepMetrics | None:
-    """The step metrics of :mod:`ehsm.results.metrics` for the response from ``start``, measured against its steady value
-    ``yf`` (the sweep has no set point); None where they do not exist (``yf == y0``, too few samples)."""
+    """The step metrics of :mod:`ehsm.results.metrics` for the response from ``start``, measured against its steady
+    value ``yf`` (the sweep has no set point); None where they do not exist (``yf == y0``, too few samples)."""
     if len(t) < 2:
         return None
     try:

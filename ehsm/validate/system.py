@@ -3,8 +3,8 @@
 :func:`ehsm.scenario.system.load_system` is the one place that decides whether a scenario can run (causality, types,
 units, unconnected inputs, doubly driven inputs, feedthrough cycles the algorithm cannot iterate, ...). This adapter
 calls it and turns each of its problems into an error finding and each of its warnings into a warning, with rule
-``scenario``, the scenario key as the variable and the line the master's problem names (:mod:`ehsm.scenario.locate`, the line
-``ehsm run`` prints).
+``scenario``, the scenario key as the variable and the line the master's problem names (:mod:`ehsm.scenario.locate`, the
+line ``ehsm run`` prints).
 """
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""Child process of tests/fmi3/test_fmi3_run.py: FMI 3.0 FMUs through the master's slave (ehsm.slaves.slave.fmu_slave), in a
-process of their own. Writes ``result.json`` into OUT_DIR (the file is complete or absent).
+"""Child process of tests/fmi3/test_fmi3_run.py: FMI 3.0 FMUs through the master's slave (ehsm.slaves.slave.fmu_slave),
+in a process of their own. Writes ``result.json`` into OUT_DIR (the file is complete or absent).
 
     python fmi3_runs.py state FMU_DIR OUT_DIR
 """

@@ -1,5 +1,5 @@
-"""Slaves behind FMI 2.0 C entry points made here (ctypes callbacks around ehsm.slaves.mock's linear slave), for the tests
-of the compiled call batch and the compiled runs of steps: the same slave called from Python (its own methods
+"""Slaves behind FMI 2.0 C entry points made here (ctypes callbacks around ehsm.slaves.mock's linear slave), for the
+tests of the compiled call batch and the compiled runs of steps: the same slave called from Python (its own methods
 call the entry points through ctypes, as ehsm.slaves.slave.FmuSlave calls an FMU's) or by a batch."""
 from __future__ import annotations
 
@@ -18,9 +18,9 @@ STEP = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)
 
 
 class CFunctionSlave(LinearSlave):
-    """ehsm.slaves.mock's linear slave behind fmi2SetReal / fmi2GetReal / fmi2DoStep C entry points, which its own Python
-    methods call through ctypes as ehsm.slaves.slave.FmuSlave calls an FMU's. ``warn_at``: doStep returns Warning from
-    then on; ``fail_at``: Error; ``nan_at``: fmi2GetReal gives NaN (with status OK)."""
+    """ehsm.slaves.mock's linear slave behind fmi2SetReal / fmi2GetReal / fmi2DoStep C entry points, which its own
+    Python methods call through ctypes as ehsm.slaves.slave.FmuSlave calls an FMU's. ``warn_at``: doStep returns Warning
+    from then on; ``fail_at``: Error; ``nan_at``: fmi2GetReal gives NaN (with status OK)."""
 
     def __init__(self, name, warn_at=None, nan_at=None, **options):
         super().__init__(name, **options)

@@ -1,5 +1,5 @@
-"""Compiled call batches (ehsm/execution/call_batch.py) on slaves behind FMI 2.0 C entry points (cfunction_slave.py), against
-the same slaves called from Python: the same values bit for bit, the same failure, the warnings recorded, the
+"""Compiled call batches (ehsm/execution/call_batch.py) on slaves behind FMI 2.0 C entry points (cfunction_slave.py),
+against the same slaves called from Python: the same values bit for bit, the same failure, the warnings recorded, the
 watchdog's counter counted; and when the calls stay in Python."""
 from __future__ import annotations
 

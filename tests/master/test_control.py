@@ -1,6 +1,6 @@
-"""Control summary (ehsm.results.control, issue 31): closed-loop axes found from the wiring of any slaves, their step metrics
-and the limit-cycle detector. The loops are ehsm.slaves.mock linear slaves: a gain controller u = K (r - f) on an
-integrating or a doubly integrating plant, whose responses are known in closed form."""
+"""Control summary (ehsm.results.control, issue 31): closed-loop axes found from the wiring of any slaves, their step
+metrics and the limit-cycle detector. The loops are ehsm.slaves.mock linear slaves: a gain controller u = K (r - f) on
+an integrating or a doubly integrating plant, whose responses are known in closed form."""
 from __future__ import annotations
 
 import math

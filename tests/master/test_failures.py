@@ -56,8 +56,8 @@ def test_sigint_writes_what_there_is(scenario, tmp_path):
 
 
 def test_finite_check_of_the_outputs():
-    # The per-step check (ehsm.execution.loop.all_finite): any NaN or inf, anywhere; finite values whose sum overflows are
-    # fine (the check a sum made called the element-wise check for them).
+    # The per-step check (ehsm.execution.loop.all_finite): any NaN or inf, anywhere; finite values whose sum overflows
+    # are fine (the check a sum made called the element-wise check for them).
     import numpy as np
 
     from ehsm.execution.loop import all_finite

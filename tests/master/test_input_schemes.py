@@ -1,5 +1,5 @@
-"""Input schemes (``experiment.options.inputs``, ehsm/execution/algorithms/extrapolation.py) on mock slaves: the observed
-order of the coupling, the per-connection choice the manifest reports, the history in checkpoints.
+"""Input schemes (``experiment.options.inputs``, ehsm/execution/algorithms/extrapolation.py) on mock slaves: the
+observed order of the coupling, the per-connection choice the manifest reports, the history in checkpoints.
 
 The mocks integrate their own linear dynamics exactly over a step with the input held (ehsm.slaves.mock), so the error
 measured is the coupling error. The benchmark axis on the project's FMUs: tests/scenarios/test_coupling_order.py.
@@ -42,9 +42,9 @@ def _error(scenario, algorithm: str, inputs: str, H: float, stop: float = 1.0):
 def test_linear_inputs_are_second_order_and_hold_first(scenario, algorithm):
     """x1' = x2, x2' = -x1 split over two slaves (Gauss-Seidel; Jacobi gives the same orders and errors within 7 %).
     Held inputs: observed order log2(e(H)/e(H/2)) 1.00 (measured 0.999); linear inputs at the middle of the step
-    (no feedthrough): 2.00 (measured 2.000 on the fixed step). The adaptive step (a loose rtol) takes one tick, then two ticks to the end: steps of unequal length
-    through the same scheme. Errors at H = 0.005: held 2.1e-3, linear 2.5e-5 (fixed step; the adaptive step's are
-    those of 2 H; Jacobi's linear 2.7e-5); bounds at twice those."""
+    (no feedthrough): 2.00 (measured 2.000 on the fixed step). The adaptive step (a loose rtol) takes one tick, then two
+    ticks to the end: steps of unequal length through the same scheme. Errors at H = 0.005: held 2.1e-3, linear 2.5e-5
+    (fixed step; the adaptive step's are those of 2 H; Jacobi's linear 2.7e-5); bounds at twice those."""
     errors = {inputs: [_error(scenario, algorithm, inputs, H)[0] for H in STEPS] for inputs in ("hold", "linear")}
     orders = {k: np.log2(np.array(e[:-1]) / np.array(e[1:])) for k, e in errors.items()}
     assert np.all(np.abs(orders["hold"] - 1.0) < 0.1), (errors, orders)

@@ -1,5 +1,5 @@
-"""Run plots (ehsm.results.plotting, issue 16 item 5): display units from the model description, y labels with units, one
-panel per dimension on a shared time axis, magnitudes split, set points drawn, labels, no offset notation.
+"""Run plots (ehsm.results.plotting, issue 16 item 5): display units from the model description, y labels with units,
+one panel per dimension on a shared time axis, magnitudes split, set points drawn, labels, no offset notation.
 
 The slaves are ehsm.slaves.mock linear models (y = D u) whose model info declares display units the way this project's
 FMUs do (``Pa`` -> ``bar``, ``m`` -> ``mm``), so the values drawn are known exactly."""

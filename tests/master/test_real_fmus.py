@@ -122,8 +122,8 @@ def test_fmu_failure_mid_run(fmus, scenario, tmp_path):
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
 def test_fmu_calls_in_a_compiled_batch_match_the_python_calls(fmus, scenario, monkeypatch, algorithm):
     """The integrator oscillator with nothing but Real exchanged: its FMI calls made by a compiled call batch
-    (ehsm/execution/call_batch.py) give the Python path's values bit for bit, and the benchmarks' call timer counts the same
-    calls per FMU on both paths."""
+    (ehsm/execution/call_batch.py) give the Python path's values bit for bit, and the benchmarks' call timer counts the
+    same calls per FMU on both paths."""
     import ehsm.execution.call_batch as call_batch
     from ehsm.execution.loop import Execution
     from ehsm.observers import Recorder

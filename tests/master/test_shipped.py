@@ -1,5 +1,5 @@
-"""Shipped scenarios and the FMU catalogue as package data (ehsm/scenario/shipped.py, ehsm_fmi/catalog.py): the files the
-package finds are the repository's (links, not copies that could drift), a shipped scenario is found by its name and
+"""Shipped scenarios and the FMU catalogue as package data (ehsm/scenario/shipped.py, ehsm_fmi/catalog.py): the files
+the package finds are the repository's (links, not copies that could drift), a shipped scenario is found by its name and
 takes its FMUs from --fmu-dir, $EHSM_FMU_DIR or ./dist, and a missing FMU is refused saying what to do."""
 from __future__ import annotations
 

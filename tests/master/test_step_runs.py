@@ -1,5 +1,5 @@
-"""Compiled runs of steps (ehsm/execution/step_runs.py) against the same execution one step at a time, on slaves behind FMI 2.0
-C entry points (cfunction_slave.py): the recorded rows, the slaves' calls and times, the failures, warnings and
+"""Compiled runs of steps (ehsm/execution/step_runs.py) against the same execution one step at a time, on slaves behind
+FMI 2.0 C entry points (cfunction_slave.py): the recorded rows, the slaves' calls and times, the failures, warnings and
 non-finite outputs, events and the watchdog's counter the same; and when the steps stay one at a time."""
 from __future__ import annotations
 

@@ -1,10 +1,10 @@
 """Child process of test_kernel_cache.py: step the named subsystems, print one JSON line of what numba did.
 
-``python kernel_cache_child.py NAME=MODULE:CLASS...``: creates each subsystem (the physics class of the FMU NAME), takes three steps of 1e-5 s, and
-prints ``{"compiled": [...], "stats": {...}, "warnings": [...], "outputs": {...}, "cache_root": ...}`` where
-``compiled`` lists every numba compilation (numba's ``numba:compile`` events: nothing is compiled when everything
-is loaded from the cache), ``stats`` the per-function cache hits and misses of numba's dispatchers and
-``writable`` whether a file can be created in the cache folder.
+``python kernel_cache_child.py NAME=MODULE:CLASS...``: creates each subsystem (the physics class of the FMU NAME), takes
+three steps of 1e-5 s, and prints ``{"compiled": [...], "stats": {...}, "warnings": [...], "outputs": {...},
+"cache_root": ...}`` where ``compiled`` lists every numba compilation (numba's ``numba:compile`` events: nothing is
+compiled when everything is loaded from the cache), ``stats`` the per-function cache hits and misses of numba's
+dispatchers and ``writable`` whether a file can be created in the cache folder.
 """
 import json
 import os

@@ -109,8 +109,8 @@ def test_component_failing_at_a_chosen_time(tmp_path, fmus, faulty_fmu, fmu_cach
 
 
 def test_hung_fmu_is_aborted_by_the_call_timeout(tmp_path, fmus, faulty_fmu, fmu_cache):
-    """mode 3 loops forever in do_step; experiment.call_timeout = 5 s (more than fmi2Instantiate takes on a loaded machine). The run goes in a child process so that a
-    broken watchdog fails the test (after 120 s) instead of hanging the test session."""
+    """mode 3 loops forever in do_step; experiment.call_timeout = 5 s (more than fmi2Instantiate takes on a loaded
+    machine). The run goes in a child process so that a broken watchdog fails the test (after 120 s) instead of hanging the test session."""
     out = tmp_path / "out"
     scen = faulty_scenario(tmp_path, faulty_fmu, fmus["PID"], 3, extra="call_timeout = 5.0")
     t0 = time.monotonic()
@@ -139,8 +139,8 @@ def test_call_timeout_is_validated(tmp_path):
 
 
 def test_watchdog_does_not_fire_on_a_healthy_run(tmp_path, fmus, faulty_fmu, fmu_cache):
-    """A healthy run with a timeout of 5 s (each call takes microseconds; fmi2Instantiate up to a second or two) completes; the timer and the
-    SIGALRM handler are restored afterwards."""
+    """A healthy run with a timeout of 5 s (each call takes microseconds; fmi2Instantiate up to a second or two)
+    completes; the timer and the SIGALRM handler are restored afterwards."""
     scen = faulty_scenario(tmp_path, faulty_fmu, fmus["PID"], 0, stop=0.05, extra="call_timeout = 5.0")
     before = signal.getsignal(signal.SIGALRM)
     res = run_scenario(scen, tmp_path / "o")

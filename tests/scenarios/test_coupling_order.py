@@ -1,6 +1,6 @@
 """The coupling order on the benchmark axis (scenarios/bench_axis.toml on a fixed Gauss-Seidel step, T_line = H / 2)
-against the monolithic reference, for held and linear inputs (ehsm/execution/algorithms/extrapolation.py); the full sweep
-is bench/coupling_order.py (docs/performance.md, "Higher-order coupling")."""
+against the monolithic reference, for held and linear inputs (ehsm/execution/algorithms/extrapolation.py); the full
+sweep is bench/coupling_order.py (docs/performance.md, "Higher-order coupling")."""
 import numpy as np
 import pytest
 

@@ -1,6 +1,6 @@
 """The shipped open-loop and closed-loop scenarios (the project's FMUs, TLM bonds, the bond monitor, the recorder
-every 10th step) made in compiled runs of steps (ehsm/execution/step_runs.py) and one step at a time: results.csv and the
-bond accounts of quality.json the same, byte for byte."""
+every 10th step) made in compiled runs of steps (ehsm/execution/step_runs.py) and one step at a time: results.csv and
+the bond accounts of quality.json the same, byte for byte."""
 from __future__ import annotations
 
 import json

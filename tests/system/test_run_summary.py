@@ -1,8 +1,8 @@
 """What ``ehsm run`` tells about a run (issue 31): the step to use when the coupling warns, the control summary of
 every closed-loop axis (the default scenario's two axes settle; the literal-gains PID limit-cycles), the plots of
 ``--plot`` (aligned axes, titles in display units, the set point drawn as the step it is, the two supply traces
-distinguishable) and the output interval under ``--step``. Shortened runs of the shipped scenarios on the FMUs built from the
-catalogue."""
+distinguishable) and the output interval under ``--step``. Shortened runs of the shipped scenarios on the FMUs built
+from the catalogue."""
 from __future__ import annotations
 
 import contextlib

@@ -490,8 +490,8 @@ class Algorithm:
     def prepare(self, observers, stop_conditions, reached) -> list:
         """Once, before the observers start: how the steps are made. Returns the observers whose ``step_complete``
         the execution calls after every :meth:`advance`. Here every one and one step per advance; a scheme that
-        makes several steps per advance (:meth:`ehsm.execution.algorithms.fixed.FixedStep.prepare`) does the per-step work of
-        the observers it takes over and calls ``reached(tick)`` at the last step it completed before raising."""
+        makes several steps per advance (:meth:`ehsm.execution.algorithms.fixed.FixedStep.prepare`) does the per-step
+        work of the observers it takes over and calls ``reached(tick)`` at the last step it completed before raising."""
         self.steps_made = "one at a time: the calls are not batched"
         return list(observers)
 

@@ -7,9 +7,9 @@ then and held, and its outputs are published into the exchange when its step end
 
 How the steps are made is decided once, in :meth:`FixedStep.prepare`: one compiled call batch per phase where
 every slave allows it (:mod:`ehsm.execution.call_batch`), and then, for a single phase, runs of up to
-:data:`~ehsm.execution.step_runs.RUN_STEPS` compiled steps with the observers' per-step work (:mod:`ehsm.execution.step_runs`); else the
-Python path, :func:`~ehsm.execution.algorithms.base.step_stages`. The manifest says which (``settings.calls``,
-``settings.steps``) and why.
+:data:`~ehsm.execution.step_runs.RUN_STEPS` compiled steps with the observers' per-step work
+(:mod:`ehsm.execution.step_runs`); else the Python path, :func:`~ehsm.execution.algorithms.base.step_stages`. The
+manifest says which (``settings.calls``, ``settings.steps``) and why.
 """
 from __future__ import annotations
 
