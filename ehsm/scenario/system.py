@@ -209,8 +209,9 @@ def _read_quality(r, data: dict, recording) -> dict:
     accuracy = quality.get("accuracy", {})
     if not isinstance(accuracy, dict):
         r.error("quality.accuracy", "expected a table of recorded variable = largest acceptable error")
-        return {**quality, "accuracy": {}}
+        accuracy = {}
     recorded = {str(v) for v in recording.variables}
+    targets = {}
     for name, value in accuracy.items():
         key = f"quality.accuracy.{name}"
         if name not in recorded:
@@ -219,12 +220,14 @@ def _read_quality(r, data: dict, recording) -> dict:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
             r.error(key, f"expected a positive number (the largest acceptable error, in the variable's unit), "
                     f"got {value!r}")
+        else:
+            targets[name] = float(value)
     if accuracy and halving is False:
         r.error("quality.step_halving", "false, but quality.accuracy is checked by the step-halving run: drop "
                 "step_halving or the accuracy targets")
-    out = {"step_halving": bool(halving) or bool(accuracy)}
-    if accuracy:
-        out["accuracy"] = {name: float(v) for name, v in accuracy.items()}
+    out = {"step_halving": halving is True or bool(accuracy)}
+    if targets:
+        out["accuracy"] = targets
     return out
 
 

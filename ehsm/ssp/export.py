@@ -261,7 +261,7 @@ class _Plan:
         if system.experiment.stop_when:
             self.warnings.append(f"experiment.stop_when has no SSP 1.0 equivalent: kept in the {EHSM_ANNOTATION} "
                                  "annotation only")
-        if system.experiment.options.get("inputs") == "linear":
+        if getattr(system.experiment.params, "inputs", "hold") == "linear":
             self.warnings.append(f"experiment.options.inputs = 'linear' is this master's input scheme (kept in the "
                                  f"{EHSM_ANNOTATION} annotation): other tools hold each input over the step, a "
                                  f"coupling of lower order that needs a smaller step for the same accuracy "

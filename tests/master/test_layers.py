@@ -131,13 +131,17 @@ def _module_level_imports(path: Path, name: str, is_package: bool):
             yield from (a.name for a in node.names)
 
 
-def test_no_import_cycle_when_the_master_is_loaded():
-    modules = {}
+def _master_modules() -> dict[str, Path]:
+    """Every module of ehsm by dotted name (a package by its own name)."""
+    out = {}
     for path in sorted(MASTER.rglob("*.py")):
         parts = list(path.relative_to(ROOT).with_suffix("").parts)
-        is_package = parts[-1] == "__init__"
-        name = ".".join(parts[:-1] if is_package else parts)
-        modules[name] = (path, is_package)
+        out[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    return out
+
+
+def test_no_import_cycle_when_the_master_is_loaded():
+    modules = {name: (path, path.name == "__init__.py") for name, path in _master_modules().items()}
     graph = {m: {d for d in _module_level_imports(p, m, pkg) if d in modules and d != m}
              for m, (p, pkg) in modules.items()}
     state: dict[str, int] = {}
@@ -165,11 +169,7 @@ unless listed here with its reason, and so does a listed one that is gone (shrin
 
 
 def test_no_import_cycle_through_function_level_imports_but_the_known_ones():
-    modules = {}
-    for path in sorted(MASTER.rglob("*.py")):
-        parts = list(path.relative_to(ROOT).with_suffix("").parts)
-        is_package = parts[-1] == "__init__"
-        modules[".".join(parts[:-1] if is_package else parts)] = (path, is_package)
+    modules = {name: (path, path.name == "__init__.py") for name, path in _master_modules().items()}
 
     def deps(name, path, is_package):
         package = name.split(".") if is_package else name.split(".")[:-1]
@@ -194,15 +194,6 @@ def test_no_import_cycle_through_function_level_imports_but_the_known_ones():
     assert found <= set(LAZY_CYCLES), f"new import cycles: {[sorted(c) for c in found - set(LAZY_CYCLES)]}"
     assert found == set(LAZY_CYCLES), f"cycles gone, remove them from LAZY_CYCLES: " \
                                       f"{[sorted(c) for c in set(LAZY_CYCLES) - found]}"
-
-
-def _master_modules() -> dict[str, Path]:
-    """Every module of ehsm by dotted name (a package by its own name)."""
-    out = {}
-    for path in sorted(MASTER.rglob("*.py")):
-        parts = list(path.relative_to(ROOT).with_suffix("").parts)
-        out[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
-    return out
 
 
 def _targets(node: ast.AST, modules: dict[str, Path]):

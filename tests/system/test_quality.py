@@ -159,6 +159,7 @@ def test_a_missed_accuracy_warns_and_advises_a_step_that_meets_it(fmus, tmp_path
     ({"accuracy": {"motor1.torque": 1e-3}}, "'motor1.torque' is not recorded"),
     ({"accuracy": {"motor1.theta": 0.0}}, "expected a positive number"),
     ({"accuracy": {"motor1.theta": "1e-3"}}, "expected a positive number"),
+    ({"accuracy": {"motor1.theta": [1e-3]}}, "expected a positive number"),
     ({"accuracy": {"motor1.theta": 1e-3}, "step_halving": False}, "drop step_halving or the accuracy targets"),
 ])
 def test_bad_accuracy_targets_are_refused(fmus, quality, message):
