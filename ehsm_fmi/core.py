@@ -34,14 +34,21 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from typing import Any, ClassVar
 
+from ehsm_physics import frame
 from ehsm_physics.component import PhysicsError, Subsystem
 from ehsm_physics.params import ParameterError
 
 from . import __version__
 
 STATE_FORMAT = 1
+CALL_PATH_VARIABLE = "EHSM_FMU_CALL_PATH"
+"""The host's environment variable that chooses, at instantiation, how fmi2SetReal / fmi2GetReal / fmi2DoStep (and
+FMI 3.0's) are answered: ``compiled`` (the default: in the FMU binary, :meth:`SubsystemCore._compiled_path`) or
+``python`` (every call through this class, the reference)."""
+CALL_PATHS = ("compiled", "python")
 
 
 class SubsystemCore:
@@ -81,13 +88,68 @@ class SubsystemCore:
         self._terminated = False
         self._dirty = False
         self._warned_step = False
+        self._h_checked: float | None = None   # the step size the last step taken here had (checked by _check_step)
+        self._compiled_calls = self._call_path() == "compiled"
+        self._compiled_table: tuple[Subsystem, tuple] | None = None
         self._getters: dict[int, Any] = {}
         self._setters: dict[int, Any] = {}
         self._input_vr: dict[int, int] = {}
         self._output_vr: dict[int, int] = {}
+        self._state_vr: dict[int, int] = {}
         self._get_plans: dict[tuple, tuple] = {}
         self._set_plans: dict[tuple, tuple] = {}
         self._register_all()
+
+    @property
+    def _dirty(self) -> bool:
+        """Inputs or parameters were set since the outputs were last computed: the frame's flag, which the compiled
+        call path sets and clears too."""
+        return bool(self.model.frame_ints[frame.H_DIRTY])
+
+    @_dirty.setter
+    def _dirty(self, value: bool) -> None:
+        self.model.frame_ints[frame.H_DIRTY] = int(value)
+
+    # --- the compiled call path -----------------------------------------------------------------------------
+    def _call_path(self) -> str:
+        chosen = os.environ.get(CALL_PATH_VARIABLE, "compiled")
+        if chosen not in CALL_PATHS:
+            self.log(f"{self.subsystem.name}: {CALL_PATH_VARIABLE} = {chosen!r} is not one of {', '.join(CALL_PATHS)}; "
+                     f"the compiled call path is used", self.Status.warning)
+            return "compiled"
+        return chosen
+
+    def _compiled_path(self):
+        """What the FMU binary may answer without Python (ehsm_build/native/pythonfmu/CompiledPath.hpp), asked after
+        every call that entered Python: None, or (the frame's and the int frame's addresses, the kind's compiled step
+        and output update as C functions, the step size a step here took last, where the dirty flag is, the table
+        (value reference, kind, frame offset, lo, hi) of the inputs (1), outputs (2) and states (3)).
+
+        Granted only while the compiled step cannot differ from :meth:`do_step`: the instance initialised, not
+        terminated, no value refused, a step of the last checked size (:meth:`_check_step`); the kind has a compiled
+        step (:attr:`ehsm_physics.component.Subsystem.frame_step`) and the host did not choose the Python path."""
+        model = self.model
+        kind = type(model)
+        if not self._compiled_calls or kind.frame_step is None or not self._initialized or self._terminated \
+                or self._problems or self._h_checked is None:
+            return None
+        outputs = None if kind.frame_outputs is None else frame.c_entry(kind.frame_outputs, outputs=True).address
+        return (model.frame.ctypes.data, model.frame_ints.ctypes.data, frame.c_entry(kind.frame_step).address,
+                outputs, self._h_checked, frame.H_DIRTY, self._frame_table(model))
+
+    def _frame_table(self, model: Subsystem) -> tuple:
+        if self._compiled_table is None or self._compiled_table[0] is not model:
+            base = model.frame.ctypes.data
+
+            def offset(view, k: int) -> int:
+                return (view.ctypes.data - base) // view.itemsize + k
+
+            rows = [(vr, 1, offset(model.u, i), self.subsystem.inputs[i].lo, self.subsystem.inputs[i].hi)
+                    for vr, i in self._input_vr.items()]
+            rows += [(vr, 2, offset(model.y, i), 0.0, 0.0) for vr, i in self._output_vr.items()]
+            rows += [(vr, 3, offset(model.x, i), 0.0, 0.0) for vr, i in self._state_vr.items()]
+            self._compiled_table = (model, tuple(rows))
+        return self._compiled_table[1]
 
     # --- registration ---------------------------------------------------------------------------------
     def _variable(self, name: str, causality: str, variability: str, initial: str | None, description: str,
@@ -124,8 +186,9 @@ class SubsystemCore:
         if self.expose_states:
             for i, v in enumerate(cls.states):
                 name = f"state.{v.name}"
-                self._add(new(name, "local", "continuous", "calculated", f"state: {v.description}", v.unit),
-                          self._state_getter(i))
+                vr = self._add(new(name, "local", "continuous", "calculated", f"state: {v.description}", v.unit),
+                               self._state_getter(i))
+                self._state_vr[vr] = i
                 self.variable_meta[name] = dict(unit=v.unit, lo=-math.inf, hi=math.inf, kind="state")
 
     def _param_getter(self, name: str):
@@ -282,6 +345,7 @@ class SubsystemCore:
             return None
         setters = self._setters
         self._refused_set = False
+        self._h_checked = None          # a parameter may change what _check_step says
         for vr, value in zip(vrs, values):
             setter = setters.get(vr)
             if setter is None:
@@ -375,6 +439,7 @@ class SubsystemCore:
             self._check_step(step_size)
             self.model.step(current_time, step_size)
             self._dirty = False
+            self._h_checked = step_size
             return True
         except (PhysicsError, ParameterError) as exc:
             self.log(f"{exc} (doStep at t = {current_time:.9g} s, H = {step_size:g} s)", self.Status.discard)
@@ -421,6 +486,7 @@ class SubsystemCore:
         anything), leaves the instance as it was, logs the reason and refuses ``doStep`` until a valid state is
         set (or reset)."""
         old, saved = self.model, self.model.get_state()
+        self._h_checked = None
         try:
             if not isinstance(state, dict) or state.get("format") != STATE_FORMAT \
                     or state.get("subsystem") != self.subsystem.name or "invalid" in state:

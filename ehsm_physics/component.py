@@ -22,7 +22,7 @@ from typing import Callable, ClassVar, Mapping, Sequence
 import numpy as np
 from numba import njit
 
-from . import integrator
+from . import frame, integrator
 from .params import ParameterError, ParameterSet
 
 
@@ -38,7 +38,7 @@ class StepError(PhysicsError, RuntimeError):
     """The subsystem could not be advanced over a communication step; its state is unchanged."""
 
 
-__all__ = ["Variable", "Subsystem", "PhysicsError", "InputError", "StepError", "ParameterError"]
+__all__ = ["Variable", "Slot", "Subsystem", "PhysicsError", "InputError", "StepError", "ParameterError"]
 
 
 @dataclass(frozen=True)
@@ -60,6 +60,25 @@ class Variable:
         if value < self.lo or value > self.hi:
             return f"{self.name} = {value:g} {self.unit} is outside its physical range [{self.lo:g}, {self.hi:g}]"
         return None
+
+
+class Slot:
+    """An attribute of a subsystem kept in its frame's slots (:mod:`ehsm_physics.frame`): a float, or a float64
+    view for a slot longer than one. Declared by the class (``_steps = Slot()``) and laid out by its
+    :meth:`Subsystem.slot_layout`, so that a compiled step finds it."""
+
+    def __set_name__(self, owner, name: str) -> None:
+        self.name = name
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            return self
+        offset, length = type(obj).slots()[0][self.name]
+        return float(obj.extra[offset]) if length == 1 else obj.extra[offset:offset + length]
+
+    def __set__(self, obj, value) -> None:
+        offset, length = type(obj).slots()[0][self.name]
+        obj.extra[offset:offset + length] = value
 
 
 class Subsystem:
@@ -92,25 +111,65 @@ class Subsystem:
     not go through the rhs lookup and allocates nothing (the work arrays are the subsystem's). Used while
     ``stepper`` is the default."""
 
+    frame_step: ClassVar[Callable | None] = None
+    """The kind's compiled step on its frame, ``frame_step(t, H, f, i) -> int32`` (:mod:`ehsm_physics.frame`): the
+    same step as :meth:`step`, bit for bit, for the FMU's compiled call path; None: the kind has none."""
+    frame_outputs: ClassVar[Callable | None] = None
+    """The kind's compiled output update on its frame, ``frame_outputs(f, i) -> int32`` (for a kind with direct
+    feedthrough: the outputs after inputs were set)."""
+
     def __init__(self, **overrides: float):
         self.values: Mapping[str, float] = self.parameters.resolve(overrides)
         self.check_parameters(self.values)
-        self.p = np.ascontiguousarray(self.pack(self.values), dtype=np.float64)
-        self.u = np.array([v.start for v in self.inputs], dtype=np.float64)
-        self.y = np.zeros(len(self.outputs))
-        self.t = 0.0
-        self.x = np.ascontiguousarray(self.initial_state(), dtype=np.float64)
-        self.atol = np.array([v.atol for v in self.states], dtype=np.float64)
-        self.hwork = np.zeros(2)
-        self._hwork = self.hwork if self.restart_at_first_substep else self.hwork[:1]
-        """What the integrator is given: both entries, or a view of the first (the plain controller)."""
-        self.stats = np.zeros(4, dtype=np.int64)
-        self.work, self.iwork = integrator.workspace(self.x.size)
+        packed = np.ascontiguousarray(self.pack(self.values), dtype=np.float64)
+        slots, ne = type(self).slots()
+        nx = len(self.states)
+        work, iwork = integrator.workspace(nx)
+        self.frame, self.frame_ints = frame.allocate(len(self.inputs), len(self.outputs), nx, packed.size, ne,
+                                                     work.size, iwork.size, 2 if self.restart_at_first_substep else 1,
+                                                     bool(self.dependencies))
+        (self._hwork, self.u, self.y, self.x, self.p, self.atol, self.extra, _, self.work, self.stats,
+         self.iwork) = frame.views(self.frame, self.frame_ints)
+        self.hwork = self.frame[1:3]
+        """The integrator's next and first substeps; it is given both (``_hwork``) or only the first (the plain
+        controller)."""
+        self.p[:] = packed
+        self.u[:] = [v.start for v in self.inputs]
+        self.x[:] = self.initial_state()
+        self.atol[:] = [v.atol for v in self.states]
         self._saved_x = self.x.copy()
         self._saved_y = self.y.copy()
         self._in_index = {v.name: i for i, v in enumerate(self.inputs)}
         self._out_index = {v.name: i for i, v in enumerate(self.outputs)}
         self.update_outputs()
+
+    @property
+    def t(self) -> float:
+        """The time the state is at (the frame's first entry)."""
+        return float(self.frame[0])
+
+    @t.setter
+    def t(self, value: float) -> None:
+        self.frame[0] = value
+
+    @classmethod
+    def slot_layout(cls) -> tuple[tuple[str, int], ...]:
+        """The attributes a step changes besides t, hwork, x and y (:class:`Slot`), name and length, in the order
+        of :meth:`extra_state`; a mixin adds its own to those of the classes after it."""
+        return ()
+
+    @classmethod
+    def slots(cls) -> tuple[dict[str, tuple[int, int]], int]:
+        """{slot name: (offset, length)} in the frame's slot section, and its length (once per class)."""
+        known = cls.__dict__.get("_slot_table")
+        if known is None:
+            table, offset = {}, 0
+            for name, length in cls.slot_layout():
+                table[name] = (offset, length)
+                offset += length
+            known = (table, offset)
+            cls._slot_table = known
+        return known
 
     # --- to be provided by a subsystem -------------------------------------------------------------
     @staticmethod

@@ -48,11 +48,15 @@ from typing import Mapping
 import numpy as np
 from numba import njit
 
-from .component import Subsystem, Variable
+from . import frame
+from .component import Slot, Subsystem, Variable
 from .params import Constraint, Param, ParameterSet, nonnegative, positive
 
 MILLI = 1e-3
 """mA -> A: the gains are declared in the paper's mA units."""
+PID_I_N, PDPI_I_N = 4, 5
+"""Where N is in the packed parameters; i_max, K_aw and theta_interpolation follow it."""
+PID_I_MAX, PDPI_I_MAX = PID_I_N + 1, PDPI_I_N + 1
 
 _COMMON_HEAD = (
     positive("K_fb", 0.1, "1", "feedback scaling of the angle error, e = K_fb (theta_ref - theta)", "chosen",
@@ -199,6 +203,89 @@ def pdpi_terms(e, x_f, prm):
     return prm[3] * w_c, prm[3] * w_d, prm[4] * w_c, prm[4] * w_d
 
 
+# --- the compiled step on the frame (ehsm_physics.frame) -----------------------------------------------------------
+@njit(cache=True)
+def _controller_outputs(u, x, p, y, pdpi):
+    """``compute_outputs`` of the PID (``pdpi`` False) or the PD-PI on the frame's arrays."""
+    e = p[0] * (u[0] - u[1])
+    if pdpi:
+        P, Q, _, _ = pdpi_terms(e, x[1], p)
+        i_u, i = controller_output(P, Q, x[0], p[PDPI_I_MAX])
+    else:
+        P, Q, _, _ = pid_terms(e, x[1], p)
+        i_u, i = controller_output(P, Q, x[0], p[PID_I_MAX])
+    y[0] = i
+    y[1] = e
+    y[2] = i_u
+
+
+@njit(cache=True)
+def _controller_frame_step(t, H, f, i, pdpi):
+    """``Subsystem.step`` of the PID or the PD-PI on its frame (``_PositionController._advance``, then the outputs)."""
+    if not frame.legal_step(t, H):
+        return frame.STEP_REFUSED
+    _, u, y, x, p, _, extra, _, _, _, _ = frame.views(f, i)
+    frame.save(f, i)
+    k = PDPI_I_N if pdpi else PID_I_N        # N, i_max, K_aw, theta_interpolation follow
+    if H != 0.0:
+        e = p[0] * (u[0] - u[1])
+        if p[k + 3] == 1.0:
+            e0 = p[0] * (u[0] - extra[1]) if extra[0] != 0.0 else e
+            if pdpi:
+                a, _, c, _ = pdpi_terms(1.0, 1.0, p)
+                _, b, _, d = pdpi_terms(0.0, -1.0, p)
+            else:
+                a, _, c, _ = pid_terms(1.0, 1.0, p)
+                _, b, _, d = pid_terms(0.0, -1.0, p)
+            controller_advance_linear(a, b, c, d, x[0], x[1], e0, e, p[k], p[k + 2], p[k + 1], H, x)
+            extra[0], extra[1] = 1.0, u[1]
+        else:
+            if pdpi:
+                P, Q, R, S = pdpi_terms(e, x[1], p)
+            else:
+                P, Q, R, S = pid_terms(e, x[1], p)
+            controller_advance(P, Q, R, S, x[0], x[1], e, p[k], p[k + 2], p[k + 1], H, x)
+    f[0] = t + H
+    _controller_outputs(u, x, p, y, pdpi)
+    if not frame.all_finite(y):
+        frame.restore(f, i)
+        return frame.STEP_FAILED
+    i[frame.H_DIRTY] = 0
+    return frame.STEP_OK
+
+
+@njit(cache=True)
+def pid_frame_step(t, H, f, i):
+    return _controller_frame_step(t, H, f, i, False)
+
+
+@njit(cache=True)
+def pdpi_frame_step(t, H, f, i):
+    return _controller_frame_step(t, H, f, i, True)
+
+
+@njit(cache=True)
+def _controller_frame_outputs(f, i, pdpi):
+    """The outputs after inputs or parameters were set (``update_outputs``); the dirty flag cleared when they are
+    finite (else left set, for the Python path to say why)."""
+    _, u, y, x, p, _, _, _, _, _, _ = frame.views(f, i)
+    _controller_outputs(u, x, p, y, pdpi)
+    if not frame.all_finite(y):
+        return frame.STEP_FAILED
+    i[frame.H_DIRTY] = 0
+    return frame.STEP_OK
+
+
+@njit(cache=True)
+def pid_frame_outputs(f, i):
+    return _controller_frame_outputs(f, i, False)
+
+
+@njit(cache=True)
+def pdpi_frame_outputs(f, i):
+    return _controller_frame_outputs(f, i, True)
+
+
 class _PositionController(Subsystem):
     """Common part of the PID and the PD-PI: inputs, outputs, states, closed-form stepping."""
 
@@ -218,9 +305,13 @@ class _PositionController(Subsystem):
     dependencies = {name: ("theta_ref", "theta") for name in ("i", "error", "i_unsat")}
     constraints = (Constraint("theta_interpolation * (1 - theta_interpolation) <= 0",
                               "theta_interpolation is 0 (held angle) or 1 (linear angle)"),)
-    _theta_prev: float = 0.0
-    _have_prev: float = 0.0
+    _have_prev = Slot()
+    _theta_prev = Slot()
     """The angle input of the previous step and whether there was one: state with theta_interpolation = 1."""
+
+    @classmethod
+    def slot_layout(cls):
+        return (("_have_prev", 1), ("_theta_prev", 1))
     _i_N: int
     _i_max: int
     _i_aw: int
@@ -271,11 +362,14 @@ class PID(_PositionController):
     name = "PID"
     parameters = PID_PARAMETERS
     terms = staticmethod(pid_terms)
-    _i_N, _i_max, _i_aw = 4, 5, 6
+    frame_step = staticmethod(pid_frame_step)
+    frame_outputs = staticmethod(pid_frame_outputs)
+    _i_N, _i_max, _i_aw = PID_I_N, PID_I_MAX, PID_I_N + 2
 
     def pack(self, values: Mapping[str, float]) -> np.ndarray:
         return np.array([values["K_fb"], values["Kp"] * MILLI, values["Ki"] * MILLI, values["Kd"] * MILLI,
-                         values["N"], values["i_max"], values["K_aw"]], dtype=np.float64)
+                         values["N"], values["i_max"], values["K_aw"], values["theta_interpolation"]],
+                        dtype=np.float64)
 
 
 class PDPI(_PositionController):
@@ -284,8 +378,11 @@ class PDPI(_PositionController):
     name = "PDPI"
     parameters = PDPI_PARAMETERS
     terms = staticmethod(pdpi_terms)
-    _i_N, _i_max, _i_aw = 5, 6, 7
+    frame_step = staticmethod(pdpi_frame_step)
+    frame_outputs = staticmethod(pdpi_frame_outputs)
+    _i_N, _i_max, _i_aw = PDPI_I_N, PDPI_I_MAX, PDPI_I_N + 2
 
     def pack(self, values: Mapping[str, float]) -> np.ndarray:
         return np.array([values["K_fb"], values["K_pc"], values["K_dc"], values["K_pi"] * MILLI,
-                         values["K_ii"] * MILLI, values["N"], values["i_max"], values["K_aw"]], dtype=np.float64)
+                         values["K_ii"] * MILLI, values["N"], values["i_max"], values["K_aw"],
+                         values["theta_interpolation"]], dtype=np.float64)

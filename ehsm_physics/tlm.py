@@ -41,12 +41,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 from numba import njit
 
 from ehsm_format import MEMBERS, ROLES  # the port vocabulary, shared with the master
 
-from .component import PhysicsError
+from .component import PhysicsError, Slot
 from .fluid import P_ATM
 from .params import Constraint, Param, nonnegative
 
@@ -195,7 +194,12 @@ class StartsAtRest:
     ``simulate_ssp`` sets 0 on every connected input there, the ehsm master the outputs at t = 0); from the
     second step on the ports use their inputs. The count of steps taken (to 2) is part of the saved state."""
 
-    _steps: int = 0
+    _steps = Slot()
+    """Steps taken, counted to 2."""
+
+    @classmethod
+    def slot_layout(cls):
+        return (("_steps", 1), *super().slot_layout())
 
     def rest_inputs(self):
         """The inputs of lines at rest; other inputs (a load torque, a throttle area) as they are."""
@@ -258,10 +262,17 @@ class LinesFollowingTheStep(StartsAtRest):
     ``_wave_inputs(t, H)`` gives the ODE inputs of the step about to be taken.
     """
 
-    _h_last: float = 0.0
-    _h_line: float = 0.0
+    _h_last = Slot()
+    _h_line = Slot()
+    _u_last = Slot()
+    _ode = Slot()
     n_ode: int = 0
     """Length of the ODE input vector of a step with the linear wave (the subsystem's layout)."""
+
+    @classmethod
+    def slot_layout(cls):
+        return (*super().slot_layout(), ("_h_last", 1), ("_h_line", 1), ("_u_last", len(cls.inputs)),
+                ("_ode", cls.n_ode))
 
     def _set_line_delay(self, H: float) -> None:
         raise NotImplementedError
@@ -290,9 +301,8 @@ class LinesFollowingTheStep(StartsAtRest):
         return self.values["wave_interpolation"] == 1.0
 
     def _history(self):
-        if "_u_last" not in self.__dict__:
-            self._u_last = self.u.copy()
-            self._ode = np.zeros(self.n_ode)
+        """The inputs of the last communication point and the ODE inputs of the last step (views of the frame, zero
+        until the first step, which does not read them)."""
         return self._u_last, self._ode
 
     def _wave_inputs(self, t: float, H: float):

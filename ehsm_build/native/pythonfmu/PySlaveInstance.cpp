@@ -1,4 +1,5 @@
 
+#include "CompiledPath.hpp"
 #include "fmu_except.hpp"
 
 #include "pythonfmu/Logger.hpp"
@@ -305,6 +306,7 @@ public:
             }
             status = statusOf(f);
             Py_DECREF(f);
+            compiled_.refresh(pInstance_); // ehsm: CompiledPath.hpp
             clearLogBuffer();
         });
         raiseStatus(status);
@@ -320,6 +322,7 @@ public:
             }
             status = statusOf(f);
             Py_DECREF(f);
+            compiled_.refresh(pInstance_); // ehsm: CompiledPath.hpp
             clearLogBuffer();
         });
         raiseStatus(status);
@@ -335,6 +338,7 @@ public:
             }
             status = statusOf(f);
             Py_DECREF(f);
+            compiled_.refresh(pInstance_); // ehsm: CompiledPath.hpp
             clearLogBuffer();
         });
         raiseStatus(status);
@@ -342,6 +346,7 @@ public:
 
     bool Step(double currentTime, double stepSize) override
     {
+        if (compiled_.step(currentTime, stepSize)) return true; // ehsm: the compiled path (CompiledPath.hpp)
         bool status;
         int code = fmi2OK;
         py_safe_run([this, &status, &code, currentTime, stepSize](PyGILState_STATE gilState) {
@@ -352,6 +357,7 @@ public:
             code = statusOf(f); // ehsm: a status returned (an int, not a bool) is the call's status
             status = static_cast<bool>(PyObject_IsTrue(f));
             Py_DECREF(f);
+            compiled_.refresh(pInstance_);
             clearLogBuffer();
         });
         raiseStatus(code);
@@ -362,6 +368,7 @@ public:
     {
         py_safe_run([this](PyGILState_STATE gilState) {
             initialize(gilState);
+            compiled_.refresh(pInstance_);
         });
     }
 
@@ -375,6 +382,7 @@ public:
             }
             status = statusOf(f);
             Py_DECREF(f);
+            compiled_.refresh(pInstance_); // ehsm: CompiledPath.hpp
             clearLogBuffer();
         });
         raiseStatus(status);
@@ -382,6 +390,7 @@ public:
 
     void SetReal(const fmi2ValueReference* vr, std::size_t nvr, const fmi2Real* values) override
     {
+        if (compiled_.set(vr, nvr, values)) return; // ehsm: the compiled path (CompiledPath.hpp)
         int status = fmi2OK;
         py_safe_run([this, &vr, nvr, &values, &status](PyGILState_STATE gilState) {
             PyObject* vrs = PyList_New(nvr);
@@ -399,6 +408,7 @@ public:
             }
             status = statusOf(f);
             Py_DECREF(f);
+            compiled_.refresh(pInstance_);
             clearLogBuffer();
         });
         raiseStatus(status);
@@ -478,6 +488,7 @@ public:
 
     void GetReal(const fmi2ValueReference* vr, std::size_t nvr, fmi2Real* values) const override
     {
+        if (compiled_.get(vr, nvr, values)) return; // ehsm: the compiled path (CompiledPath.hpp)
         py_safe_run([this, &vr, nvr, &values](PyGILState_STATE gilState) {
             PyObject* vrs = PyList_New(nvr);
             for (int i = 0; i < nvr; i++) {
@@ -495,6 +506,7 @@ public:
                 values[i] = PyFloat_AsDouble(value);
             }
             Py_DECREF(refs);
+            compiled_.refresh(pInstance_);
             clearLogBuffer();
         });
     }
@@ -587,6 +599,7 @@ public:
             if (f == nullptr) {
                 handle_py_exception("[_set_fmu_state] PyObject_CallMethod", gilState);
             }
+            compiled_.refresh(pInstance_);
             clearLogBuffer();
         });
     }
@@ -667,6 +680,7 @@ private:
     // the destructor after an exception: a double free at fmi2FreeInstance)
     mutable PyObject* pClass_{};
     mutable PyObject* pInstance_{};
+    mutable ehsm::CompiledPath compiled_; // ehsm: SetReal, GetReal and DoStep without Python (CompiledPath.hpp)
     mutable PyObject* pMessages_{};
 
     mutable std::vector<PyObject*> strBuffer;
@@ -709,6 +723,7 @@ private:
 
     void cleanPyObject() const
     {
+        compiled_.off();
         clearLogBuffer();
         clearLogStrBuffer();
         clearStrBuffer();
