@@ -90,9 +90,9 @@ class Wrapper:
 
 WRAPPERS = {
     2: Wrapper(2, ("pythonfmu/fmi2.cpp", "pythonfmu/PySlaveInstance.cpp"), "loader.c", (NATIVE,),
-               "ehsm-pythonfmu-export.so", "linux64", "2"),
+               "ehsm-pythonfmu-export.so", "linux64", "3"),
     3: Wrapper(3, ("cppfmu/cppfmu_cs.cpp", "cppfmu/fmi_functions.cpp", "pythonfmu/PySlaveInstance.cpp"), "loader3.c",
-               (NATIVE3, NATIVE), "ehsm-pythonfmu3-export.so", "x86_64-linux", "3-1", ("-fvisibility=hidden",)),
+               (NATIVE3, NATIVE), "ehsm-pythonfmu3-export.so", "x86_64-linux", "3-2", ("-fvisibility=hidden",)),
 }
 """The FMU binary of each FMI version. FMI 3.0 takes the interpreter start-up (``pythonfmu/PyState.hpp``) and the
 loader's shared part (``wrapper_open.h``) from ``native/``."""

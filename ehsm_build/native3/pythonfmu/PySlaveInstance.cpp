@@ -245,6 +245,7 @@ void PySlaveInstance::SetupExperiment(cppfmu::FMIBoolean, cppfmu::FMIFloat64, cp
         }
         status = statusOf(f);
         Py_DECREF(f);
+        compiled_.refresh(pInstance_); // ehsm: CompiledPath.hpp
         clearLogBuffer();
     });
     raiseStatus(status); // ehsm: the model's own status
@@ -260,6 +261,7 @@ void PySlaveInstance::EnterInitializationMode()
         }
         status = statusOf(f);
         Py_DECREF(f);
+        compiled_.refresh(pInstance_); // ehsm: CompiledPath.hpp
         clearLogBuffer();
     });
     raiseStatus(status); // ehsm: the model's own status
@@ -275,6 +277,7 @@ void PySlaveInstance::ExitInitializationMode()
         }
         status = statusOf(f);
         Py_DECREF(f);
+        compiled_.refresh(pInstance_); // ehsm: CompiledPath.hpp
         clearLogBuffer();
     });
     raiseStatus(status); // ehsm: the model's own status
@@ -288,6 +291,7 @@ cppfmu::FMIStatus PySlaveInstance::DoStep(cppfmu::FMIFloat64 currentTime,
     cppfmu::FMIBoolean* earlyReturn,
     cppfmu::FMIFloat64& endOfStep)
 {
+    if (compiled_.step(currentTime, stepSize)) return cppfmu::FMIOK; // ehsm: the compiled path (CompiledPath.hpp)
     cppfmu::FMIStatus fmuStatus = cppfmu::FMIOK;
     py_safe_run([this, &fmuStatus, currentTime, stepSize, terminateSimulation](PyGILState_STATE gilState) {
         auto f = PyObject_CallMethod(pInstance_, "do_step", "(dd)", currentTime, stepSize);
@@ -316,6 +320,7 @@ cppfmu::FMIStatus PySlaveInstance::DoStep(cppfmu::FMIFloat64 currentTime,
             }
         }
         Py_DECREF(f);
+        compiled_.refresh(pInstance_); // ehsm: CompiledPath.hpp
         clearLogBuffer();
     });
 
@@ -326,6 +331,7 @@ void PySlaveInstance::Reset()
 {
     py_safe_run([this](PyGILState_STATE gilState) {
         initialize(gilState);
+        compiled_.refresh(pInstance_); // ehsm: CompiledPath.hpp
     });
 }
 
@@ -339,6 +345,7 @@ void PySlaveInstance::Terminate()
         }
         status = statusOf(f);
         Py_DECREF(f);
+        compiled_.refresh(pInstance_); // ehsm: CompiledPath.hpp
         clearLogBuffer();
     });
     raiseStatus(status); // ehsm: the model's own status
@@ -346,6 +353,7 @@ void PySlaveInstance::Terminate()
 
 void PySlaveInstance::SetFloat64(const cppfmu::FMIValueReference* vr, std::size_t nvr, const cppfmu::FMIFloat64* values, std::size_t nValues)
 {
+    if (nValues == nvr && compiled_.set(vr, nvr, values)) return; // ehsm: the compiled path (CompiledPath.hpp)
     cppfmu::FMIStatus status = cppfmu::FMIOK;
     py_safe_run([this, &status, &vr, nvr, &values, nValues](PyGILState_STATE gilState) {
         PyObject* vrs = PyList_New(nvr);
@@ -365,6 +373,7 @@ void PySlaveInstance::SetFloat64(const cppfmu::FMIValueReference* vr, std::size_
         }
         status = statusOf(f);
         Py_DECREF(f);
+        compiled_.refresh(pInstance_); // ehsm: CompiledPath.hpp
         clearLogBuffer();
     });
     raiseStatus(status); // ehsm: the model's own status
@@ -503,6 +512,7 @@ void PySlaveInstance::SetString(const cppfmu::FMIValueReference* vr, std::size_t
 
 void PySlaveInstance::GetFloat64(const cppfmu::FMIValueReference* vr, std::size_t nvr, cppfmu::FMIFloat64* values, std::size_t nValues) const
 {
+    if (nValues == nvr && compiled_.get(vr, nvr, values)) return; // ehsm: the compiled path (CompiledPath.hpp)
     py_safe_run([this, &vr, nvr, &values, nValues](PyGILState_STATE gilState) {
         PyObject* vrs = PyList_New(nvr);
         for (int i = 0; i < nvr; i++) {
@@ -520,6 +530,7 @@ void PySlaveInstance::GetFloat64(const cppfmu::FMIValueReference* vr, std::size_
             values[i] = PyFloat_AsDouble(value);
         }
         Py_DECREF(refs);
+        compiled_.refresh(pInstance_); // ehsm: CompiledPath.hpp
         clearLogBuffer();
     });
 }
@@ -839,6 +850,7 @@ void PySlaveInstance::SetFMUstate(const fmi3FMUState& state)
         if (f == nullptr) {
             handle_py_exception("[_set_fmu_state] PyObject_CallMethod", gilState);
         }
+        compiled_.refresh(pInstance_); // ehsm: CompiledPath.hpp
         clearLogBuffer();
     });
 }

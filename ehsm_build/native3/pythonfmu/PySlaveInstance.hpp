@@ -3,6 +3,7 @@
 #define PYTHONFMU_SLAVEINSTANCE_HPP
 
 #include "cppfmu/cppfmu_cs.hpp"
+#include "pythonfmu/CompiledPath.hpp"
 
 #include <Python.h>
 #include <string>
@@ -85,6 +86,7 @@ private:
     // exception: a double free at fmi3FreeInstance)
     mutable PyObject* pClass_{};
     mutable PyObject* pInstance_{};
+    mutable ehsm::CompiledPath compiled_; // ehsm: SetFloat64, GetFloat64 and DoStep without Python (CompiledPath.hpp)
     mutable PyObject* pMessages_{};
 
     const bool visible_;
@@ -119,6 +121,7 @@ private:
 
     inline void cleanPyObject() const
     {
+        compiled_.off();
         clearLogBuffer();
         clearLogStrBuffer();
         clearStrBuffer();
