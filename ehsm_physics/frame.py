@@ -15,8 +15,8 @@ header (the lengths below, so that compiled code finds every section), the integ
 A kind's ``frame_step(t, H, f, i) -> int32`` returns :data:`STEP_OK` after a step taken (``y`` updated, the
 ``dirty`` flag cleared) and anything else after a step refused (an illegal ``t`` or ``H``, an integrator failure,
 an output not finite), with the frame exactly as before the step: the caller then takes the step again on the Python
-path, which says why. 0 is also what a compiled function returns when it raises, so a failure is never taken for a
-success.
+path, which says why. A kind's step calls :func:`save` first, right after :func:`legal_step`: a compiled exception
+later in the step (a division by zero) is then undone by the C entry, which restores the frame and returns 0.
 """
 from __future__ import annotations
 
@@ -123,12 +123,21 @@ def legal_step(t, H) -> bool:
 # --- the C entry points --------------------------------------------------------------------------------------------
 def _step_entry(t, H, fp, ip):
     head = carray(ip, HEADER)
-    return frame_step(t, H, carray(fp, head[H_FLEN]), carray(ip, head[H_ILEN]))  # noqa: F821 - bound by c_entry
+    f, i = carray(fp, head[H_FLEN]), carray(ip, head[H_ILEN])
+    try:
+        return frame_step(t, H, f, i)  # noqa: F821 - bound by c_entry
+    except Exception:  # noqa: BLE001 - a compiled exception (a division by zero) must not leave half a step
+        if legal_step(t, H):
+            restore(f, i)
+        return 0
 
 
 def _outputs_entry(t, H, fp, ip):
     head = carray(ip, HEADER)
-    return frame_outputs(carray(fp, head[H_FLEN]), carray(ip, head[H_ILEN]))  # noqa: F821 - bound by c_entry
+    try:
+        return frame_outputs(carray(fp, head[H_FLEN]), carray(ip, head[H_ILEN]))  # noqa: F821 - bound by c_entry
+    except Exception:  # noqa: BLE001 - the Python path computes the outputs again and says why
+        return 0
 
 
 _ENTRIES: dict = {}

@@ -1,10 +1,12 @@
 """The frame (ehsm_physics.frame) and the compiled steps of the controllers against their Python steps."""
 from __future__ import annotations
 
+import ctypes
 import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from ehsm_physics import frame
 from ehsm_physics.component import StepError
@@ -95,3 +97,26 @@ def test_the_exported_c_entry_takes_the_same_step(kind):
         assert c_step(compiled, t, 1e-4) == frame.STEP_OK
         assert_same(reference, compiled, f"C step {k}")
     assert c_step(compiled, math.nan, 1e-4) == frame.STEP_REFUSED
+
+
+@njit
+def _raising_step(t, H, f, i):
+    """A kind's step that raises half-way (after save, as the contract says): a division by zero."""
+    if not frame.legal_step(t, H):
+        return frame.STEP_REFUSED
+    frame.save(f, i)
+    _, _, y, x, _, _, _, _, _, _, _ = frame.views(f, i)
+    x[0] = 123.0
+    y[0] = 1.0 / (x[1] * 0.0)
+    return frame.STEP_OK
+
+
+def test_a_compiled_exception_inside_a_step_is_undone_by_the_c_entry():
+    model = PID()
+    model.x[:] = [0.25, 0.5]
+    before = comparable(model).copy()
+    entry = frame.c_entry(_raising_step)
+    fn = ctypes.CFUNCTYPE(ctypes.c_int32, ctypes.c_double, ctypes.c_double, ctypes.c_void_p,
+                          ctypes.c_void_p)(entry.address)
+    assert fn(0.0, 1e-4, model.frame.ctypes.data, model.frame_ints.ctypes.data) == 0
+    assert np.array_equal(comparable(model), before)
