@@ -8,7 +8,8 @@ right-hand side, :func:`ehsm_physics.reference.reference_rhs`, piecewise between
   Jacobian by CVODE's own finite differences), BDF of order at most 2. The order is capped because BDF of order 3-5
   is not A-stable: on this model's lightly damped hydraulic modes CVODE's default order 5 drives the step down to
   1e-9 s right after the set-point step and never finishes. The right-hand side is the same numba function; CVODE
-  calls it through scikit-sundae's Python callback, about a microsecond each (the table gives the calls).
+  calls it through scikit-sundae's Python callback (:func:`cvode_rhs`), which adds a Python call's overhead to
+  each call of the kernel.
 
 :func:`matched_rtol` searches the rtol, both ways from a start, until a solve's max angle error is within
 ``MATCH_BAND`` of a target (the master's): each solver gets its own.
@@ -66,7 +67,8 @@ def model():
 @dataclass
 class Solve:
     """One monolithic solve: wall time (model built and kernels loaded before the clock starts), the angle on the
-    1 ms grid, right-hand-side calls."""
+    1 ms grid, right-hand-side calls as the solver counts them (both leave out their finite-difference Jacobians'
+    calls)."""
 
     solve_s: float
     theta: np.ndarray
@@ -164,6 +166,8 @@ class Match:
     target_pct: float
     tries: list[dict] = field(default_factory=list)
     note: str = ""
+    reason: str = ""
+    """Not matched: why the search stopped."""
 
     @property
     def chosen(self) -> dict | None:
@@ -178,8 +182,9 @@ def matched_rtol(try_rtol: Callable[[float], dict], target_pct: float, start: fl
     tighter try was too accurate (bisect towards it); with no such try the search stops, since tighter tolerances
     only get slower. At most ``max_tries`` tries, rtol within RTOL_LIMITS.
 
-    Not matched: the rtol timed is the fastest try at or below the band's top (as accurate as the target or
-    better), else the most accurate one; ``note`` says what the search reached."""
+    Not matched: the rtol timed is the cheapest try (fewest right-hand-side calls: deterministic, where solve
+    times jitter on a shared machine) at or below the band's top, else the most accurate one; ``note`` says what the
+    search reached."""
     lo_band, hi_band = target_pct * (1.0 - band), target_pct * (1.0 + band)
     tries: list[dict] = []
     accurate = inaccurate = None            # the loosest too-accurate rtol, the tightest too-inaccurate or failed one
@@ -217,13 +222,13 @@ def matched_rtol(try_rtol: Callable[[float], dict], target_pct: float, start: fl
         why = f"{max_tries} tries"
     done = [t for t in tries if "failed" not in t]
     if not done:
-        return Match(None, False, target_pct, tries, f"no try completed: {why}")
+        return Match(None, False, target_pct, tries, f"no try completed: {why}", why)
     good = [t for t in done if t["max_angle_error_pct"] <= hi_band]
-    pick = min(good, key=lambda t: t["solve_s"]) if good else min(done, key=lambda t: t["max_angle_error_pct"])
+    pick = min(good, key=lambda t: t["rhs_calls"]) if good else min(done, key=lambda t: t["max_angle_error_pct"])
     note = (f"not matched ({why}): no rtol gave an error within {band:.0%} of {target_pct:.3g} %; timed: rtol "
             f"{pick['rtol']:g}, error {pick['max_angle_error_pct']:.3g} %, the "
-            + ("fastest try at or below the target" if good else "most accurate try"))
-    return Match(pick["rtol"], False, target_pct, tries, note)
+            + ("cheapest try at or below the target" if good else "most accurate try"))
+    return Match(pick["rtol"], False, target_pct, tries, note, why)
 
 
 def search(name: str, stop: float, target_pct: float, truth: np.ndarray, start: float, budget_s: float) -> Match:

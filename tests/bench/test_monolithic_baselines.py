@@ -58,7 +58,7 @@ def test_cvode_rhs_is_the_reference_models_rhs():
 
 
 def power_law(scale: float = 0.3, exponent: float = 0.7, fails_above: float = math.inf, jump: float | None = None):
-    """A stand-in try: error scale * (rtol / 1e-3) ** exponent %, solve time falling with rtol; a failure above
+    """A stand-in try: error scale * (rtol / 1e-3) ** exponent %, cost falling with rtol; a failure above
     ``fails_above``; with ``jump``, the error steps from 1e-4 % to 1 % at that rtol."""
     calls = []
 
@@ -67,7 +67,8 @@ def power_law(scale: float = 0.3, exponent: float = 0.7, fails_above: float = ma
         if rtol > fails_above:
             return {"rtol": rtol, "failed": "stand-in failure"}
         err = (1e-4 if rtol < jump else 1.0) if jump else scale * (rtol / 1e-3) ** exponent
-        return {"rtol": rtol, "solve_s": 1.0 - 0.05 * math.log10(rtol), "max_angle_error_pct": err, "rhs_calls": 1}
+        return {"rtol": rtol, "solve_s": 1.0 - 0.05 * math.log10(rtol), "max_angle_error_pct": err,
+                "rhs_calls": round(1000 - 100 * math.log10(rtol))}
 
     return try_rtol, calls
 
@@ -94,7 +95,7 @@ def assert_brackets(match) -> None:
         assert match.note.startswith("not matched")
         done = [t for t in match.tries if "failed" not in t]
         good = [t for t in done if t["max_angle_error_pct"] <= match.target_pct * (1 + mono.MATCH_BAND)]
-        assert match.chosen == (min(good, key=lambda t: t["solve_s"]) if good else
+        assert match.chosen == (min(good, key=lambda t: t["rhs_calls"]) if good else
                                 min(done, key=lambda t: t["max_angle_error_pct"]))
 
 
@@ -118,7 +119,7 @@ def test_failures_on_the_loose_side_are_bisected_and_not_matched_is_said():
     match = mono.matched_rtol(try_rtol, target, 1e-6)
     assert not match.matched
     assert_brackets(match)
-    assert "not matched" in match.note and "fastest try at or below the target" in match.note
+    assert "not matched" in match.note and "cheapest try at or below the target" in match.note
     assert match.rtol <= 2e-4 and match.chosen["max_angle_error_pct"] < target
     assert any("failed" in t for t in match.tries) and len(calls) <= mono.MAX_TRIES
 
@@ -128,7 +129,7 @@ def test_an_error_that_jumps_over_the_band_is_not_matched():
     match = mono.matched_rtol(try_rtol, 0.01, 1e-5, max_tries=12)
     assert not match.matched and "the error jumps across the band" in match.note
     assert_brackets(match)
-    assert match.chosen["max_angle_error_pct"] == 1e-4   # the fastest try as accurate as the target
+    assert match.chosen["max_angle_error_pct"] == 1e-4   # the cheapest try as accurate as the target
 
 
 def test_a_failure_while_tightening_stops_the_search():
