@@ -3,37 +3,48 @@
 One closed-loop axis (``scenarios/bench_axis.toml``: HPS, EHSV, BentAxisMotor, PID; axis 1 of
 ``scenarios/default.toml``) following a 1 rad set-point step at 0.05 s, simulated for ``--stop`` seconds. Runs:
 
-(a) ``reference``: the monolithic model a user would write instead of a co-simulation, one stiff ``solve_ivp``
-    (Radau) of :class:`ehsm_physics.reference.ReferenceModel` with the same supply and PID. Ground truth: rtol 1e-8.
-    Matched accuracy: the loosest rtol of ``RTOL_GRID`` whose max angle error is not above the master's (c) error,
-    searched once from rtol 1e-6 outwards (a try slower than 3 times the rtol 1e-6 solve is abandoned: loose
-    Radau on this stiff model can take minutes), then timed in every repetition.
-(b) ``plain``: the fixed-step loop a careful fmpy user writes: ``fmpy.fmi2.FMU2Slave`` objects, value references
-    cached, per FMU and step one ``setReal`` of all its inputs (lists), ``doStep``, one ``getReal`` of its connected
-    outputs; Gauss-Seidel in the scenario's order (motor, controller, valve, supply) at ``--plain-step`` (default
-    1e-4 s: held inputs make the error first order in the step, and 1e-4 s is the largest step that keeps such a
-    loop near the 0.4 % target; the table states the error it reaches);
-    wiring, parameters and set-point signal from the same scenario (loaded with ehsm, untimed), initialised as the
-    master initialises.
+(a) ``reference``: the monolithic model a user would write instead of a co-simulation,
+    :class:`ehsm_physics.reference.ReferenceModel` with the same supply and PID, solved two ways through the same
+    compiled right-hand side (:mod:`monolithic`): scipy's ``solve_ivp`` Radau, and SUNDIALS CVODE (scikit-sundae;
+    BDF of order at most 2, the C integrator calling the numba right-hand side). Ground truth: Radau at rtol 1e-8.
+    Matched accuracy, each solver on its own: rtol searched both ways from ``START_RTOL`` (loosened by tenfold
+    steps while too accurate, tightened while too inaccurate, then bisected in log rtol) until the max angle error
+    is within 20 % of the master's (c) error; at most 8 tries, a try slower than ``BUDGET_FACTOR`` ground-truth
+    solves abandoned (loose tolerances on this stiff, non-smooth model can take minutes, and CVODE's error is
+    erratic in rtol). When no try gets within 20 % the tables say so and time the cheapest try (fewest rhs calls)
+    at or below (c)'s error (else the most accurate): a reference more accurate than (c), never a pretended match.
+    The chosen rtol is then timed in every repetition.
+(b') ``plain_raw``: the leanest fixed-step loop a careful fmpy user writes: ``fmpy.fmi2.FMU2Slave`` objects, per
+    FMU and step fmpy's entry points ``fmi2SetReal`` (its inputs), ``fmi2DoStep``, ``fmi2GetReal`` (its connected
+    outputs) on ctypes arrays of value references and values allocated once, inputs copied by index from the
+    source's output array, no list built per call; fmpy checks every status (an exception above fmi2Warning).
+    Gauss-Seidel in the scenario's order (motor, controller, valve, supply) at ``--plain-step`` (default 1e-4 s:
+    held inputs make the error first order in the step, and 1e-4 s is the largest step that keeps such a loop near
+    the 0.4 % target; the table states the error it reaches); wiring, parameters and set-point signal from the same
+    scenario (loaded with ehsm, untimed), initialised as the master initialises.
+(b) ``plain``: the same loop through fmpy's ``setReal``/``getReal`` with lists (fmpy builds the ctypes arrays on
+    every call): the same calls with the same values, so the same angles bit for bit (checked in every repetition).
 (c0) ``master_plain_schedule``: the master (``ehsm.execution.loop.Execution`` with the observers ``ehsm run`` attaches:
     recorder and bond energy monitor) on exactly (b)'s schedule: Gauss-Seidel, same order and step, no multirate,
-    no adaptivity. (b) and (c0) compute the same thing; their angle difference is reported.
+    no adaptivity. (b') and (c0) compute the same thing; their angle difference is reported.
 (c) ``master``: the master on the scenario's own schedule (``experiment`` of bench_axis.toml, with ``--option``
     overrides of ``experiment.options``): the best schedule the master offers for this axis.
 
 Timing: set-up (extraction, instantiation, initialisation) and the stepping loop are timed separately on both
-sides; every headline figure uses the loop only. Each repetition runs a, b, c0, c in that order (interleaved, the
-machine being shared); headline figures are medians over ``--repeats`` repetitions (at least 3), with the spread
-(min, max). Figures:
+sides; every headline figure uses the loop only. Each repetition runs a (both solvers), b', b, c0, c in that order
+(interleaved, the machine being shared); headline figures are medians over ``--repeats`` repetitions (at least 3),
+with the spread (min, max). Figures:
 
-- ``per_step_ratio_vs_plain_loop`` = loop time per step of (c0) / of (b) (same steps);
+- ``per_step_ratio_vs_plain_loop`` = loop time per step of (c0) / of (b') (same steps);
+  ``per_step_ratio_vs_plain_list_loop`` the same against (b); ``plain_raw_vs_list_loop`` = loop time of (b') / (b);
 - ``master_overhead_share`` on (c0) = 1 - (time inside FMU calls during the loop) / (loop time), from an extra
   (c0) run per repetition with the FMU calls timed where they are made (:func:`ehsm.slaves.slave.timed_calls`): by the
   compiled call batch around each call (:mod:`ehsm.execution.call_batch`, the path (c0) takes: the JSON's ``calls`` says
   so), else at the slave layer's single call point;
-- ``speedup_vs_plain_loop`` = loop time of (b) / of (c); valid when (c)'s error is not above (b)'s
-  (``speedup_at_equal_or_better_error``);
-- ``ratio_vs_matched_reference`` = loop time of (c) / solve time of (a) at the matched rtol;
+- ``speedup_vs_plain_loop`` = loop time of (b') / of (c); valid when (c)'s error is not above (b')'s
+  (``speedup_at_equal_or_better_error``); ``speedup_vs_plain_list_loop`` the same with (b);
+- ``ratio_vs_matched_reference_radau`` and ``ratio_vs_matched_reference_cvode`` = loop time of (c) / solve time of
+  (a) with that solver at its matched rtol (the JSON's ``ratio_vs_matched_reference`` holds both medians);
 - ``rtf`` = simulated time / loop time of (c); ``max_angle_error_pct`` of (c) = max over the 1 ms grid of
   |theta - theta_truth| / |theta_truth(stop)| * 100.
 
@@ -71,106 +82,24 @@ import numpy as np
 from ehsm.scenario.reader import read_document
 
 from doc_block import replace_block
+from monolithic import (DT_OUT, LABELS, MATCH_BAND, SOLVERS, STEP_TIME, angle_error_pct, grid, radau,
+                        search)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "scenarios" / "bench_axis.toml"
 DOC = ROOT / "docs" / "performance.md"
 BEGIN, END = "<!-- bench/cosim.py: begin -->", "<!-- bench/cosim.py: end -->"
-STEP_TIME = 0.05
-HPS = {"D_p": 1.5e-5, "p_cr": 195e5}
-PID = {"K_fb": 0.1}
-DT_OUT = 1e-3
 ANGLE = "motor1.theta"
 TRUTH_RTOL = 1e-8
-RTOL_GRID = (1e-2, 5e-3, 2e-3, 1e-3, 5e-4, 2e-4, 1e-4, 5e-5, 2e-5, 1e-5, 5e-6, 2e-6, 1e-6, 1e-7, 1e-8)
-"""Radau tolerances searched for the matched reference (:func:`matched_rtol`)."""
+START_RTOL = {"radau": 1e-5, "cvode": 1e-6}
+"""Where each matched search starts (:func:`monolithic.matched_rtol` goes both ways from there)."""
 BUDGET_FACTOR = 3.0
-
-
-def inputs(t: float) -> tuple[float, float, float]:
-    return 0.0, (1.0 if t >= STEP_TIME else 0.0), 0.0
-
-
-def grid(stop: float) -> np.ndarray:
-    return np.linspace(0.0, stop, int(round(stop / DT_OUT)) + 1)
-
-
-def angle_error_pct(theta: np.ndarray, theta_ref: np.ndarray) -> float:
-    n = min(len(theta), len(theta_ref))
-    return float(np.max(np.abs(theta[:n] - theta_ref[:n])) / abs(theta_ref[n - 1]) * 100.0)
+"""A search's try slower than this many ground-truth solves is abandoned: nobody would choose it."""
 
 
 def spread(values) -> dict:
     v = [float(x) for x in values]
     return {"median": statistics.median(v), "min": min(v), "max": max(v), "n": len(v)}
-
-
-# --- (a) monolithic reference -------------------------------------------------------------------------------------
-def reference(stop: float, rtol: float) -> tuple[float, np.ndarray, int]:
-    """Solve time (the model built and its kernels loaded before the clock starts), angle on the 1 ms grid,
-    rhs calls."""
-    from ehsm_physics.reference import ReferenceModel
-
-    m = ReferenceModel(controller="PID", supply="hps", hps_params=HPS, controller_params=PID)
-    t0 = time.perf_counter()
-    tr = m.simulate_scipy(stop, DT_OUT, inputs, method="Radau", rtol=rtol, breakpoints=(STEP_TIME,))
-    return time.perf_counter() - t0, tr["theta"], m.scipy_nfev
-
-
-class _OverBudget(Exception):
-    pass
-
-
-def reference_within(stop: float, rtol: float, budget_s: float):
-    """:func:`reference`, abandoned (None) after ``budget_s`` of wall time: at loose tolerances Radau on this stiff
-    model can take minutes (its Newton iteration fails and the step collapses)."""
-    import signal
-
-    def on_alarm(signum, frame):
-        raise _OverBudget
-
-    old = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, budget_s)
-    try:
-        return reference(stop, rtol)
-    except _OverBudget:
-        return None
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, old)
-
-
-def matched_rtol(stop: float, target_pct: float, truth: np.ndarray) -> tuple[float, list[dict]]:
-    """The loosest rtol of RTOL_GRID whose max angle error is not above ``target_pct``: from rtol 1e-6 (errors far
-    below any co-simulation's) loosening while the error stays within the target and the solve within
-    BUDGET_FACTOR times the rtol 1e-6 solve (a looser rtol that is slower is nobody's choice). Returns the rtol and
-    every try."""
-    tried = []
-    grid_ = sorted(RTOL_GRID)
-    start = grid_.index(1e-6)
-    best, budget = None, None
-    for rtol in reversed(grid_[:start + 1]):          # 1e-6 and tighter, until one meets the target
-        wall, th, nfev = reference(stop, rtol)
-        err = angle_error_pct(th, truth)
-        tried.append({"rtol": rtol, "solve_s": wall, "max_angle_error_pct": err, "rhs_calls": nfev})
-        budget = budget or BUDGET_FACTOR * wall
-        if err <= target_pct:
-            best = rtol
-            break
-    if best is None:
-        return grid_[0], tried
-    for rtol in grid_[start + 1:]:
-        got = reference_within(stop, rtol, budget)
-        if got is None:
-            tried.append({"rtol": rtol, "solve_s": None, "abandoned_after_s": budget})
-            break
-        wall, th, nfev = got
-        err = angle_error_pct(th, truth)
-        tried.append({"rtol": rtol, "solve_s": wall, "max_angle_error_pct": err, "rhs_calls": nfev})
-        if err > target_pct:
-            break
-        best = rtol
-    return best, tried
 
 
 # --- schedules ----------------------------------------------------------------------------------------------------
@@ -263,15 +192,16 @@ class _null:
     def __exit__(self, *exc): return False
 
 
-# --- (b) plain fmpy loop ------------------------------------------------------------------------------------------
-def plain_loop(scenario: Path, stop: float, step: float) -> dict:
-    """(b): see the module docstring. Wiring, parameters and order are read from the scenario on (c0)'s schedule."""
+# --- (b'), (b) plain fmpy loops ---------------------------------------------------------------------------------
+def plain_start(scenario: Path, stop: float, step: float) -> dict:
+    """The set-up (b') and (b) share, timed: FMUs extracted, instantiated and initialised as the master initialises
+    them; per FMU, in the scenario's order, the value references of its inputs (connected ones, then the set-point
+    signal) and of its outputs (connected ones and the angle), and the outputs' values after initialisation."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
     system = load(scenario, plain_schedule(scenario, step), stop, [ANGLE])
     exp = system.experiment
-    h = exp.step
     names = list(system.components)
     order = [names[i] for i in _order(system)]
     t_setup = time.perf_counter()
@@ -288,7 +218,6 @@ def plain_loop(scenario: Path, stop: float, step: float) -> dict:
             fmu.setReal([vr[n][k] for k in comp.parameters], [float(v) for v in comp.parameters.values()])
         fmu.enterInitializationMode()
         fmus[n] = fmu
-    # per FMU: the value references of its inputs (connected ones, then the set-point signal) and of its outputs
     value: dict[str, float] = {}
     outs = {n: [] for n in order}
     for c in system.connections:
@@ -317,10 +246,26 @@ def plain_loop(scenario: Path, stop: float, step: float) -> dict:
     for fmu in fmus.values():
         fmu.exitInitializationMode()
     exchange(exp.start)
-    setup = time.perf_counter() - t_setup
+    return {"system": system, "fmus": fmus, "plan": plan, "value": value, "t_setup": t_setup}
 
+
+def plain_finish(start: dict, loop_s: float, setup_s: float, n_steps: int, times: list, theta: list) -> dict:
+    for fmu in start["fmus"].values():
+        fmu.terminate()
+        fmu.freeInstance()
+    return {"loop_s": loop_s, "setup_s": setup_s, "steps": n_steps,
+            "series": {ANGLE: np.interp(grid(start["system"].experiment.stop), times, theta)}}
+
+
+def plain_loop(scenario: Path, stop: float, step: float) -> dict:
+    """(b): per FMU and step one ``setReal`` of its inputs and one ``getReal`` of its outputs, with lists (fmpy
+    builds the ctypes arrays on each call)."""
+    start = plain_start(scenario, stop, step)
+    exp, plan, value = start["system"].experiment, start["plan"], start["value"]
+    setup = time.perf_counter() - start["t_setup"]
+    h = exp.step
     n_steps = int(round((exp.stop - exp.start) / h))
-    every = system.recording.decimation
+    every = start["system"].recording.decimation
     theta = [value[ANGLE]]
     times = [exp.start]
     t0 = time.perf_counter()
@@ -335,11 +280,52 @@ def plain_loop(scenario: Path, stop: float, step: float) -> dict:
             theta.append(value[ANGLE])
             times.append(exp.start + (k + 1) * h)
     loop = time.perf_counter() - t0
-    for fmu in fmus.values():
-        fmu.terminate()
-        fmu.freeInstance()
-    return {"loop_s": loop, "setup_s": setup, "steps": n_steps,
-            "series": {ANGLE: np.interp(grid(stop), times, theta)}}
+    return plain_finish(start, loop, setup, n_steps, times, theta)
+
+
+def plain_raw(scenario: Path, stop: float, step: float) -> dict:
+    """(b'): the leanest loop on ``FMU2Slave`` objects: per FMU and step fmpy's entry points ``fmi2SetReal``,
+    ``fmi2DoStep``, ``fmi2GetReal`` called with ctypes arrays of value references and values allocated once in
+    the set-up; inputs copied by index from the source FMU's output array. fmpy checks each status (an exception
+    above fmi2Warning), as in (b). Same schedule, same values in the same order as (b): the same angles."""
+    from ctypes import c_double, c_uint
+    from fmpy.fmi2 import fmi2True
+
+    start = plain_start(scenario, stop, step)
+    exp, plan, value = start["system"].experiment, start["plan"], start["value"]
+    out_values = [(c_double * len(out_names))(*[value[o] for o in out_names]) for *_, out_names in plan]
+    out_arrays = {o: (vals, j) for vals, (*_, out_names) in zip(out_values, plan) for j, o in enumerate(out_names)}
+    raw = []
+    for (fmu, in_vr, srcs, signals, out_vr, _), out_val in zip(plan, out_values):
+        links = [(i,) + out_arrays[src] for i, src in enumerate(srcs)]
+        sig = [(len(srcs) + i, s) for i, s in enumerate(signals)]
+        raw.append((fmu.fmi2SetReal, fmu.fmi2DoStep, fmu.fmi2GetReal, fmu.component,
+                    (c_uint * len(in_vr))(*in_vr), len(in_vr), (c_double * len(in_vr))(), links, sig,
+                    (c_uint * len(out_vr))(*out_vr), len(out_vr), out_val))
+    angle, j_angle = out_arrays[ANGLE]
+    setup = time.perf_counter() - start["t_setup"]
+    h = exp.step
+    n_steps = int(round((exp.stop - exp.start) / h))
+    every = start["system"].recording.decimation
+    theta = [angle[j_angle]]
+    times = [exp.start]
+    t0 = time.perf_counter()
+    for k in range(n_steps):
+        t = exp.start + k * h
+        for set_real, do_step, get_real, c, in_vr, n_in, in_val, links, sig, out_vr, n_out, out_val in raw:
+            for i, src, j in links:
+                in_val[i] = src[j]
+            for i, s in sig:
+                in_val[i] = s(t)
+            if n_in:
+                set_real(c, in_vr, n_in, in_val)
+            do_step(c, t, h, fmi2True)
+            get_real(c, out_vr, n_out, out_val)
+        if (k + 1) % every == 0:
+            theta.append(angle[j_angle])
+            times.append(exp.start + (k + 1) * h)
+    loop = time.perf_counter() - t0
+    return plain_finish(start, loop, setup, n_steps, times, theta)
 
 
 def _order(system) -> list[int]:
@@ -452,69 +438,99 @@ def measure(args, log) -> dict:
     for ov in (best, plain):
         master(SCENARIO, ov, 2e-3, angle)
     plain_loop(SCENARIO, 2e-3, args.plain_step)
-    reference(1e-3, 1e-6)
+    plain_raw(SCENARIO, 2e-3, args.plain_step)
+    for solve in SOLVERS.values():
+        solve(1e-3, 1e-6)
 
     log(f"ground truth: Radau rtol {TRUTH_RTOL:g} ...")
-    truth_s, truth, truth_nfev = reference(stop, TRUTH_RTOL)
-    log("(c) once, for the error the reference must match ...")
-    c_err = angle_error_pct(master(SCENARIO, best, stop, angle)["series"][ANGLE], truth)
-    log(f"(a) searching the loosest Radau rtol with max angle error <= {c_err:.4g} % ...")
-    rtol, search = matched_rtol(stop, c_err, truth)
+    truth = radau(stop, TRUTH_RTOL)
+    log("(c) once, for the error the references must match ...")
+    c_err = angle_error_pct(master(SCENARIO, best, stop, angle)["series"][ANGLE], truth.theta)
+    budget = BUDGET_FACTOR * truth.solve_s
+    matches = {}
+    for name in SOLVERS:
+        log(f"(a) {LABELS[name]}: searching an rtol whose max angle error is within {MATCH_BAND:.0%} of {c_err:.4g} % "
+            f"(from rtol {START_RTOL[name]:g}; a try over {budget:.3g} s is abandoned) ...")
+        matches[name] = search(name, stop, c_err, truth.theta, START_RTOL[name], budget)
+        log("    " + (f"matched at rtol {matches[name].rtol:g}" if matches[name].matched else matches[name].note))
+    timed_refs = [n for n, m in matches.items() if m.rtol is not None]
 
-    runs = {k: [] for k in ("a", "b", "c0", "c", "c0_timed")}
+    runs = {k: [] for k in ["a_" + n for n in timed_refs] + ["b_raw", "b", "c0", "c", "c0_timed"]}
     for r in range(repeats):
-        log(f"repetition {r + 1}/{repeats}: (a) Radau rtol {rtol:g}, (b) plain loop, (c0) master on (b)'s schedule, "
-            "(c) master, (c0) with FMU calls timed ...")
-        wall, th, nfev = reference(stop, rtol)
-        runs["a"].append({"loop_s": wall, "series": {ANGLE: th}, "rhs_calls": nfev})
+        log(f"repetition {r + 1}/{repeats}: (a) " + ", ".join(f"{n} rtol {matches[n].rtol:g}" for n in timed_refs)
+            + ", (b') plain raw loop, (b) plain list loop, (c0) master on (b)'s schedule, (c) master, (c0) with FMU "
+            "calls timed ...")
+        for n in timed_refs:
+            got = SOLVERS[n](stop, matches[n].rtol)
+            runs["a_" + n].append({"loop_s": got.solve_s, "series": {ANGLE: got.theta}, "rhs_calls": got.rhs_calls})
+        runs["b_raw"].append(plain_raw(SCENARIO, stop, args.plain_step))
         runs["b"].append(plain_loop(SCENARIO, stop, args.plain_step))
         runs["c0"].append(master(SCENARIO, plain, stop, angle))
         runs["c"].append(master(SCENARIO, best, stop, angle))
         runs["c0_timed"].append(master(SCENARIO, plain, stop, angle, timed=True))
+    for raw_run, list_run in zip(runs["b_raw"], runs["b"]):
+        if not np.array_equal(raw_run["series"][ANGLE], list_run["series"][ANGLE]):
+            raise RuntimeError("bench: (b') and (b) should make the same FMU calls with the same values, but their "
+                               "angles differ: the raw loop does not do what (b) does")
 
     def err(run):
-        return angle_error_pct(run["series"][ANGLE], truth)
+        return angle_error_pct(run["series"][ANGLE], truth.theta)
 
     loop = {k: [r["loop_s"] for r in v] for k, v in runs.items()}
-    a, b, c0, c = (runs[k][0] for k in ("a", "b", "c0", "c"))
-    per_step = [x / c0["steps"] / (y / b["steps"]) for x, y in zip(loop["c0"], loop["b"])]
+    b_raw, b, c0, c = (runs[k][0] for k in ("b_raw", "b", "c0", "c"))
+    per_step = [x / c0["steps"] / (y / b_raw["steps"]) for x, y in zip(loop["c0"], loop["b_raw"])]
+    per_step_list = [x / c0["steps"] / (y / b["steps"]) for x, y in zip(loop["c0"], loop["b"])]
+    raw_vs_list = [x / y for x, y in zip(loop["b_raw"], loop["b"])]
     overhead = [1.0 - r["fmu_s"] / r["loop_s"] for r in runs["c0_timed"]]
-    speedup = [y / x for x, y in zip(loop["c"], loop["b"])]
-    vs_ref = [x / y for x, y in zip(loop["c"], loop["a"])]
+    speedup = [y / x for x, y in zip(loop["c"], loop["b_raw"])]
+    speedup_list = [y / x for x, y in zip(loop["c"], loop["b"])]
+    vs_ref = {n: [x / y for x, y in zip(loop["c"], loop["a_" + n])] for n in timed_refs}
     rtf = [stop / x for x in loop["c"]]
-    errors = {k: err(runs[k][0]) for k in ("a", "b", "c0", "c")}
+    errors = {k: err(runs[k][0]) for k in ("b_raw", "b", "c0", "c")}
     timed = runs["c0_timed"]
     by_comp = {k: spread([r["fmu_s_by_component"][k] / r["steps"] * 1e6 for r in timed]) for k in
                timed[0]["fmu_s_by_component"]}
+    figures = {"per_step_ratio_vs_plain_loop": per_step, "per_step_ratio_vs_plain_list_loop": per_step_list,
+               "plain_raw_vs_list_loop": raw_vs_list, "master_overhead_share": overhead,
+               "speedup_vs_plain_loop": speedup, "speedup_vs_plain_list_loop": speedup_list,
+               **{f"ratio_vs_matched_reference_{n}": v for n, v in vs_ref.items()}, "rtf": rtf}
+
+    def plain_row(run, key):
+        return {"step_s": run["steps"] and (stop / run["steps"]), "steps": run["steps"], "loop_s": spread(loop[key]),
+                "setup_s": spread([r["setup_s"] for r in runs[key]]),
+                "us_per_step": spread([x / run["steps"] * 1e6 for x in loop[key]]),
+                "max_angle_error_pct": errors[key], "final_angle_rad": float(run["series"][ANGLE][-1])}
+
+    def reference_row(name):
+        m = matches[name]
+        row = {"label": LABELS[name], "rtol": m.rtol, "matched": m.matched, "note": m.note, "reason": m.reason,
+               "target_pct": c_err, "search": m.tries}
+        if m.rtol is not None:
+            row.update({"solve_s": spread(loop["a_" + name]), "rhs_calls": runs["a_" + name][0]["rhs_calls"],
+                        "max_angle_error_pct": err(runs["a_" + name][0])})
+        return row
+
     out = {
         "stop_s": stop, "repeats": repeats, "scenario": str(SCENARIO.relative_to(ROOT)),
         "options": dict(args.option),
-        "per_step_ratio_vs_plain_loop": statistics.median(per_step),
-        "master_overhead_share": statistics.median(overhead),
-        "speedup_vs_plain_loop": statistics.median(speedup),
-        "speedup_at_equal_or_better_error": errors["c"] <= errors["b"],
-        "ratio_vs_matched_reference": statistics.median(vs_ref),
-        "rtf": statistics.median(rtf),
+        **{k: statistics.median(v) for k, v in figures.items()},
+        "ratio_vs_matched_reference": {n: statistics.median(v) for n, v in vs_ref.items()},
+        "speedup_at_equal_or_better_error": errors["c"] <= errors["b_raw"],
         "max_angle_error_pct": errors["c"],
-        "spread": {"per_step_ratio_vs_plain_loop": spread(per_step), "master_overhead_share": spread(overhead),
-                   "speedup_vs_plain_loop": spread(speedup), "ratio_vs_matched_reference": spread(vs_ref),
-                   "rtf": spread(rtf)},
+        "spread": {k: spread(v) for k, v in figures.items()},
         "runs": {
-            "a_matched_reference": {"rtol": rtol, "solve_s": spread(loop["a"]), "rhs_calls": a["rhs_calls"],
-                                    "max_angle_error_pct": errors["a"], "search": search},
-            "truth": {"rtol": TRUTH_RTOL, "solve_s": truth_s, "rhs_calls": truth_nfev,
-                      "final_angle_rad": float(truth[-1])},
-            "b_plain_loop": {"step_s": b["steps"] and (stop / b["steps"]), "steps": b["steps"],
-                             "loop_s": spread(loop["b"]), "setup_s": spread([r["setup_s"] for r in runs["b"]]),
-                             "us_per_step": spread([x / b["steps"] * 1e6 for x in loop["b"]]),
-                             "max_angle_error_pct": errors["b"], "final_angle_rad": float(b["series"][ANGLE][-1])},
+            **{f"a_matched_reference_{n}": reference_row(n) for n in SOLVERS},
+            "truth": {"rtol": TRUTH_RTOL, "solve_s": truth.solve_s, "rhs_calls": truth.rhs_calls,
+                      "final_angle_rad": float(truth.theta[-1])},
+            "b_raw_plain_loop": plain_row(b_raw, "b_raw"),
+            "b_plain_list_loop": plain_row(b, "b"),
             "c0_master_plain_schedule": {
                 "steps": c0["steps"], "loop_s": spread(loop["c0"]),
                 "setup_s": spread([r["setup_s"] for r in runs["c0"]]),
                 "us_per_step": spread([x / c0["steps"] * 1e6 for x in loop["c0"]]),
                 "max_angle_error_pct": errors["c0"],
                 "max_angle_difference_vs_plain_loop_rad":
-                    float(np.max(np.abs(c0["series"][ANGLE] - b["series"][ANGLE]))),
+                    float(np.max(np.abs(c0["series"][ANGLE] - b_raw["series"][ANGLE]))),
                 "timed_loop_s": spread(loop["c0_timed"]), "calls": c0["calls"], "steps_made": c0["steps_made"],
                 "fmu_us_per_step_by_component": by_comp},
             "c_master": {"steps": c["steps"], "loop_s": spread(loop["c"]),
@@ -553,40 +569,76 @@ def fmt(s: dict, f: str = ".3g") -> str:
     return f"{s['median']:{f}} ({s['min']:{f}}-{s['max']:{f}})"
 
 
+def reference_cells(a: dict) -> str:
+    """The run cell and the time and error cells of a matched-reference row."""
+    if a["rtol"] is None:
+        return f"(a) monolithic reference, {a['label']}: no try completed ({a['reason']}) | | | | | |"
+    if a["matched"]:
+        how = f"matched: error within {MATCH_BAND:.0%} of (c)'s"
+    else:
+        at_or_below = a["max_angle_error_pct"] <= a["target_pct"] * (1 + MATCH_BAND)
+        how = (f"NOT matched: no rtol tried came within {MATCH_BAND:.0%} of (c)'s error; timed: "
+               + ("the cheapest try (fewest rhs calls) at or below it" if at_or_below else "the most accurate try"))
+    return (f"(a) monolithic reference, {a['label']}, rtol {a['rtol']:g} ({how}; {a['rhs_calls']} rhs calls) | | "
+            f"{fmt(a['solve_s'])} | | | {a['max_angle_error_pct']:.3g} |")
+
+
+def search_text(a: dict) -> str:
+    tries = "; ".join(f"{t['rtol']:.3g}: " + (t["failed"].rstrip(".") if "failed" in t else
+                                                f"{t['max_angle_error_pct']:.3g} % in {t['solve_s']:.3g} s")
+                      for t in a["search"])
+    return f"{a['label']}: {tries}."
+
+
 def tables(out: dict) -> str:
     r = out["runs"]
-    a, t, b, c0, c = (r[k] for k in ("a_matched_reference", "truth", "b_plain_loop", "c0_master_plain_schedule",
-                                     "c_master"))
+    refs = [r[k] for k in r if k.startswith("a_matched_reference_")]
+    t, braw, b, c0, c = (r[k] for k in ("truth", "b_raw_plain_loop", "b_plain_list_loop", "c0_master_plain_schedule",
+                                        "c_master"))
     n, stop = out["repeats"], out["stop_s"]
     L = [f"One axis (4 FMUs), {stop:g} s simulated. Loop and solve times in s: median (min-max) of {n} interleaved "
          "repetitions; set-up timed separately.", "",
          "| run | macro steps | loop s | us per step | set-up s | max angle error, % of final angle |",
-         "|---|---|---|---|---|---|",
-         f"| (a) monolithic reference, Radau rtol {a['rtol']:g} (matched: loosest rtol not above (c)'s error; "
-         f"{a['rhs_calls']} rhs calls) | | {fmt(a['solve_s'])} | | | {a['max_angle_error_pct']:.3g} |",
-         f"| ground truth, Radau rtol {t['rtol']:g} ({t['rhs_calls']} rhs calls) | | {t['solve_s']:.3g} | | | 0 |",
-         f"| (b) plain fmpy loop, batched, H = {b['step_s']:g} s, Gauss-Seidel | {b['steps']} | {fmt(b['loop_s'])} | "
-         f"{fmt(b['us_per_step'], '.0f')} | {fmt(b['setup_s'], '.2f')} | {b['max_angle_error_pct']:.3g} |",
-         f"| (c0) master on (b)'s schedule | {c0['steps']} | {fmt(c0['loop_s'])} | {fmt(c0['us_per_step'], '.0f')} | "
-         f"{fmt(c0['setup_s'], '.2f')} | {c0['max_angle_error_pct']:.3g} |",
-         f"| (c) master, `{out['scenario']}`{' with ' + str(out['options']) if out['options'] else ''} | "
-         f"{c['steps']} | {fmt(c['loop_s'])} | {fmt(c['us_per_step'], '.0f')} | {fmt(c['setup_s'], '.2f')} | "
-         f"{c['max_angle_error_pct']:.3g} |", "",
-         f"(b) and (c0) differ in angle by at most {c0['max_angle_difference_vs_plain_loop_rad']:.3g} rad. "
-         f"FMU calls of the master: (c0) {c0['calls']}, steps {c0['steps_made']}; (c) {c['calls']}, steps "
-         f"{c['steps_made']}. "
-         "Time inside FMU calls on (c0), us per macro step: " + ", ".join(
-             f"{k} {fmt(v, '.0f')}" for k, v in c0["fmu_us_per_step_by_component"].items()) + ".", "",
-         "| figure | median (min-max) | target |", "|---|---|---|"]
+         "|---|---|---|---|---|---|"]
+    L += ["| " + reference_cells(a) for a in refs]
+    L += [f"| ground truth, Radau rtol {t['rtol']:g} ({t['rhs_calls']} rhs calls) | | {t['solve_s']:.3g} | | | 0 |"]
+    for row, label in ((braw, "(b') plain fmpy loop, raw `fmi2SetReal`/`fmi2DoStep`/`fmi2GetReal`, arrays allocated "
+                              "once"),
+                       (b, "(b) plain fmpy loop, `setReal`/`getReal` with lists")):
+        L.append(f"| {label}, H = {row['step_s']:g} s, Gauss-Seidel | {row['steps']} | {fmt(row['loop_s'])} | "
+                 f"{fmt(row['us_per_step'], '.0f')} | {fmt(row['setup_s'], '.2f')} | "
+                 f"{row['max_angle_error_pct']:.3g} |")
+    L += [f"| (c0) master on (b)'s schedule | {c0['steps']} | {fmt(c0['loop_s'])} | {fmt(c0['us_per_step'], '.0f')} | "
+          f"{fmt(c0['setup_s'], '.2f')} | {c0['max_angle_error_pct']:.3g} |",
+          f"| (c) master, `{out['scenario']}`{' with ' + str(out['options']) if out['options'] else ''} | "
+          f"{c['steps']} | {fmt(c['loop_s'])} | {fmt(c['us_per_step'], '.0f')} | {fmt(c['setup_s'], '.2f')} | "
+          f"{c['max_angle_error_pct']:.3g} |", "",
+          f"Matched searches (target: (c)'s {out['max_angle_error_pct']:.3g} % within {MATCH_BAND:.0%}), rtol: max "
+          "angle error and solve time of every try, in order. " + " ".join(search_text(a) for a in refs)
+          + "".join(f" {a['label']} not matched: {a['reason']}." for a in refs if not a["matched"]), "",
+          "(b') and (b) give the same angles bit for bit (checked in every repetition); (c0) and (b') differ in angle "
+          f"by at most {c0['max_angle_difference_vs_plain_loop_rad']:.3g} rad. "
+          f"FMU calls of the master: (c0) {c0['calls']}, steps {c0['steps_made']}; (c) {c['calls']}, steps "
+          f"{c['steps_made']}. "
+          "Time inside FMU calls on (c0), us per macro step: " + ", ".join(
+              f"{k} {fmt(v, '.0f')}" for k, v in c0["fmu_us_per_step_by_component"].items()) + ".", "",
+          "| figure | median (min-max) | target |", "|---|---|---|"]
     sp = out["spread"]
-    targets = {"per_step_ratio_vs_plain_loop": "<= 1.0", "master_overhead_share": "<= 0.05 (on (c0))",
-               "speedup_vs_plain_loop": ">= 5 at equal or better error", "ratio_vs_matched_reference": "<= 1.0",
-               "rtf": ">= 5"}
+    targets = {"per_step_ratio_vs_plain_loop": "<= 1.0 ((c0) against (b'))",
+               "per_step_ratio_vs_plain_list_loop": "(c0) against (b)",
+               "plain_raw_vs_list_loop": "(b') against (b)",
+               "master_overhead_share": "<= 0.05 (on (c0))",
+               "speedup_vs_plain_loop": ">= 5 at equal or better error ((b') / (c))",
+               "speedup_vs_plain_list_loop": "(b) / (c)"}
+    for a, name in ((r[k], k.removeprefix("a_matched_reference_")) for k in r if k.startswith("a_matched_ref")):
+        targets[f"ratio_vs_matched_reference_{name}"] = "<= 1.0" + ("" if a["matched"] else
+                                                                    " (reference NOT matched: see above)")
+    targets["rtf"] = ">= 5"
     for k, target in targets.items():
-        L.append(f"| `{k}` | {fmt(sp[k])} | {target} |")
-    L.append(f"| `max_angle_error_pct` (c) | {out['max_angle_error_pct']:.3g} ((b): {b['max_angle_error_pct']:.3g}; "
-             f"speedup at equal or better error: {'yes' if out['speedup_at_equal_or_better_error'] else 'no'}) | "
-             "<= 0.4 |")
+        L.append(f"| `{k}` | {fmt(sp[k]) if k in sp else 'n/a: no reference solve completed'} | {target} |")
+    L.append(f"| `max_angle_error_pct` (c) | {out['max_angle_error_pct']:.3g} ((b'), (b): "
+             f"{braw['max_angle_error_pct']:.3g}; speedup at equal or better error: "
+             f"{'yes' if out['speedup_at_equal_or_better_error'] else 'no'}) | <= 0.4 |")
     if "scaling" in out:
         L += ["", "Scaling: axes sharing one supply, master on the (c0) schedule, loop time per macro step in us, "
               "median (min-max):", "",
