@@ -141,9 +141,9 @@ def test_a_failure_while_tightening_stops_the_search():
 
 def test_cvode_search_on_a_short_run_brackets_from_either_side():
     """The real search on CVODE over 20 ms after the step, errors against the Radau ground truth, from a start far
-    too accurate and from one too inaccurate for the target. CVODE's error is erratic in rtol here (1e-5 and
-    1.0000000000000001e-5 give 6e-4 % and 0.1 %), so whether a target is matched is not asserted: the bracketing,
-    the verdict and its figures are."""
+    too accurate and from one too inaccurate for the target. CVODE's error is erratic in rtol here (two rtols a
+    rounding apart can give errors two decades apart), so whether a target is matched is not asserted: the
+    bracketing, the verdict and its figures are."""
     stop = 0.07
     truth = mono.radau(stop, 1e-8).theta
     for target, start in ((1e-3, 1e-7), (3e-4, 3e-5)):
