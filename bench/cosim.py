@@ -7,13 +7,14 @@ One closed-loop axis (``scenarios/bench_axis.toml``: HPS, EHSV, BentAxisMotor, P
     :class:`ehsm_physics.reference.ReferenceModel` with the same supply and PID, solved two ways through the same
     compiled right-hand side (:mod:`monolithic`): scipy's ``solve_ivp`` Radau, and SUNDIALS CVODE (scikit-sundae;
     BDF of order at most 2, the C integrator calling the numba right-hand side). Ground truth: Radau at rtol 1e-8.
-    Matched accuracy, each solver on its own: rtol searched both ways from ``START_RTOL`` (loosened by tenfold
-    steps while too accurate, tightened while too inaccurate, then bisected in log rtol) until the max angle error
-    is within 20 % of the master's (c) error; at most 8 tries, a try slower than ``BUDGET_FACTOR`` ground-truth
-    solves abandoned (loose tolerances on this stiff, non-smooth model can take minutes, and CVODE's error is
-    erratic in rtol). When no try gets within 20 % the tables say so and time the cheapest try (fewest rhs calls)
-    at or below (c)'s error (else the most accurate): a reference more accurate than (c), never a pretended match.
-    The chosen rtol is then timed in every repetition.
+    Matched accuracy, each solver on its own (:func:`monolithic.matched_rtol`): rtol searched both ways from
+    ``START_RTOL`` (loosened by tenfold steps while too accurate, tightened while too inaccurate, then bisected in
+    log rtol) until the max angle error is within ``MATCH_BAND`` (20 %) of the master's (c) error; at most
+    ``MAX_TRIES`` tries, a try slower than ``BUDGET_FACTOR`` ground-truth solves abandoned (loose tolerances on
+    this stiff, non-smooth model can take minutes, and CVODE's error is erratic in rtol). When no try gets within
+    the band the tables say so and time the cheapest try (fewest rhs calls) at or below (c)'s error (else the most
+    accurate): a reference more accurate than (c), never a pretended match. The chosen rtol is then timed in every
+    repetition.
 (b') ``plain_raw``: the leanest fixed-step loop a careful fmpy user writes: ``fmpy.fmi2.FMU2Slave`` objects, per
     FMU and step fmpy's entry points ``fmi2SetReal`` (its inputs), ``fmi2DoStep``, ``fmi2GetReal`` (its connected
     outputs) on ctypes arrays of value references and values allocated once, inputs copied by index from the
@@ -82,8 +83,8 @@ import numpy as np
 from ehsm.scenario.reader import read_document
 
 from doc_block import replace_block
-from monolithic import (DT_OUT, LABELS, MATCH_BAND, SOLVERS, STEP_TIME, angle_error_pct, grid, radau,
-                        search)
+from monolithic import (BUDGET_FACTOR, DT_OUT, LABELS, MATCH_BAND, SOLVERS, START_RTOL, STEP_TIME, angle_error_pct,
+                        grid, radau, search)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "scenarios" / "bench_axis.toml"
@@ -91,10 +92,6 @@ DOC = ROOT / "docs" / "performance.md"
 BEGIN, END = "<!-- bench/cosim.py: begin -->", "<!-- bench/cosim.py: end -->"
 ANGLE = "motor1.theta"
 TRUTH_RTOL = 1e-8
-START_RTOL = {"radau": 1e-5, "cvode": 1e-6}
-"""Where each matched search starts (:func:`monolithic.matched_rtol` goes both ways from there)."""
-BUDGET_FACTOR = 3.0
-"""A search's try slower than this many ground-truth solves is abandoned: nobody would choose it."""
 
 
 def spread(values) -> dict:

@@ -41,6 +41,10 @@ RTOL_LIMITS = (1e-12, 1e-1)
 SEARCH_FACTOR = 10.0
 """Step of the search in rtol until the target is bracketed; then bisection in log rtol."""
 MAX_TRIES = 8
+START_RTOL = {"radau": 1e-5, "cvode": 1e-6}
+"""Where bench/cosim.py starts each solver's search (:func:`matched_rtol` goes both ways from there)."""
+BUDGET_FACTOR = 3.0
+"""A search's try slower than this many ground-truth solves is abandoned: nobody would choose it."""
 
 
 def inputs(t: float) -> tuple[float, float, float]:

@@ -154,3 +154,14 @@ def test_cvode_search_on_a_short_run_brackets_from_either_side():
         assert_brackets(match)
         again = mono.cvode(stop, match.rtol)            # the figure reported is the solve's own, reproducibly
         assert mono.angle_error_pct(again.theta, truth) == match.chosen["max_angle_error_pct"]
+
+
+def test_performance_doc_states_the_search_as_the_code_runs_it():
+    """docs/performance.md's description of (a) quotes the search's settings: they must be the code's."""
+    text = " ".join((BENCH.parent / "docs" / "performance.md").read_text().split())
+    in_words = {3.0: "three", 10.0: "tenfold"}
+    assert mono.SEARCH_FACTOR in in_words and mono.BUDGET_FACTOR in in_words, "say the new factor in the doc and here"
+    for quoted in (f"BDF of order at most {mono.CVODE_MAX_ORDER}", f"within {mono.MATCH_BAND * 100:g} %",
+                   f"{in_words[mono.SEARCH_FACTOR]} steps until bracketed", f"at most {mono.MAX_TRIES} tries",
+                   f"a try slower than {in_words[mono.BUDGET_FACTOR]} ground-truth solves abandoned"):
+        assert quoted in text, f"docs/performance.md no longer says {quoted!r}: update its (a) paragraph"
