@@ -16,6 +16,8 @@ right-hand side, :func:`ehsm_physics.reference.reference_rhs`, piecewise between
 """
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 import signal
 import time
@@ -123,9 +125,14 @@ def cvode(stop: float, rtol: float) -> Solve:
         solver = CVODE(cvode_rhs(u, m.p), method="BDF", max_order=CVODE_MAX_ORDER, rtol=rtol,
                        atol=m.atol * ATOL_SCALE, max_num_steps=CVODE_MAX_STEPS)
         tspan = np.concatenate([[a], t_out[mask]])
-        sol = solver.solve(tspan, x)
+        said = io.StringIO()
+        with contextlib.redirect_stdout(said):    # scikit-sundae prints SUNDIALS' errors on stdout (--json's)
+            sol = solver.solve(tspan, x)
         if not sol.success:
-            raise SolveFailed(f"CVODE on [{a:g}, {b:g}] s at rtol {rtol:g}: {sol.message}")
+            why = said.getvalue().strip().split("] ", 1)[-1] or sol.message
+            if "mxstep" in why:
+                why = f"{CVODE_MAX_STEPS} steps without reaching the next output time ({why.rstrip('.')})"
+            raise SolveFailed(f"CVODE at rtol {rtol:g} gave up on [{a:g}, {b:g}] s: {why}")
         theta[mask] = sol.y[1:, X_THETA] if len(tspan) > 2 else sol.y[-1, X_THETA]   # two times: every step out
         x = sol.y[-1].copy()
         calls += sol.nfev
