@@ -7,9 +7,9 @@ right-hand side, :func:`ehsm_physics.reference.reference_rhs`, piecewise between
 - ``cvode``: SUNDIALS CVODE (scikit-sundae: the integrator, its Newton iteration and dense linear algebra in C, the
   Jacobian by CVODE's own finite differences), BDF of order at most 2. The order is capped because BDF of order 3-5
   is not A-stable: on this model's lightly damped hydraulic modes CVODE's default order 5 drives the step down to
-  1e-9 s right after the set-point step and never finishes. The right-hand side is the same numba function; CVODE
-  calls it through scikit-sundae's Python callback (:func:`cvode_rhs`), which adds a Python call's overhead to
-  each call of the kernel.
+  nanoseconds right after the set-point step and does not get much further. The right-hand side is the same numba
+  function; CVODE calls it through scikit-sundae's Python callback (:func:`cvode_rhs`), which adds a Python call's
+  overhead to each call of the kernel.
 
 :func:`matched_rtol` searches the rtol, both ways from a start, until a solve's max angle error is within
 ``MATCH_BAND`` of a target (the master's): each solver gets its own.
@@ -36,7 +36,7 @@ ATOL_SCALE = 1e-2
 default in :meth:`ReferenceModel.simulate_scipy`)."""
 CVODE_MAX_ORDER = 2
 CVODE_MAX_STEPS = 20000
-"""CVODE's steps per output interval (1 ms) before it gives up: 20 ns steps are a collapse, not a solve."""
+"""CVODE's steps per output interval (1 ms) before it gives up: 50 ns steps are a collapse, not a solve."""
 MATCH_BAND = 0.2
 """A solve matches when its error is within 20 % of the target."""
 RTOL_LIMITS = (1e-12, 1e-1)
