@@ -47,13 +47,26 @@ class SubsystemSlave3(SubsystemCore, Fmi3Slave):
              "sequence_rule": "FMI 3.0 co-simulation state machine"}
 
     def __init__(self, **kwargs):
-        self._time = 0.0
+        self._time_set, self._time_model = 0.0, None
         bind_instance(self, kwargs)
         super().__init__(**kwargs)
         if self.resources:
             # pythonfmu3 inserts the resources folder into sys.path at every instantiation, but imports the entry
             # script (which runs the prologue that tidies it) only once per process
             drop_repeated_path(Path(self.resources).resolve())
+
+    @property
+    def _time(self) -> float:
+        """The independent variable: what this object last set (the start time, the start of a refused step, the end
+        of a step taken here), or the model's time once it has moved since (steps taken on the compiled call path,
+        ``SubsystemCore._compiled_path``, move the model's time and not this object; the model's end of a step is
+        ``t + H``, the same float as here)."""
+        t = self.model.t if self._time_model is not None else None
+        return t if t is not None and t != self._time_model else self._time_set
+
+    @_time.setter
+    def _time(self, value: float) -> None:
+        self._time_set, self._time_model = float(value), self.model.t
 
     def _variable(self, name, causality, variability, initial, description, unit):
         variability = output_variability(self, causality, variability)
