@@ -11,7 +11,7 @@ for the unregularised law). The throttle is a round hole: its laminar transition
 Cavitation needs no clamp here: p_A and p_B always lie between c_B and c_A, so the throttle never drives a port
 below the lower of the two incoming waves.
 
-Packed parameters: 0 Cd, 1 rho, 2 nu, 3 Re_cr.
+Packed parameters: 0 Cd, 1 rho, 2 nu, 3 Re_cr, 4 A_p0, 5 B_p0 (the rest pressures, which the compiled step reads).
 """
 from __future__ import annotations
 
@@ -21,12 +21,14 @@ from typing import Mapping
 import numpy as np
 from numba import njit
 
+from . import frame
 from .component import Subsystem, Variable
 from .fluid import FLUID_PARAMETERS, round_hydraulic_diameter, tlm_orifice_flow, transition_pressure_dh
 from .params import ParameterSet
-from .tlm import Port, StartsAtRest, rest_pressure
+from .tlm import Port, StartsAtRest, q_rest_inputs, rest_pressure
 
-I_CD, I_RHO, I_NU, I_RECR = 0, 1, 2, 3
+I_CD, I_RHO, I_NU, I_RECR, I_REST = 0, 1, 2, 3, 4
+N_PORTS = 2
 
 THROTTLE_PARAMETERS = ParameterSet("Throttle", tuple(p for p in FLUID_PARAMETERS if p.name != "B")
                                    + (rest_pressure("A_p0", "A"), rest_pressure("B_p0", "B")))
@@ -56,6 +58,25 @@ def throttle_ports(u, prm, y):
     y[4] = q
 
 
+@njit(cache=True)
+def throttle_frame_step(t, H, f, i):
+    """``Throttle.step`` on its frame (:mod:`ehsm_physics.frame`): the count of steps of tlm.StartsAtRest, then the
+    outputs from the inputs held over the step (the lines at rest over the first), bit for bit the Python step."""
+    if not frame.legal_step(t, H):
+        return frame.STEP_REFUSED
+    _, u, y, _, p, _, extra, _, _, _, _ = frame.views(f, i)
+    frame.save(f, i)
+    extra[STEPS_SLOT] = min(extra[STEPS_SLOT] + 1.0, 2.0)
+    f[0] = t + H
+    held = q_rest_inputs(u, 1, p[I_REST:I_REST + N_PORTS]) if extra[STEPS_SLOT] == 1.0 else u
+    throttle_ports(held, p, y)
+    if not frame.all_finite(y):
+        frame.restore(f, i)
+        return frame.STEP_FAILED
+    i[frame.H_DIRTY] = 0
+    return frame.STEP_OK
+
+
 class Throttle(StartsAtRest, Subsystem):
     """Orifice of variable area between two C-type nodes; no states. Like every Q-type port it publishes at the
     end of a step, from the inputs held over it (tlm.py), so its outputs lag its inputs by one step; before its
@@ -80,9 +101,11 @@ class Throttle(StartsAtRest, Subsystem):
 
     ports = (Port("A", "Q", "upstream side of the orifice", rest="A_p0"),
              Port("B", "Q", "downstream side of the orifice", rest="B_p0"))
+    frame_step = staticmethod(throttle_frame_step)
 
     def pack(self, values: Mapping[str, float]) -> np.ndarray:
-        return np.array([values["Cd"], values["rho"], values["nu"], values["Re_cr"]], dtype=np.float64)
+        return np.array([values["Cd"], values["rho"], values["nu"], values["Re_cr"], values["A_p0"], values["B_p0"]],
+                        dtype=np.float64)
 
     def compute_outputs(self) -> None:
         if self._steps == 0:
@@ -90,3 +113,7 @@ class Throttle(StartsAtRest, Subsystem):
             self._rest_port_outputs()
             return
         throttle_ports(self.step_inputs(), self.p, self.y)
+
+
+STEPS_SLOT = Throttle.slots()[0]["_steps"][0]
+"""Where tlm.StartsAtRest's count of steps is in the frame's slots (read by :func:`throttle_frame_step`)."""

@@ -370,3 +370,15 @@ def incoming_wave(p_ext, q_ext, Zc):
 def outgoing_wave(p_int, q_int, Zc):
     """Wave variable c1 published at the external end: c1 = p2 + Zc q2 (q2 into the line at the internal end)."""
     return p_int + Zc * q_int
+
+
+@njit(cache=True)
+def q_rest_inputs(u, first, rest):
+    """:meth:`StartsAtRest.rest_inputs` of a Q-type kind on its frame, for its compiled step: a copy of ``u`` with
+    each port's wave ``c`` at its rest pressure ``rest[k]`` and its ``Zc`` 0, the ports' (c, Zc) being the input pairs
+    ``u[first + 2 k]``, ``u[first + 2 k + 1]`` (the throttle's and the servo valve's layout)."""
+    v = u.copy()
+    for k in range(rest.shape[0]):
+        v[first + 2 * k] = rest[k]
+        v[first + 2 * k + 1] = 0.0
+    return v
