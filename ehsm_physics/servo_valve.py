@@ -60,13 +60,13 @@ from typing import Mapping
 import numpy as np
 from numba import njit
 
-from . import integrator
+from . import frame, integrator
 from .component import StepError, Subsystem, Variable
 from .fluid import (P_VAPOUR_GAUGE, area_orifice_flow, cavitation_clamp, clearance_channel_resistance,
                     effective_bulk_modulus, fluid_params, orifice_flow, orifice_flow_dp, series_orifice_flow,
                     series_orifice_flow_dp, slot_hydraulic_diameter, transition_pressure_dh)
 from .params import Constraint, ParameterSet, nonnegative, positive
-from .tlm import Port, StartsAtRest, rest_pressure
+from .tlm import Port, StartsAtRest, q_rest_inputs, rest_pressure
 
 # --- parameters ------------------------------------------------------------------------------------------------
 EHSV_PARAMETERS = ParameterSet("EHSV", fluid_params((
@@ -125,7 +125,10 @@ I_K0 = 34     # inlet orifice coefficient Cd A_0 sqrt(2/rho), m3/(s.Pa^0.5)
 I_DPT0 = 35   # inlet orifice transition pressure, Pa
 I_K5 = 36     # return orifice coefficient Cd A_5 sqrt(2/rho)
 I_DPT5 = 37   # return orifice transition pressure, Pa
-N_PACK = 38
+I_REST = 38   # rest pressures of ports P, T, A, B (P_p0 .. B_p0), Pa: the compiled step's lines at rest
+N_PACK = 42
+N_PRIMARY = I_AN
+"""The primaries packed in declaration order (all but the rest pressures, which follow the derived quantities)."""
 
 # --- state, port and output layout ----------------------------------------------------------------------------
 S_THETA, S_OMEGA, S_X, S_V, S_P1, S_P2, S_P3 = 0, 1, 2, 3, 4, 5, 6
@@ -137,12 +140,14 @@ Y_X, Y_THETA, Y_XF, Y_P1, Y_P2, Y_P3 = 8, 9, 10, 11, 12, 13
 
 PORT_SOLVE_MAX_ITER = 60
 PORT_SOLVE_FAILED = -1
+RTOL = 1e-6
+"""The integrator's relative tolerance (``ServoValve.rtol``; the compiled step is compiled with it)."""
 
 
 def pack_parameters(values: Mapping[str, float]) -> np.ndarray:
     """The float64 array the kernels read (layout: the ``I_*`` constants)."""
     p = np.zeros(N_PACK)
-    for k, name in enumerate(EHSV_PARAMETERS.names()):
+    for k, name in enumerate(EHSV_PARAMETERS.names()[:N_PRIMARY]):
         p[k] = values[name]
     Cd, rho, nu, Re_cr = values["Cd"], values["rho"], values["nu"], values["Re_cr"]
     A_0 = math.pi * values["d_0"] ** 2 / 4.0
@@ -153,6 +158,8 @@ def pack_parameters(values: Mapping[str, float]) -> np.ndarray:
     p[I_DPT0] = transition_pressure_dh(Cd, values["d_0"], rho, nu, Re_cr)      # round: D_h = d_0
     p[I_K5] = Cd * A_5 * math.sqrt(2.0 / rho)
     p[I_DPT5] = transition_pressure_dh(Cd, values["d_5"], rho, nu, Re_cr)      # round: D_h = d_5
+    for k, port in enumerate("PTAB"):
+        p[I_REST + k] = values[f"{port}_p0"]
     return p
 
 
@@ -582,6 +589,34 @@ def pilot_null_pressures(p_s, p_T, p):
     return Pn, P3
 
 
+# --- the compiled step on the frame (ehsm_physics.frame) -----------------------------------------------------------
+@njit(cache=True)
+def ehsv_frame_step(t, H, f, i):
+    """``ServoValve.step`` on its frame, bit for bit the Python step: tlm.StartsAtRest's count of steps, the
+    pilot/spool ODE with the current and the latest p_P, p_T held (``ServoValve._advance``), the port solve from the
+    inputs held over the step (the lines at rest over the first), the finite check; the frame restored on failure."""
+    if not frame.legal_step(t, H):
+        return frame.STEP_REFUSED
+    hwork, u, y, x, p, atol, extra, _, work, stats, iwork = frame.views(f, i)
+    frame.save(f, i)
+    extra[STEPS_SLOT] = min(extra[STEPS_SLOT] + 1.0, 2.0)
+    if H != 0.0:
+        ode_u = np.empty(3)
+        ode_u[0] = u[0]
+        ode_u[1] = y[Y_P_P]
+        ode_u[2] = y[Y_T_P]
+        if ehsv_advance(x, t, H, ode_u, p, atol, RTOL, hwork, stats, work, iwork) != integrator.OK:
+            frame.restore(f, i)
+            return frame.STEP_FAILED
+    f[0] = t + H
+    held = q_rest_inputs(u, 1, p[I_REST:I_REST + 4]) if extra[STEPS_SLOT] == 1.0 else u
+    if ehsv_outputs(x, held, p, y) < 0 or not frame.all_finite(y):
+        frame.restore(f, i)
+        return frame.STEP_FAILED
+    i[frame.H_DIRTY] = 0
+    return frame.STEP_OK
+
+
 # --- the subsystem ------------------------------------------------------------------------------------------------
 _PORT_DOC = {"P": "supply", "T": "return", "A": "motor line A", "B": "motor line B"}
 
@@ -605,8 +640,6 @@ def _port_outputs() -> tuple[Variable, ...]:
         out.append(Variable(f"{port}_p", "Pa", f"pressure at port {port}, c + Zc q (never below the vapour "
                             "pressure)"))
     return tuple(out)
-
-
 
 
 class ServoValve(StartsAtRest, Subsystem):
@@ -646,6 +679,8 @@ class ServoValve(StartsAtRest, Subsystem):
     )
     rhs = staticmethod(ehsv_rhs)
     kernel = staticmethod(ehsv_advance)
+    rtol = RTOL
+    frame_step = staticmethod(ehsv_frame_step)
 
     def __init__(self, **overrides: float):
         self._ode_u = np.zeros(3)
@@ -698,3 +733,7 @@ class ServoValve(StartsAtRest, Subsystem):
         self._ode_u[1] = self.y[Y_P_P]
         self._ode_u[2] = self.y[Y_T_P]
         self._integrate(t, H, self._ode_u)
+
+
+STEPS_SLOT = ServoValve.slots()[0]["_steps"][0]
+"""Where tlm.StartsAtRest's count of steps is in the frame's slots (read by :func:`ehsv_frame_step`)."""
