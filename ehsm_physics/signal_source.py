@@ -15,9 +15,11 @@ connected inputs holds this one.
 
 A table comes from the file ``resources/tables/table<N>.csv`` of the FMU (N: parameter ``table``; the two-column
 format of :func:`ehsm_format.signals.write_table`), which ``ehsm export-ssp`` writes into the package's copy of
-the FMU. The signal's values (``value``, ``after``, ``amplitude``, ...) and ``y`` carry no unit of their own: they
-are in the unit of the input they drive, whatever it is (a declared unit would make every connection a unit
-mismatch).
+the FMU. Read at construction, it is packed into the frame (after the parameters: the grid's origin, the number of
+rows, the times, the values), so that the compiled step (:func:`signal_frame_step`, the laws of
+:mod:`ehsm_format.signals` in numba, the same floats) finds it; its length is therefore fixed for the instance.
+The signal's values (``value``, ``after``, ``amplitude``, ...) and ``y`` carry no unit of their own: they are in the
+unit of the input they drive, whatever it is (a declared unit would make every connection a unit mismatch).
 """
 from __future__ import annotations
 
@@ -26,15 +28,19 @@ from pathlib import Path
 from typing import Mapping
 
 import numpy as np
+from numba import njit
 
 from ehsm_format import signals
 from ehsm_format.signals import table_member
 
-from .component import PhysicsError, Subsystem, Variable
+from . import frame
+from .component import PhysicsError, Slot, Subsystem, Variable
 from .params import Param, ParameterError, ParameterSet
 
 GRID_TOLERANCE = 1e-9
 """A step's end within this fraction of the step of a grid point start + k H is taken as that point."""
+
+
 def _p(name, value, unit, description, **kw) -> Param:
     return Param(name, value, unit, description, "chosen", **kw)
 
@@ -62,6 +68,132 @@ SIGNAL_PARAMETERS = ParameterSet("SignalSource", (
 ))
 INTEGERS = ("kind", "table", "interpolation")
 
+# --- packed parameters: the parameters in declaration order, then the grid's origin and the table ------------------
+_AT = {name: k for k, name in enumerate(SIGNAL_PARAMETERS.names())}
+I_KIND, I_VALUE, I_STEP_TIME = _AT["kind"], _AT["value"], _AT["step_time"]
+I_BEFORE, I_AFTER = _AT["before"], _AT["after"]
+I_START_TIME, I_STOP_TIME, I_START, I_STOP = _AT["start_time"], _AT["stop_time"], _AT["start"], _AT["stop"]
+I_AMPLITUDE, I_FREQUENCY, I_PHASE, I_OFFSET = _AT["amplitude"], _AT["frequency"], _AT["phase"], _AT["offset"]
+I_INTERPOLATION = _AT["interpolation"]
+I_ORIGIN = len(_AT)
+"""The experiment's start time (``SignalSource.experiment_start``), the origin of the grid start + k H."""
+I_ROWS = I_ORIGIN + 1
+"""The number n of table rows (0 for the other kinds); the n times follow, then the n values."""
+I_TABLE = I_ROWS + 1
+KIND_CONSTANT, KIND_STEP, KIND_RAMP, KIND_SINE = (signals.KINDS.index(k) for k in ("constant", "step", "ramp", "sine"))
+LINEAR, PREVIOUS = signals.INTERPOLATIONS.index("linear"), signals.INTERPOLATIONS.index("previous")
+
+
+# --- the laws of ehsm_format.signals in numba (the same floating-point operations, the same floats) ----------------
+@njit(cache=True)
+def step_value(t, time, after, before):
+    """:func:`ehsm_format.signals.step` (with its :func:`~ehsm_format.signals.step_switch`)."""
+    return after if t >= time - 1e-12 * max(1.0, abs(time)) else before
+
+
+@njit(cache=True)
+def ramp_value(t, start_time, stop_time, start, stop):
+    """:func:`ehsm_format.signals.ramp`."""
+    if t <= start_time:
+        return start
+    if t >= stop_time:
+        return stop
+    return start + (stop - start) * (t - start_time) / (stop_time - start_time)
+
+
+@njit(cache=True)
+def sine_value(t, amplitude, frequency, phase, offset, start_time):
+    """:func:`ehsm_format.signals.sine`."""
+    if t < start_time:
+        return offset + amplitude * math.sin(phase)
+    return offset + amplitude * math.sin(2 * math.pi * frequency * (t - start_time) + phase)
+
+
+@njit(cache=True)
+def _rows_at_or_before(t, times):
+    """How many times are <= t (``numpy.searchsorted(times, t, side="right")``) for non-decreasing times."""
+    lo, hi = 0, times.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if times[mid] <= t:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def table_value(t, times, values, interpolation):
+    """:func:`ehsm_format.signals.table` (interpolation: the index into ``signals.INTERPOLATIONS``); linear as
+    ``numpy.interp`` computes it: held outside the table, a breakpoint's own value at it, else the slope from the
+    last point at or before t, retried from the next point if that gives NaN."""
+    n = times.shape[0]
+    k = _rows_at_or_before(t, times) - 1
+    if interpolation == LINEAR:
+        if k < 0:
+            return values[0]
+        if k >= n - 1 or times[k] == t:
+            return values[k]
+        slope = (values[k + 1] - values[k]) / (times[k + 1] - times[k])
+        v = slope * (t - times[k]) + values[k]
+        if math.isnan(v):
+            v = slope * (t - times[k + 1]) + values[k + 1]
+            if math.isnan(v) and values[k] == values[k + 1]:
+                v = values[k]
+        return v
+    if interpolation == PREVIOUS:
+        return values[max(k, 0)]
+    k = min(max(k, 0), n - 1)
+    if k + 1 < n and abs(times[k + 1] - t) < abs(t - times[k]):
+        k += 1
+    return values[k]
+
+
+@njit(cache=True)
+def signal_value(t, p):
+    """The signal at t of the packed parameters ``p`` (:meth:`SignalSource.value`)."""
+    kind = p[I_KIND]
+    if kind == KIND_CONSTANT:
+        return p[I_VALUE]
+    if kind == KIND_STEP:
+        return step_value(t, p[I_STEP_TIME], p[I_AFTER], p[I_BEFORE])
+    if kind == KIND_RAMP:
+        return ramp_value(t, p[I_START_TIME], p[I_STOP_TIME], p[I_START], p[I_STOP])
+    if kind == KIND_SINE:
+        return sine_value(t, p[I_AMPLITUDE], p[I_FREQUENCY], p[I_PHASE], p[I_OFFSET], p[I_START_TIME])
+    n = int(p[I_ROWS])
+    return table_value(t, p[I_TABLE:I_TABLE + n], p[I_TABLE + n:I_TABLE + 2 * n], int(p[I_INTERPOLATION]))
+
+
+@njit(cache=True)
+def grid_time(t, h, t0):
+    """:meth:`SignalSource.signal_time`: t, or the grid point t0 + k h within ``GRID_TOLERANCE`` h of it."""
+    if h > 0.0:
+        k = (t - t0) / h
+        if math.isfinite(k):
+            g = t0 + np.rint(k) * h
+            if abs(g - t) <= GRID_TOLERANCE * h:
+                return g
+    return t
+
+
+@njit(cache=True)
+def signal_frame_step(t, H, f, i):
+    """``SignalSource.step`` on its frame, bit for bit the Python step: the step's length kept (the grid's), the
+    output at the step's end (on the grid when it lies on it), the finite check; the frame restored on failure."""
+    if not frame.legal_step(t, H):
+        return frame.STEP_REFUSED
+    _, _, y, _, p, _, extra, _, _, _, _ = frame.views(f, i)
+    frame.save(f, i)
+    extra[GRID_STEP_SLOT] = H
+    f[0] = t + H
+    y[0] = signal_value(grid_time(f[0], H, p[I_ORIGIN]), p)
+    if not frame.all_finite(y):
+        frame.restore(f, i)
+        return frame.STEP_FAILED
+    i[frame.H_DIRTY] = 0
+    return frame.STEP_OK
+
 
 class SignalSource(Subsystem):
     """One input signal of a scenario (constant, step, ramp, sine or table) as its output y, evaluated at each
@@ -77,6 +209,13 @@ class SignalSource(Subsystem):
     experiment_start: float = 0.0
     """The experiment's start time, the origin of the grid start + k H (set per FMU instance from
     fmi2SetupExperiment)."""
+    frame_step = staticmethod(signal_frame_step)
+    _grid_step = Slot()
+    """The length of the last step: the grid the output is taken onto (0 before the first step)."""
+
+    @classmethod
+    def slot_layout(cls):
+        return (("_grid_step", 1),)
 
     @classmethod
     def for_instance(cls, resources) -> type["SignalSource"]:
@@ -86,7 +225,6 @@ class SignalSource(Subsystem):
                                            "resource_dir": Path(resources) if resources else None})
 
     def __init__(self, **overrides: float):
-        self._grid_step = 0.0
         super().__init__(**overrides)
         self.t = float(type(self).experiment_start)
         self.update_outputs()
@@ -99,7 +237,13 @@ class SignalSource(Subsystem):
         if kind == "ramp" and not values["stop_time"] > values["start_time"]:
             raise ParameterError(f"{self.name}: ramp stop_time = {values['stop_time']:g} s must be greater than "
                                  f"start_time = {values['start_time']:g} s")
-        self._table = self._load_table(int(values["table"])) if kind == "table" else None
+        table = self._load_table(int(values["table"])) if kind == "table" else None
+        rows, held = 0 if table is None else table[0].size, getattr(self, "p", None)
+        if held is not None and rows != held[I_ROWS]:
+            raise ParameterError(f"{self.name}: kind = {values['kind']:g}, table = {values['table']:g}: a table of "
+                                 f"{rows} rows, but this instance holds {held[I_ROWS]:g} in its frame, whose length "
+                                 "is fixed: make a new instance to change it")
+        self._table = table
 
     def _load_table(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         folder = type(self).resource_dir
@@ -112,7 +256,10 @@ class SignalSource(Subsystem):
             raise ParameterError(f"{self.name}: table = {n}: {exc}") from None
 
     def pack(self, values: Mapping[str, float]) -> np.ndarray:
-        return np.array([values[p.name] for p in self.parameters], dtype=np.float64)
+        """The parameters, the grid's origin, the table (its number of rows, times, values; none but for a table)."""
+        times, table = self._table if self._table is not None else (np.empty(0), np.empty(0))
+        return np.concatenate([[values[p.name] for p in self.parameters],
+                               [type(self).experiment_start, times.size], times, table])
 
     def _advance(self, t: float, H: float) -> None:
         self._grid_step = H
@@ -120,8 +267,8 @@ class SignalSource(Subsystem):
     def signal_time(self) -> float:
         """The time the output is evaluated at: the current time, or the grid point start + k H it lies on."""
         t, h, t0 = self.t, self._grid_step, type(self).experiment_start
-        if h > 0.0:
-            g = t0 + round((t - t0) / h) * h
+        if h > 0.0 and math.isfinite(k := (t - t0) / h):     # not finite: a step too short for a grid to reach t
+            g = t0 + round(k) * h
             if abs(g - t) <= GRID_TOLERANCE * h:
                 return g
         return t
@@ -142,6 +289,7 @@ class SignalSource(Subsystem):
         return signals.table(t, times, values, signals.INTERPOLATIONS[int(v["interpolation"])])
 
     def compute_outputs(self) -> None:
+        self.p[I_ORIGIN] = type(self).experiment_start   # a host may set it after the instance exists (its class's)
         self.y[0] = self.value(self.signal_time())
 
     def extra_state(self) -> list[float]:
@@ -151,3 +299,7 @@ class SignalSource(Subsystem):
         if len(extra) != 1:
             raise PhysicsError(f"{self.name}: expected an extra state of length 1, got {len(extra)}")
         self._grid_step = float(extra[0])
+
+
+GRID_STEP_SLOT = SignalSource.slots()[0]["_grid_step"][0]
+"""Where the last step's length is in the frame's slots (read by :func:`signal_frame_step`)."""
