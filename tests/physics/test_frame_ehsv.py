@@ -57,7 +57,7 @@ def _working_point(seed: int, plain_supply: bool = False):
 def test_compiled_steps_equal_the_python_steps_bit_for_bit(plain_supply):
     reference, compiled = run_both(lambda: ServoValve(**REST), _working_point(1, plain_supply),
                                    _steps(3000 if not plain_supply else 1000))
-    assert compiled._steps == 2
+    assert compiled.extra_state()[0] == 2.0     # the count of steps taken (tlm.StartsAtRest)
     spool = compiled.output("x")
     assert (spool < -1e-5) if not plain_supply else (spool > 1e-5), spool    # the spool followed the current
     assert compiled.stats[0] > compiled.t / H, "the integrator took no substeps: the ODE was not exercised"

@@ -145,7 +145,7 @@ def test_illegal_and_failing_steps_leave_the_frame_as_it_was():
         reference.step(0.0, H)
     assert not step_both(reference, compiled, 0.0, H)
     assert_same(reference, compiled, "after the failed step")
-    assert compiled.t == 0.0 and compiled._grid_step == 0.0
+    assert compiled.t == 0.0 and compiled.extra_state() == [0.0]     # no step taken: no grid
 
 
 def test_the_exported_c_entry_takes_the_same_step(resources):

@@ -44,7 +44,7 @@ def _inputs(seed: int):
 def test_compiled_steps_equal_the_python_steps_bit_for_bit():
     rest = dict(A_p0=190e5, B_p0=3e5)
     reference, compiled = run_both(lambda: Throttle(**rest), _inputs(1), _steps(3000))
-    assert compiled._steps == 2 and compiled.t > 0.03
+    assert compiled.extra_state()[0] == 2.0 and compiled.t > 0.03
     q = compiled.output("q")
     assert math.isfinite(q) and q != 0.0
 
@@ -56,7 +56,7 @@ def test_the_first_step_sees_the_lines_at_rest_and_the_second_the_inputs():
     # over the first step both ports are held at their rest pressures (Zc = 0): the flow of a 187 bar drop
     first = Throttle(**rest)
     first.set_inputs([AREA, rest["A_p0"], 0.0, rest["B_p0"], 0.0])
-    first._steps = 2
+    first.set_extra_state([2.0])        # past the first step: the outputs of the inputs as they are
     first.compute_outputs()
     assert compiled.output("q") == first.output("q") > 0.0
     assert compiled.output("A_p") == rest["A_p0"] and compiled.output("B_p") == rest["B_p0"]
@@ -84,7 +84,7 @@ def test_illegal_and_failing_steps_leave_the_frame_as_it_was():
     with np.errstate(over="ignore", invalid="ignore"):
         assert not step_both(reference, compiled, compiled.t, H)
     assert_same(reference, compiled, "after the failed step")
-    assert compiled._steps == 2
+    assert compiled.extra_state()[0] == 2.0     # the count of steps taken (tlm.StartsAtRest)
 
 
 def test_the_exported_c_entry_takes_the_same_step():
