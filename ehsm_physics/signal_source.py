@@ -240,8 +240,9 @@ class SignalSource(Subsystem):
         table = self._load_table(int(values["table"])) if kind == "table" else None
         rows, held = 0 if table is None else table[0].size, getattr(self, "p", None)
         if held is not None and rows != held[I_ROWS]:
-            raise ParameterError(f"{self.name}: kind = {values['kind']:g}, table = {values['table']:g}: a table of "
-                                 f"{rows} rows, but this instance holds {held[I_ROWS]:g} in its frame, whose length "
+            wanted = f"a table of {rows} rows" if rows else "no table"
+            raise ParameterError(f"{self.name}: kind = {values['kind']:g}, table = {values['table']:g}: {wanted}, "
+                                 f"but this instance holds {held[I_ROWS]:g} table rows in its frame, whose length "
                                  "is fixed: make a new instance to change it")
         self._table = table
 
@@ -289,7 +290,7 @@ class SignalSource(Subsystem):
         return signals.table(t, times, values, signals.INTERPOLATIONS[int(v["interpolation"])])
 
     def compute_outputs(self) -> None:
-        self.p[I_ORIGIN] = type(self).experiment_start   # a host may set it after the instance exists (its class's)
+        self.p[I_ORIGIN] = type(self).experiment_start   # the class's, which a host sets after this instance exists
         self.y[0] = self.value(self.signal_time())
 
     def extra_state(self) -> list[float]:

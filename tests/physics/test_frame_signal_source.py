@@ -160,6 +160,8 @@ def test_the_exported_c_entry_takes_the_same_step(resources):
 
 def test_a_table_of_another_length_needs_a_new_instance(resources):
     model = SignalSource.for_instance(resources)(kind=4, table=2)
-    with pytest.raises(ParameterError, match="a table of 3 rows, but this instance holds 7 in its frame"):
+    with pytest.raises(ParameterError, match="a table of 3 rows, but this instance holds 7 table rows in its frame"):
         model.set_parameter("table", 3)
+    with pytest.raises(ParameterError, match="kind = 0, table = 2: no table, but this instance holds 7 table rows"):
+        model.set_parameter("kind", 0)
     assert model.values["table"] == 2 and model.value(0.02) == signals.table(0.02, TIMES, VALUES, "linear")
