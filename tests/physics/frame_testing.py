@@ -23,10 +23,19 @@ def comparable(model) -> np.ndarray:
     return np.concatenate([model.frame[:start], model.frame[start + saved.size:]])
 
 
+def kept_by_a_failed_step(model) -> np.ndarray:
+    """What a step refused or failed leaves as it was: the float frame without its saved section and the
+    integrator's work array (scratch, which a failed integration leaves changed on either path)."""
+    work = frame.views(model.frame, model.frame_ints)[8]
+    kept = comparable(model)
+    return kept[:kept.size - work.size]
+
+
 def assert_same(reference, compiled, where: str) -> None:
+    """Both frames equal bit for bit (a NaN where both have the same NaN, 0.0 and -0.0 told apart)."""
     a, b = comparable(reference), comparable(compiled)
-    if not np.array_equal(a, b):
-        k = np.flatnonzero(a != b)
+    if not np.array_equal(a.view(np.int64), b.view(np.int64)):
+        k = np.flatnonzero(a.view(np.int64) != b.view(np.int64))
         raise AssertionError(f"{where}: frames differ at {k[:8].tolist()}: python {a[k[:4]].tolist()}, compiled "
                              f"{b[k[:4]].tolist()}")
     head = frame.HEADER
@@ -45,7 +54,7 @@ def set_compiled_inputs(model, u) -> None:
 
 def step_both(reference, compiled, t: float, H: float) -> bool:
     """One step of each; True when both took it, False when both refused it (frames then as before)."""
-    before = comparable(compiled).copy()
+    before = kept_by_a_failed_step(compiled).copy()
     try:
         reference.step(t, H)
         took = True
@@ -55,7 +64,8 @@ def step_both(reference, compiled, t: float, H: float) -> bool:
     assert (code == frame.STEP_OK) == took, f"t = {t!r}, H = {H!r}: python {'took' if took else 'refused'} the " \
                                              f"step, the compiled step returned {code}"
     if not took:
-        assert np.array_equal(comparable(compiled), before), "a refused compiled step changed the frame"
+        assert np.array_equal(kept_by_a_failed_step(compiled).view(np.int64), before.view(np.int64)), \
+            "a refused compiled step changed the frame"
     return took
 
 
@@ -80,3 +90,14 @@ def c_step(model, t: float, H: float) -> int:
     fn = ctypes.CFUNCTYPE(ctypes.c_int32, ctypes.c_double, ctypes.c_double, ctypes.c_void_p,
                           ctypes.c_void_p)(entry.address)
     return fn(t, H, model.frame.ctypes.data, model.frame_ints.ctypes.data)
+
+
+def step_sequence(n: int, H: float, start: float = 0.0) -> list[tuple[float, float]]:
+    """n communication points (t, step) from ``start``: steps of H with, among them, zero steps, slivers (H 1e-7,
+    shorter than tlm.SLIVER of the last full step) and doubled steps."""
+    t, out = start, []
+    for k in range(n):
+        h = 0.0 if k % 97 == 13 else (H * 1e-7 if k % 89 == 5 else (2 * H if k % 31 == 7 else H))
+        out.append((t, h))
+        t += h
+    return out
