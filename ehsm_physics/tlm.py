@@ -382,3 +382,58 @@ def q_rest_inputs(u, first, rest):
         v[first + 2 * k] = rest[k]
         v[first + 2 * k + 1] = 0.0
     return v
+
+
+# --- the line logic of a LinesFollowingTheStep kind on its frame (the kind's compiled step) -----------------------
+E_STEPS, E_H_LAST, E_H_LINE, E_U_LAST = 0, 1, 2, 3
+"""Offsets in the frame's slot section of a LinesFollowingTheStep kind (:meth:`LinesFollowingTheStep.slot_layout`):
+``_steps``, ``_h_last``, ``_h_line``, then ``_u_last`` (one entry per input) and ``_ode`` (``n_ode`` entries)."""
+
+
+@njit(cache=True)
+def compiled_line_delay(line_delay_steps, T_line, H):
+    """:func:`line_delay` from the two parameters: ``line_delay_steps`` H, the fixed ``T_line``, or 0 without
+    lines."""
+    if T_line == 0.0:
+        return 0.0
+    return line_delay_steps * H if line_delay_steps > 0.0 and H > 0.0 else T_line
+
+
+@njit(cache=True)
+def compiled_line_step(H, h_line):
+    """:meth:`LinesFollowingTheStep._line_step` on the slot ``_h_line``: (the step whose delay the lines carry, the
+    new ``_h_line``): the last full step for a sliver of it (:func:`is_sliver`), else H, which a step H > 0 makes
+    the last full step."""
+    if 0.0 < H < SLIVER * h_line:
+        return h_line, h_line
+    if H > 0.0:
+        return H, H
+    return H, h_line
+
+
+@njit(cache=True)
+def compiled_wave_reference(line_delay_steps, T_line, t, H):
+    """:func:`wave_reference_time` from the two parameters: (whether the wave is linear, the time it equals that of
+    the latest inputs, whether the published wave is the end-of-step value); held: (False, t + H, False)."""
+    k = line_delay_steps
+    if T_line == 0.0 or not (k == 0.5 or k == 1.0):
+        return False, t + H, False
+    return True, t + k * H, k == 1.0
+
+
+@njit(cache=True)
+def compiled_uses_rest_inputs(steps, T_line):
+    """:meth:`StartsAtRest.step_inputs`' choice for a LinesFollowingTheStep kind, ``steps`` the slot ``_steps``:
+    the inputs of lines at rest before the first step and over it (without lines, ``T_line = 0``, only before)."""
+    return steps == 0.0 or (steps == 1.0 and T_line > 0.0)
+
+
+@njit(cache=True)
+def compiled_rest_inputs(u, n_ports, rest, out):
+    """:meth:`StartsAtRest.rest_inputs` into ``out`` for a C-type side whose inputs start with the pairs
+    (``X_q``, ``X_p``) of its ``n_ports`` ports, every line at rest at the pressure ``rest``: no flow, the rest
+    pressure; the other inputs as in ``u`` (the C-type counterpart of :func:`q_rest_inputs`)."""
+    out[:] = u
+    for k in range(n_ports):
+        out[2 * k] = 0.0
+        out[2 * k + 1] = rest
