@@ -40,13 +40,14 @@ from typing import Mapping
 import numpy as np
 from numba import njit
 
-from . import integrator
+from . import frame, integrator
 from .component import Subsystem, Variable
 from .fluid import P_ATM, P_VAPOUR_GAUGE, cavitation_clamp, fluid_params, transition_pressure_dh
 from .lines import LINE_PARAMETERS, line_impedance, volume_pressure_rate, volume_pressure_rate_partials
 from .params import Param, ParameterSet, nonnegative, positive
-from .tlm import (LINE_DELAY_STEPS, WAVE_CONSTRAINTS, WAVE_INTERPOLATION, LinesFollowingTheStep, Port, line_delay,
-                  wave_reference_time)
+from .tlm import (E_H_LAST, E_H_LINE, E_STEPS, E_U_LAST, LINE_DELAY_STEPS, WAVE_CONSTRAINTS, WAVE_INTERPOLATION,
+                  LinesFollowingTheStep, Port, compiled_line_delay, compiled_line_step, compiled_rest_inputs,
+                  compiled_uses_rest_inputs, compiled_wave_reference, line_delay, wave_reference_time)
 
 __all__ = ["BentAxisMotor", "MOTOR_PARAMETERS", "motor_core", "motor_tlm_rhs", "motor_tlm_jacobian",
            "motor_tlm_outputs", "node_pressure", "kidney_areas", "piston_stroke", "displacement", "Z"]
@@ -75,7 +76,13 @@ P_ZCB = 14     # line B impedance B T_line / V_B, Pa.s/m3
 P_DM = 15      # displacement D_m = z A_S d_7 sin(alpha), m3/rev
 P_KC = 16      # Cd sqrt(2 / rho): orifice coefficient per unit area, m/(s.Pa^0.5)
 P_CT = 17      # (rho / 2)(Re_cr nu / Cd)^2 pi / 4: transition pressure times area, Pa.m2 (dp_t = P_CT / A)
-N_PACKED = 18
+P_TLINE = 18   # fixed line delay T_line, s (P_TLINE to P_REST: what the line logic reads, for motor_frame_step)
+P_KDELAY = 19  # line_delay_steps
+P_WAVE = 20    # wave_interpolation (0 held, 1 linear)
+P_VA = 21      # line A volume V_A, m3
+P_VB = 22      # line B volume V_B, m3
+P_REST = 23    # rest pressure p_c0 of lines A and B, Pa
+N_PACKED = 24
 
 # --- state, input, output layouts --------------------------------------------------------------------------------
 S_THETA = Z    # chamber pressures are x[0:Z]
@@ -531,6 +538,12 @@ def motor_tlm_outputs(x, u, p, h, y):
     y[Y_PCMIN] = pmin
 
 
+@njit(cache=True)
+def line_energy(p_gauge, volume, bulk_modulus):
+    """Energy (J) of compression of the oil volume (m3) of a line at gauge pressure p_gauge (Pa), p^2 V / (2 B)."""
+    return p_gauge * p_gauge * volume / (2.0 * bulk_modulus)
+
+
 # --- the subsystem -------------------------------------------------------------------------------------------------
 Q_ATOL = 1e-8
 """Absolute tolerance of the mean port flows Q_A = V_A_step / H and Q_B, m3/s (about 2.5e-4 of the largest flow of
@@ -539,6 +552,88 @@ their own relative tolerance gives nothing at the start of a step: their absolut
 times the step, Q_ATOL H (set for every step; 1e-13 m3 at H = 1e-5 s, the value the volumes had for every step
 before). A fixed 1e-13 m3 asked for a mean flow accurate to 1e-13 m3 / H (6e-12 m3/s at H = 16 ms) and made the
 volumes, not the chambers, choose the substeps at long steps (docs/performance.md, "The motor's substeps")."""
+
+RTOL = 1e-4
+"""The motor's relative tolerance (:attr:`BentAxisMotor.rtol`)."""
+
+
+# --- the compiled step on the frame (ehsm_physics.frame) -----------------------------------------------------------
+@njit(cache=True)
+def _set_line_impedances(p, H):
+    """``BentAxisMotor._set_line_delay`` on the packed parameters: the impedances of lines A and B for a step of H."""
+    T = compiled_line_delay(p[P_KDELAY], p[P_TLINE], H)
+    p[P_ZCA] = p[P_B] * T / p[P_VA]
+    p[P_ZCB] = p[P_B] * T / p[P_VB]
+
+
+@njit(cache=True)
+def _frame_ode_inputs(t, H, u, u_prev, have_prev, x, p, h_last, out):
+    """``BentAxisMotor._ode_inputs`` on the frame: ``u`` the inputs held over the step, ``u_prev`` those of the
+    previous point (``have_prev`` False: the first step, the rest wave held), ``h_last`` the previous step."""
+    linear, t_ref, point = compiled_wave_reference(p[P_KDELAY], p[P_TLINE], t, H)
+    c_A, c_B = incoming_waves(t, u, p)
+    out[U_CAEND], out[U_CBEND] = c_A, c_B
+    out[:U_DCA] = u
+    c_A0, c_B0 = incoming_waves(t, u_prev, p) if linear and have_prev else (c_A, c_B)
+    out[U_DCA] = (c_A - c_A0) / H
+    out[U_DCB] = (c_B - c_B0) / H
+    out[U_TREF] = t_ref
+    out[U_TEND] = t + H
+    out[U_POINT] = 1.0 if point else 0.0
+    if have_prev:
+        out[U_QAPREV], out[U_QBPREV] = x[S_VA] / h_last, x[S_VB] / h_last
+        out[U_QFAC] = H / (h_last + H)
+    else:
+        out[U_QAPREV] = out[U_QBPREV] = out[U_QFAC] = 0.0
+    if linear and not point:
+        out[U_CAEND] += (t + H - out[U_TREF]) * out[U_DCA]
+        out[U_CBEND] += (t + H - out[U_TREF]) * out[U_DCB]
+
+
+@njit(cache=True)
+def motor_frame_step(t, H, f, i):
+    """``BentAxisMotor.step`` on its frame (tlm.StartsAtRest, LinesFollowingTheStep, ``_advance`` with
+    :data:`motor_advance`, the outputs and their finite check), bit for bit; on failure the frame restored and the
+    impedances those of the restored last full step, as ``set_extra_state`` leaves them."""
+    if not frame.legal_step(t, H):
+        return frame.STEP_REFUSED
+    hwork, u, y, x, p, atol, extra, _, work, stats, iwork = frame.views(f, i)
+    frame.save(f, i)
+    nu = u.shape[0]
+    u_last = extra[E_U_LAST:E_U_LAST + nu]
+    ode = extra[E_U_LAST + nu:E_U_LAST + nu + N_ODE]
+    extra[E_STEPS] = min(extra[E_STEPS] + 1.0, 2.0)
+    held = np.empty(nu)                     # StartsAtRest.step_inputs
+    if compiled_uses_rest_inputs(extra[E_STEPS], p[P_TLINE]):
+        compiled_rest_inputs(u, 2, p[P_REST], held)
+    else:
+        held[:] = u
+    h_lines, extra[E_H_LINE] = compiled_line_step(H, extra[E_H_LINE])
+    _set_line_impedances(p, h_lines)
+    interpolating = p[P_WAVE] == 1.0
+    if interpolating and H > 0.0:           # LinesFollowingTheStep._wave_inputs
+        _frame_ode_inputs(t, H, held, u_last, extra[E_H_LAST] > 0.0, x, p, extra[E_H_LAST], ode)
+        u_last[:] = held
+    x[S_VA] = x[S_VB] = 0.0
+    atol[S_VA] = atol[S_VB] = Q_ATOL * H
+    code = integrator.OK
+    if interpolating and H > 0.0:
+        code = motor_advance(x, t, H, ode, p, atol, RTOL, hwork, stats, work, iwork)
+    elif H != 0.0:
+        code = motor_advance(x, t, H, held, p, atol, RTOL, hwork, stats, work, iwork)
+    if code == integrator.OK:
+        extra[E_H_LAST] = H
+        f[0] = t + H
+        motor_tlm_outputs(x, ode if interpolating and H > 0.0 else held, p, H, y)
+        y[Y_EA] = line_energy(y[Y_PA], p[P_VA], p[P_B])
+        y[Y_EB] = line_energy(y[Y_PB], p[P_VB], p[P_B])
+        if frame.all_finite(y):
+            i[frame.H_DIRTY] = 0
+            return frame.STEP_OK
+    frame.restore(f, i)
+    _set_line_impedances(p, extra[E_H_LINE])
+    return frame.STEP_FAILED
+
 
 _P_RANGE = dict(lo=-1e7, hi=1e10)
 _Q_RANGE = dict(lo=-1.0, hi=1.0)
@@ -594,10 +689,11 @@ class BentAxisMotor(LinesFollowingTheStep, Subsystem):
     constraints = WAVE_CONSTRAINTS
     rhs = staticmethod(motor_tlm_rhs)
     kernel = staticmethod(motor_advance)
+    frame_step = staticmethod(motor_frame_step)
     n_ode = N_ODE
     restart_at_first_substep = True
     """Every communication step brings new waves, hence a transient in the chambers (docs/performance.md)."""
-    rtol = 1e-4
+    rtol = RTOL
     """With chamber-pressure atol 1e3 Pa: at 3000 rpm, H = 1e-5 s, speed error about 1e-5 relative and line pressure
     error about 2e-4 relative against rtol 1e-9, at a third of the cost of rtol 1e-6 (bench/integrators_motor.py)."""
 
@@ -623,6 +719,12 @@ class BentAxisMotor(LinesFollowingTheStep, Subsystem):
         p[P_KC] = values["Cd"] * math.sqrt(2.0 / values["rho"])
         # dp_t = dp_t(D_h = 1 m) / D_h^2 with D_h^2 = 4 A / pi (round hole of the kidney area)
         p[P_CT] = transition_pressure_dh(values["Cd"], 1.0, values["rho"], values["nu"], values["Re_cr"]) * math.pi / 4
+        p[P_TLINE] = values["T_line"]
+        p[P_KDELAY] = values["line_delay_steps"]
+        p[P_WAVE] = values["wave_interpolation"]
+        p[P_VA] = values["V_A"]
+        p[P_VB] = values["V_B"]
+        p[P_REST] = values["p_c0"]
         return p
 
     def initial_state(self) -> np.ndarray:
@@ -677,9 +779,8 @@ class BentAxisMotor(LinesFollowingTheStep, Subsystem):
             motor_tlm_outputs(self.x, self._history()[1], self.p, self._h_last, self.y)
         else:   # until the second step from lines at rest at p_c0, whatever a host set (tlm.StartsAtRest)
             motor_tlm_outputs(self.x, self.step_inputs(), self.p, self._h_last, self.y)
-        two_b = 2.0 * self.values["B"]      # energy of compression of an oil volume V at gauge pressure p
-        self.y[Y_EA] = self.y[Y_PA] ** 2 * self.values["V_A"] / two_b
-        self.y[Y_EB] = self.y[Y_PB] ** 2 * self.values["V_B"] / two_b
+        self.y[Y_EA] = line_energy(self.y[Y_PA], self.values["V_A"], self.values["B"])
+        self.y[Y_EB] = line_energy(self.y[Y_PB], self.values["V_B"], self.values["B"])
 
     @property
     def displacement(self) -> float:
