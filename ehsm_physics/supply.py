@@ -41,7 +41,8 @@ T_line = H under a Jacobi master, H / 2 under Gauss-Seidel (tlm.py). See tests/p
 
 Packed parameters (``p`` array, indices below, also the layout :func:`hps_flows` reads):
     0 B, 1 rho, 2 nu, 3 Cd, 4 Re_cr, 5 Q_disp = D_p n_p / 60 (m3/s), 6 G_leak (m3/(s.Pa)), 7 K_rv (m3/(s.Pa)),
-    8 p_cr (Pa), 9 tau_rv (s), 10 Zc (Pa.s/m3), 11 V_hps (m3), 12 T_line (s).
+    8 p_cr (Pa), 9 tau_rv (s), 10 Zc (Pa.s/m3), 11 V_hps (m3), 12 T_line (s), 13 line_delay_steps,
+    14 wave_interpolation, 15 P_p0 (Pa) (the last three for the compiled step, :func:`hps_frame_step`).
 """
 from __future__ import annotations
 
@@ -51,17 +52,20 @@ from typing import Mapping
 import numpy as np
 from numba import njit
 
-from . import integrator
+from . import frame, integrator
 from .component import Subsystem, Variable
 from .fluid import fluid_params, orifice_flow, orifice_flow_dp, round_hydraulic_diameter, transition_pressure_dh
 from .params import ParameterSet, nonnegative, positive
-from .tlm import (LINE_DELAY_STEPS, WAVE_CONSTRAINTS, WAVE_INTERPOLATION, LinesFollowingTheStep, Port, line_delay,
-                  line_impedance, rest_pressure, wave_reference_time)
+from .tlm import (E_H_LAST, E_H_LINE, E_STEPS, E_U_LAST, LINE_DELAY_STEPS, WAVE_CONSTRAINTS, WAVE_INTERPOLATION,
+                  LinesFollowingTheStep, Port, compiled_line_delay, compiled_line_step, compiled_rest_inputs,
+                  compiled_uses_rest_inputs, compiled_wave_reference, line_delay, line_impedance, rest_pressure,
+                  wave_reference_time)
 
 # --- packed-parameter layout ------------------------------------------------------------------------------------
 I_B, I_RHO, I_NU, I_CD, I_RECR = 0, 1, 2, 3, 4
 I_QDISP, I_GLEAK, I_KRV, I_PCR, I_TAU, I_ZC, I_V, I_TLINE = 5, 6, 7, 8, 9, 10, 11, 12
-N_PACKED = 13
+I_KDELAY, I_WAVE, I_REST = 13, 14, 15
+N_PACKED = 16
 
 
 def relief_calibration(q_pump: float, p_closed: float, p_open: float, q_open: float) -> tuple[float, float]:
@@ -233,76 +237,6 @@ def hps_port(u, x, p, y):
     y[4] = q_rv
 
 
-class HydraulicPowerSupply(LinesFollowingTheStep, Subsystem):
-    """Gear pump + pilot-operated relief valve + outlet volume, C-type at port P (see the module docstring)."""
-
-    name = "HPS"
-    parameters = HPS_PARAMETERS
-    inputs = (
-        Variable("P_q", "m3/s", "flow from the Q-type side into the supply node"),
-        Variable("P_p", "Pa", "port pressure the Q-type side used"),
-    )
-    outputs = (
-        Variable("P_c", "Pa", "TLM wave variable published at port P"),
-        Variable("P_Zc", "Pa.s/m3", "TLM characteristic impedance of port P, B T_line / V_hps"),
-        Variable("p", "Pa", "pump/relief node pressure"),
-        Variable("Q_pump", "m3/s", "pump delivery"),
-        Variable("Q_relief", "m3/s", "relief valve flow to tank"),
-    )
-    states = (
-        Variable("y_rv", "Pa", "relief main-stage opening, as the pressure override it passes at steady state",
-                 start=0.0, lo=0.0, atol=1.0),
-    )
-    ports = (Port("P", "C", "supply line (V_hps) from the pump/relief node", rest="P_p0"),)
-    constraints = WAVE_CONSTRAINTS
-    rhs = staticmethod(hps_rhs)
-    kernel = staticmethod(hps_advance)
-    n_ode = 3
-
-    def pack(self, values: Mapping[str, float]) -> np.ndarray:
-        prm = np.zeros(N_PACKED)
-        prm[I_B], prm[I_RHO], prm[I_NU] = values["B"], values["rho"], values["nu"]
-        prm[I_CD], prm[I_RECR] = values["Cd"], values["Re_cr"]
-        prm[I_QDISP] = values["D_p"] * values["n_p"] / 60.0
-        prm[I_GLEAK], prm[I_KRV], prm[I_PCR] = values["G_leak"], values["K_rv"], values["p_cr"]
-        prm[I_TAU] = values["tau_rv"]
-        prm[I_ZC] = line_impedance(values["B"], values["T_line"], values["V_hps"])
-        prm[I_V], prm[I_TLINE] = values["V_hps"], values["T_line"]
-        return prm
-
-    def compute_outputs(self) -> None:
-        hps_port(self.step_inputs(), self.x, self.p, self.y)     # until the second step the line at rest
-
-    def _set_line_delay(self, H: float) -> None:
-        """Impedance of the line that carries V_hps for a step of H (tlm.line_delay)."""
-        self.p[I_ZC] = line_impedance(self.values["B"], line_delay(self.values, H), self.values["V_hps"])
-
-    def _node_wave(self, u) -> float:
-        """The wave c2 reaching the pump node for port inputs u (Pa)."""
-        return float(u[1] + self.p[I_ZC] * u[0])
-
-    def _ode_inputs(self, t: float, H: float, u_prev, out) -> None:
-        c2 = self._node_wave(self.u)
-        ref = wave_reference_time(self.values, t, H)
-        if u_prev is None:                      # the first step: the rest wave held
-            out[0], out[1], out[2] = self._node_wave(self.rest_inputs()), 0.0, t + H
-            return
-        out[0] = c2
-        out[1] = (c2 - self._node_wave(u_prev)) / H if ref is not None else 0.0
-        out[2] = ref[0] if ref is not None else t + H
-
-    def _advance(self, t: float, H: float) -> None:
-        if H > 0.0:
-            self._set_line_delay(self._line_step(H))
-            if self.interpolating:
-                ode = self._wave_inputs(t, H)
-                self._h_last = H
-                self._integrate(t, H, ode, hps_wave_rhs, hps_wave_advance)
-                return
-            self._h_last = H
-        super()._advance(t, H)
-
-
 # --- one supply for several valves ---------------------------------------------------------------------------------
 @njit(cache=True)
 def shared_incoming_wave(u, Zc_port):
@@ -340,6 +274,169 @@ def shared_hps_ports(u, x, p, y):
     y[2 * n + 2] = relief_flow_and_slope(p2, x[0], p)[0]
 
 
+RTOL = 1e-6
+"""The supply's relative tolerance (:attr:`HydraulicPowerSupply.rtol`, the default of every subsystem)."""
+
+
+# --- the compiled step on the frame (ehsm_physics.frame) -----------------------------------------------------------
+@njit(cache=True)
+def _node_wave(u, p, shared):
+    """``HydraulicPowerSupply._node_wave`` (``shared``: ``SharedSupply._node_wave``, n = len(u) / 2 branches): the
+    wave reaching the pump node for the port inputs u."""
+    if shared:
+        return shared_incoming_wave(u, (u.shape[0] // 2) * p[I_ZC])
+    return u[1] + p[I_ZC] * u[0]
+
+
+@njit(cache=True)
+def _frame_ode_inputs(t, H, u, u_prev, have_prev, p, shared, out):
+    """``_ode_inputs`` on the frame: ``u`` the host's inputs, ``u_prev`` those of the previous point
+    (``have_prev`` False: the first step, the rest wave held)."""
+    if not have_prev:
+        rest = np.empty(u.shape[0])
+        compiled_rest_inputs(u, u.shape[0] // 2, p[I_REST], rest)
+        out[0], out[1], out[2] = _node_wave(rest, p, shared), 0.0, t + H
+        return
+    linear, t_ref, _ = compiled_wave_reference(p[I_KDELAY], p[I_TLINE], t, H)
+    c2 = _node_wave(u, p, shared)
+    out[0] = c2
+    out[1] = (c2 - _node_wave(u_prev, p, shared)) / H if linear else 0.0
+    out[2] = t_ref
+
+
+@njit(cache=True)
+def _supply_frame_step(t, H, f, i, shared):
+    """``HydraulicPowerSupply.step`` (``shared``: ``SharedSupply.step``, n_ports = len(u) / 2) on its frame
+    (tlm.StartsAtRest, LinesFollowingTheStep, ``_advance`` with its kernel, the outputs and their finite check), bit
+    for bit; on failure the frame restored and the impedance that of the restored last full step, as
+    ``set_extra_state`` leaves it."""
+    if not frame.legal_step(t, H):
+        return frame.STEP_REFUSED
+    hwork, u, y, x, p, atol, extra, _, work, stats, iwork = frame.views(f, i)
+    frame.save(f, i)
+    nu = u.shape[0]
+    u_last = extra[E_U_LAST:E_U_LAST + nu]
+    ode = extra[E_U_LAST + nu:E_U_LAST + nu + 3]
+    extra[E_STEPS] = min(extra[E_STEPS] + 1.0, 2.0)
+    held = np.empty(nu)                     # StartsAtRest.step_inputs
+    if compiled_uses_rest_inputs(extra[E_STEPS], p[I_TLINE]):
+        compiled_rest_inputs(u, nu // 2, p[I_REST], held)
+    else:
+        held[:] = u
+    code = integrator.OK
+    if H > 0.0:
+        h_lines, extra[E_H_LINE] = compiled_line_step(H, extra[E_H_LINE])
+        p[I_ZC] = p[I_B] * compiled_line_delay(p[I_KDELAY], p[I_TLINE], h_lines) / p[I_V]
+        if p[I_WAVE] == 1.0:                # LinesFollowingTheStep._wave_inputs
+            _frame_ode_inputs(t, H, u, u_last, extra[E_H_LAST] > 0.0, p, shared, ode)
+            u_last[:] = held
+            extra[E_H_LAST] = H
+            code = hps_wave_advance(x, t, H, ode, p, atol, RTOL, hwork, stats, work, iwork)
+        else:
+            extra[E_H_LAST] = H
+            if shared:
+                code = shared_hps_advance(x, t, H, held, p, atol, RTOL, hwork, stats, work, iwork)
+            else:
+                code = hps_advance(x, t, H, held, p, atol, RTOL, hwork, stats, work, iwork)
+    if code == integrator.OK:
+        f[0] = t + H
+        if shared:
+            shared_hps_ports(held, x, p, y)
+        else:
+            hps_port(held, x, p, y)
+        if frame.all_finite(y):
+            i[frame.H_DIRTY] = 0
+            return frame.STEP_OK
+    frame.restore(f, i)
+    p[I_ZC] = p[I_B] * compiled_line_delay(p[I_KDELAY], p[I_TLINE], extra[E_H_LINE]) / p[I_V]
+    return frame.STEP_FAILED
+
+
+@njit(cache=True)
+def hps_frame_step(t, H, f, i):
+    return _supply_frame_step(t, H, f, i, False)
+
+
+@njit(cache=True)
+def shared_supply_frame_step(t, H, f, i):
+    return _supply_frame_step(t, H, f, i, True)
+
+
+# --- the subsystems ------------------------------------------------------------------------------------------------
+class HydraulicPowerSupply(LinesFollowingTheStep, Subsystem):
+    """Gear pump + pilot-operated relief valve + outlet volume, C-type at port P (see the module docstring)."""
+
+    name = "HPS"
+    parameters = HPS_PARAMETERS
+    inputs = (
+        Variable("P_q", "m3/s", "flow from the Q-type side into the supply node"),
+        Variable("P_p", "Pa", "port pressure the Q-type side used"),
+    )
+    outputs = (
+        Variable("P_c", "Pa", "TLM wave variable published at port P"),
+        Variable("P_Zc", "Pa.s/m3", "TLM characteristic impedance of port P, B T_line / V_hps"),
+        Variable("p", "Pa", "pump/relief node pressure"),
+        Variable("Q_pump", "m3/s", "pump delivery"),
+        Variable("Q_relief", "m3/s", "relief valve flow to tank"),
+    )
+    states = (
+        Variable("y_rv", "Pa", "relief main-stage opening, as the pressure override it passes at steady state",
+                 start=0.0, lo=0.0, atol=1.0),
+    )
+    ports = (Port("P", "C", "supply line (V_hps) from the pump/relief node", rest="P_p0"),)
+    constraints = WAVE_CONSTRAINTS
+    rhs = staticmethod(hps_rhs)
+    kernel = staticmethod(hps_advance)
+    frame_step = staticmethod(hps_frame_step)
+    rtol = RTOL
+    n_ode = 3
+
+    def pack(self, values: Mapping[str, float]) -> np.ndarray:
+        prm = np.zeros(N_PACKED)
+        prm[I_B], prm[I_RHO], prm[I_NU] = values["B"], values["rho"], values["nu"]
+        prm[I_CD], prm[I_RECR] = values["Cd"], values["Re_cr"]
+        prm[I_QDISP] = values["D_p"] * values["n_p"] / 60.0
+        prm[I_GLEAK], prm[I_KRV], prm[I_PCR] = values["G_leak"], values["K_rv"], values["p_cr"]
+        prm[I_TAU] = values["tau_rv"]
+        prm[I_ZC] = line_impedance(values["B"], values["T_line"], values["V_hps"])
+        prm[I_V], prm[I_TLINE] = values["V_hps"], values["T_line"]
+        prm[I_KDELAY], prm[I_WAVE], prm[I_REST] = values["line_delay_steps"], values["wave_interpolation"], \
+            values["P_p0"]
+        return prm
+
+    def compute_outputs(self) -> None:
+        hps_port(self.step_inputs(), self.x, self.p, self.y)     # until the second step the line at rest
+
+    def _set_line_delay(self, H: float) -> None:
+        """Impedance of the line that carries V_hps for a step of H (tlm.line_delay)."""
+        self.p[I_ZC] = line_impedance(self.values["B"], line_delay(self.values, H), self.values["V_hps"])
+
+    def _node_wave(self, u) -> float:
+        """The wave c2 reaching the pump node for port inputs u (Pa)."""
+        return float(u[1] + self.p[I_ZC] * u[0])
+
+    def _ode_inputs(self, t: float, H: float, u_prev, out) -> None:
+        c2 = self._node_wave(self.u)
+        ref = wave_reference_time(self.values, t, H)
+        if u_prev is None:                      # the first step: the rest wave held
+            out[0], out[1], out[2] = self._node_wave(self.rest_inputs()), 0.0, t + H
+            return
+        out[0] = c2
+        out[1] = (c2 - self._node_wave(u_prev)) / H if ref is not None else 0.0
+        out[2] = ref[0] if ref is not None else t + H
+
+    def _advance(self, t: float, H: float) -> None:
+        if H > 0.0:
+            self._set_line_delay(self._line_step(H))
+            if self.interpolating:
+                ode = self._wave_inputs(t, H)
+                self._h_last = H
+                self._integrate(t, H, ode, hps_wave_rhs, hps_wave_advance)
+                return
+            self._h_last = H
+        super()._advance(t, H)
+
+
 class SharedSupply(HydraulicPowerSupply):
     """The HPS feeding ``n_ports`` valves: the pump node branches into n TLM lines, C-type at ports P1..Pn.
 
@@ -354,6 +451,7 @@ class SharedSupply(HydraulicPowerSupply):
     n_ports: int = 0
     rhs = staticmethod(shared_hps_rhs)
     kernel = staticmethod(shared_hps_advance)
+    frame_step = staticmethod(shared_supply_frame_step)
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
