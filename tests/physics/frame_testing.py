@@ -24,11 +24,16 @@ def comparable(model) -> np.ndarray:
 
 
 def kept_by_a_failed_step(model) -> np.ndarray:
-    """What a step refused or failed leaves as it was: the float frame without its saved section and the
-    integrator's work array (scratch, which a failed integration leaves changed on either path)."""
-    work = frame.views(model.frame, model.frame_ints)[8]
-    kept = comparable(model)
-    return kept[:kept.size - work.size]
+    """What a step refused or failed leaves as it was: the float frame without its saved section, the integrator's
+    work array (scratch, which a failed integration leaves changed on either path) and its tolerances (which a step
+    may set for itself: the motor's step-volume tolerances follow the step size)."""
+    _, _, _, _, _, atol, _, saved, work, _, _ = frame.views(model.frame, model.frame_ints)
+    f = model.frame
+
+    def offset(view) -> int:
+        return (view.ctypes.data - f.ctypes.data) // 8
+    return np.concatenate([f[:offset(atol)], f[offset(atol) + atol.size:offset(saved)],
+                           f[offset(saved) + saved.size:offset(work)]])
 
 
 def assert_same(reference, compiled, where: str) -> None:
