@@ -99,3 +99,16 @@ def test_the_exported_c_entry_takes_the_same_step(kind):
         assert c_step(compiled, t, 1e-4) == frame.STEP_OK
         assert_same(reference, compiled, f"C step {k}")
     assert c_step(compiled, math.nan, 1e-4) == frame.STEP_REFUSED
+
+
+@pytest.mark.parametrize("kind", [HydraulicPowerSupply, SharedSupply4])
+def test_tunable_parameters_changed_between_steps_are_seen_by_both(kind):
+    reference, compiled = run_both(lambda: kind(wave_interpolation=1.0), valve_demand(100), step_sequence(300, 1e-4))
+    for model in (reference, compiled):
+        model.set_parameter("p_cr", 150e5)
+        model.set_parameter("n_p", 2000.0)
+    assert_same(reference, compiled, "after the parameters changed")
+    for k in range(100):
+        assert step_both(reference, compiled, compiled.t, 1e-4)
+        assert_same(reference, compiled, f"step {k} after the parameters changed")
+    assert compiled.y[-1] > 0.0, "the relief did not open at the lowered cracking pressure"
