@@ -122,20 +122,24 @@ class SubsystemCore:
     def _compiled_path(self):
         """What the FMU binary may answer without Python (ehsm_build/native/pythonfmu/CompiledPath.hpp), asked after
         every call that entered Python: None, or (the frame's and the int frame's addresses, the kind's compiled step
-        and output update as C functions, the step size a step here took last, where the dirty flag is, the table
+        and output update as C functions, the step size it may take (NaN: any), where the dirty flag is, the table
         (value reference, kind, frame offset, lo, hi) of the inputs (1), outputs (2) and states (3)).
 
         Granted only while the compiled step cannot differ from :meth:`do_step`: the instance initialised, not
-        terminated, no value refused, a step of the last checked size (:meth:`_check_step`); the kind has a compiled
-        step (:attr:`ehsm_physics.component.Subsystem.frame_step`) and the host did not choose the Python path."""
+        terminated, no value refused, a step taken here since (the first step, and the first after a parameter or a
+        state was set, is Python's), and :meth:`_check_step` silent: any step size when it has nothing left to say (a
+        host whose step varies in its last bits, as fmpy's ``simulate_fmu`` computes it, stays on the compiled path),
+        else only the size last checked; the kind has a compiled step
+        (:attr:`ehsm_physics.component.Subsystem.frame_step`) and the host did not choose the Python path."""
         model = self.model
         kind = type(model)
         if not self._compiled_calls or kind.frame_step is None or not self._initialized or self._terminated \
                 or self._problems or self._h_checked is None:
             return None
         outputs = None if kind.frame_outputs is None else frame.c_entry(kind.frame_outputs, outputs=True).address
+        step_size = math.nan if self._step_size_unchecked() else self._h_checked
         return (model.frame.ctypes.data, model.frame_ints.ctypes.data, frame.c_entry(kind.frame_step).address,
-                outputs, self._h_checked, frame.H_DIRTY, self._frame_table(model))
+                outputs, step_size, frame.H_DIRTY, self._frame_table(model))
 
     def _frame_table(self, model: Subsystem) -> tuple:
         if self._compiled_table is None or self._compiled_table[0] is not model:
@@ -448,14 +452,19 @@ class SubsystemCore:
                      f"{type(exc).__name__}: {exc}", self.Status.discard)
         return False
 
+    def _step_size_unchecked(self) -> bool:
+        """Whether :meth:`_check_step` has nothing left to say about any step size: no fixed line delay, or its
+        warning already given."""
+        values = self.model.values
+        return self._warned_step or "T_line" not in values or values.get("line_delay_steps", 0.0) > 0.0
+
     def _check_step(self, step_size: float) -> None:
         """Warn once when a fixed line delay fits neither schedule: T_line must be H (Jacobi) or H / 2
         (Gauss-Seidel) for the line to carry its volume (ehsm_physics.tlm); with line_delay_steps > 0 the delay
         follows the step and there is nothing to check."""
-        values = self.model.values
-        if self._warned_step or "T_line" not in values or values.get("line_delay_steps", 0.0) > 0.0:
+        if self._step_size_unchecked():
             return
-        t_line = values["T_line"]
+        t_line = self.model.values["T_line"]
         if all(abs(k * step_size - t_line) > 1e-9 * t_line for k in (1.0, 0.5)):
             self._warned_step = True
             self.log(f"{self.subsystem.name}: communication step {step_size:g} s fits neither T_line = H (Jacobi) "

@@ -5,9 +5,11 @@ fmpy's native logger proxy is process-wide: every instance in the process uses t
 """
 from __future__ import annotations
 
+import collections
 import math
 import shutil
 import subprocess
+import sys
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -195,3 +197,31 @@ def master_run(fmu: Path, values: dict, outputs: list[str], steps: int, h: float
     finally:
         slave.free()
     return rows
+
+
+PYTHON_CALLS = ("do_step", "_set_floats", "_get_floats")
+
+
+class PythonCalls:
+    """Counts the FMU model's Python calls per instance (``self`` of the method) while active: in an in-process
+    host the FMU's Python methods run on the host's thread, so its profiler sees them (tests of the compiled call
+    path, which must not enter Python)."""
+
+    def __init__(self):
+        self.counts: dict[int, collections.Counter] = collections.defaultdict(collections.Counter)
+
+    def _profile(self, frame, event, arg):
+        if event == "call" and frame.f_code.co_name in PYTHON_CALLS:
+            self.counts[id(frame.f_locals.get("self"))][frame.f_code.co_name] += 1
+
+    def __enter__(self):
+        self.counts.clear()
+        sys.setprofile(self._profile)
+        return self
+
+    def __exit__(self, *exc):
+        sys.setprofile(None)
+        return False
+
+    def totals(self) -> list[collections.Counter]:
+        return sorted(self.counts.values(), key=lambda c: sum(c.values()))

@@ -3,15 +3,16 @@
 // Setting inputs, reading outputs and taking a step run here, on the subsystem's frame (ehsm_physics/frame.py), and
 // in the subsystem kind's compiled step, a numba cfunc called by address, without the interpreter or the GIL. The
 // Python model (ehsm_fmi/core.py) stays the reference: it grants the path with `_compiled_path()` (the frame's
-// addresses, the entry points, the step size it checked and a table of the value references the path may touch),
-// and only while a step could change nothing the path does not know: initialised, not terminated, no value refused,
-// the step size one the model has checked. The wrapper asks again after every call that entered Python (`refresh`),
-// with the GIL held; until then the addresses stay valid, as only such a call can replace the model's frame.
+// addresses, the entry points, the step sizes it allows and a table of the value references the path may touch),
+// and only while a step could change nothing the path does not know: initialised, not terminated, no value
+// refused, a step size the model's own check has nothing to say about. The wrapper asks again after every call that
+// entered Python (`refresh`), with the GIL held; until then the addresses stay valid, as only such a call can
+// replace the model's frame.
 //
 // Everything the path does not take goes to Python, which answers it as before: a value reference it does not
-// know, a value not finite or out of range, a step of another size, a step or an output update that fails (both
-// leave the frame as it was, and the Python step then says why), an output not finite. `EHSM_FMU_CALL_PATH=python`
-// in the host's environment at instantiation keeps every call on the Python path (ehsm_fmi/core.py).
+// know, a value not finite or out of range, a step of a size not granted, a step or an output update that fails
+// (both leave the frame as it was, and the Python step then says why), an output not finite.
+// `EHSM_FMU_CALL_PATH=python` in the host's environment at instantiation keeps every call on the Python path.
 #pragma once
 
 #include <Python.h>
@@ -82,10 +83,11 @@ public:
         return true;
     }
 
-    // fmi2DoStep / fmi3DoStep of the checked size: true after a step taken; false leaves the frame as it was.
+    // fmi2DoStep / fmi3DoStep of a granted size (h_ NaN: any): true after a step taken; false leaves the frame as
+    // it was.
     bool step(double t, double h)
     {
-        return on_ && h == h_ && step_(t, h, f_, i_) == OK;
+        return on_ && (h == h_ || std::isnan(h_)) && step_(t, h, f_, i_) == OK;
     }
 
 private:
