@@ -14,9 +14,11 @@ header (the lengths below, so that compiled code finds every section), the integ
 
 A kind's ``frame_step(t, H, f, i) -> int32`` returns :data:`STEP_OK` after a step taken (``y`` updated, the
 ``dirty`` flag cleared) and anything else after a step refused (an illegal ``t`` or ``H``, an integrator failure,
-an output not finite), with the frame exactly as before the step: the caller then takes the step again on the Python
-path, which says why. A kind's step calls :func:`save` first, right after :func:`legal_step`: a compiled exception
-later in the step (a division by zero) is then undone by the C entry, which restores the frame and returns 0.
+an output not finite), with the frame as before the step (but for scratch the next step sets again: the integrator's
+work, and tolerances a kind sets from the step size, both also left so by the Python step): the caller then takes
+the step again on the Python path, which says why. A kind's step calls :func:`save` first, right after
+:func:`legal_step`: a compiled exception later in the step (a division by zero) is then undone by the C entry, which
+restores the frame and returns 0.
 """
 from __future__ import annotations
 

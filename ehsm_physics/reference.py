@@ -52,7 +52,8 @@ O_EHSV = 0
 O_MOT = O_EHSV + sv.N_PACK
 O_HPS = O_MOT + mot.N_PACKED
 O_CTL = O_HPS + hps.N_PACKED
-N_CTL = 8
+N_CTL = 9
+"""The longest controller packing (the PD-PI: its eight gains and limits, then theta_interpolation)."""
 O_OWN = O_CTL + N_CTL
 R_VA, R_VB, R_CTRL, R_SUPPLY, R_PS = range(O_OWN, O_OWN + 5)
 N_PARAMS = O_OWN + 5

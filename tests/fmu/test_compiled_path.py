@@ -95,7 +95,7 @@ def test_what_the_compiled_path_does_not_take_is_answered_by_python_as_before(bu
         for inst in pair:
             inst.set({"theta": 0.1})
             inst.step(3)
-            inst.fmu.doStep(inst.t, inst.h / 2)             # another step size: through Python, checked there
+            inst.fmu.doStep(inst.t, inst.h / 2)             # another step size (granted: the PID has no line to check)
             inst.t += inst.h / 2
             inst.set({"Kp": 30.0})                         # a tunable parameter between steps
             inst.step(3)
