@@ -8,7 +8,8 @@ this tree with ``EHSM_FMU_CALL_PATH=python`` (every FMU call through the FMUs' P
 call path saves), and the baseline tree (an older worktree with its own ``.venv`` and ``dist``). The figure is the
 execution's wall time from the run's manifest.json (``wall_time_s``: from the start of the execution to its end, so
 interpreter start-up, loading and the result files are outside it). Rounds alternate the three (the machine is
-shared); medians and spreads (min - max) are printed with the machine's load. ``--update-doc`` writes the table into
+shared); medians and spreads (min - max) are printed with the machine's load, and whether this tree's results.csv
+was byte for byte the same on both call paths in every round. ``--update-doc`` writes the table into
 docs/performance.md.
 """
 from __future__ import annotations
@@ -44,16 +45,19 @@ def run_once(tree: Path, scenario: str, out: Path, python_path: bool = False) ->
 
 def measure(baseline: Path, scenario: str, repeats: int, log=print) -> dict:
     rows = {"this tree": [], "this tree, EHSM_FMU_CALL_PATH=python": [], f"baseline {baseline}": []}
+    same: list[bool] = []
     with tempfile.TemporaryDirectory(prefix="ehsm-scenario-loop-") as tmp:
         for r in range(repeats):
             log(f"round {r + 1}/{repeats}", flush=True)
             rows["this tree"].append(run_once(ROOT, scenario, Path(tmp) / f"new{r}"))
             rows["this tree, EHSM_FMU_CALL_PATH=python"].append(run_once(ROOT, scenario, Path(tmp) / f"py{r}", True))
             rows[f"baseline {baseline}"].append(run_once(baseline, scenario, Path(tmp) / f"old{r}"))
+            same.append((Path(tmp) / f"new{r}" / "results.csv").read_bytes()
+                        == (Path(tmp) / f"py{r}" / "results.csv").read_bytes())
     commit = subprocess.run(["git", "-C", str(baseline), "log", "-1", "--format=%h"], capture_output=True,
                             text=True).stdout.strip()
     return {"scenario": scenario, "repeats": repeats, "baseline_commit": commit, "cpus": os.cpu_count(),
-            "load_average": os.getloadavg()[0],
+            "load_average": os.getloadavg()[0], "results_identical_on_both_call_paths": all(same),
             "rows": {k: {"median_s": statistics.median(v), "min_s": min(v), "max_s": max(v)} for k, v in rows.items()}}
 
 
@@ -70,7 +74,9 @@ def table(m: dict) -> str:
     verdict = "met" if speedup >= TARGET_SPEEDUP else "NOT met"
     return (f"`ehsm run scenarios/{m['scenario']}.toml`, {m['repeats']} rounds, {m['cpus']} CPUs, load average "
             f"{m['load_average']:.1f}; median (min - max)\n\n" + "\n".join(lines) +
-            f"\n\n- this tree {speedup:.2f} x faster than the baseline (target >= {TARGET_SPEEDUP:g}): {verdict}")
+            f"\n\n- this tree {speedup:.2f} x faster than the baseline (target >= {TARGET_SPEEDUP:g}): {verdict}"
+            f"\n- results.csv of this tree byte for byte the same on both call paths in every round: "
+            f"{'yes' if m['results_identical_on_both_call_paths'] else 'NO'}")
 
 
 def main(argv=None) -> int:

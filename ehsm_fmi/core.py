@@ -89,7 +89,7 @@ class SubsystemCore:
         self._dirty = False
         self._warned_step = False
         self._h_checked: float | None = None   # the step size the last step taken here had (checked by _check_step)
-        self._compiled_calls = self._call_path() == "compiled"
+        self._compiled_calls = self._call_path() == "compiled" and self._load_compiled_entries()
         self._compiled_table: tuple[Subsystem, tuple] | None = None
         self._getters: dict[int, Any] = {}
         self._setters: dict[int, Any] = {}
@@ -118,6 +118,22 @@ class SubsystemCore:
                      f"the compiled call path is used", self.Status.warning)
             return "compiled"
         return chosen
+
+    def _load_compiled_entries(self) -> bool:
+        """Load the kind's compiled step and output update as C functions now, at instantiation (from the kernel
+        cache; the first steps would pay it otherwise); False, with a warning, when they cannot be had."""
+        kind = self.subsystem
+        if kind.frame_step is None:
+            return False
+        try:
+            frame.c_entry(kind.frame_step)
+            if kind.frame_outputs is not None:
+                frame.c_entry(kind.frame_outputs, outputs=True)
+        except Exception as exc:  # noqa: BLE001 - the Python path answers every call instead
+            self.log(f"{kind.name}: the compiled call path is not available ({type(exc).__name__}: {exc}); every "
+                     f"call takes the Python path", self.Status.warning)
+            return False
+        return True
 
     def _compiled_path(self):
         """What the FMU binary may answer without Python (ehsm_build/native/pythonfmu/CompiledPath.hpp), asked after
