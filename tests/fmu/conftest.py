@@ -1,4 +1,4 @@
-"""Session fixtures of the FMU tests: every FMU built once into a temporary folder, plus the toy FMU."""
+"""Session fixtures of the FMU tests: every FMU of the catalogue (the session's shared build), plus the toy FMU."""
 from __future__ import annotations
 
 import shutil
@@ -21,11 +21,9 @@ def fmu_dir(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def built(fmu_dir):
+def built(catalogue_fmus):
     """FMU name -> path of the built FMU (a missing physics class fails the build, loudly)."""
-    from ehsm_build.build import FMU_SRC, build_fmu
-
-    return {name: build_fmu(FMU_SRC / f"{name}.py", fmu_dir) for name in FMU_SUBSYSTEMS}
+    return catalogue_fmus(FMU_SUBSYSTEMS)
 
 
 @pytest.fixture(params=list(FMU_SUBSYSTEMS))

@@ -1,5 +1,5 @@
 """Session fixtures of the robustness tests: every FMU of the catalogue but HPS2 (HPS4 covers the shared supply)
-built once into a temporary folder, the faulty FMU, and a private FMU cache folder (so the tests can check that
+from the session's shared build, the faulty FMU, and a private FMU cache folder (so the tests can check that
 nothing is left behind in it)."""
 from __future__ import annotations
 
@@ -17,12 +17,9 @@ FMU_NAMES = tuple(n for n in fmu_names() if n != "HPS2")
 
 
 @pytest.fixture(scope="session")
-def fmus(tmp_path_factory) -> dict[str, Path]:
+def fmus(catalogue_fmus) -> dict[str, Path]:
     """FMU name -> path, built from fmu_src/ (no smoke run: tests/fmu covers that)."""
-    from ehsm_build.build import FMU_SRC, build_fmu
-
-    out = tmp_path_factory.mktemp("robust_fmus")
-    return {name: build_fmu(FMU_SRC / f"{name}.py", out) for name in FMU_NAMES}
+    return catalogue_fmus(FMU_NAMES)
 
 
 @pytest.fixture(scope="session")
@@ -38,3 +35,4 @@ def fmu_cache(tmp_path, monkeypatch) -> Path:
     cache = tmp_path / "fmu_cache"
     monkeypatch.setenv("EHSM_CACHE_DIR", str(cache))
     return cache
+

@@ -1,5 +1,6 @@
-"""Fixtures of the scenario tests: the FMUs the shipped scenarios use, built once from the catalogue (fmu_src/;
-dist/ is a build product, absent on a fresh clone), and a runner that points every scenario component at them."""
+"""Fixtures of the scenario tests: the FMUs the shipped scenarios use, from the session's shared build of the
+catalogue (fmu_src/; dist/ is a build product, absent on a fresh clone), and a runner that points every scenario
+component at them."""
 from __future__ import annotations
 
 import sys
@@ -19,11 +20,8 @@ sys.path.insert(0, str(HERE))
 
 
 @pytest.fixture(scope="session")
-def fmus(tmp_path_factory):
-    from ehsm_build.build import FMU_SRC, build_fmu
-
-    out = tmp_path_factory.mktemp("scenario-fmus")
-    return {name: build_fmu(FMU_SRC / f"{name}.py", out) for name in FMU_NAMES}
+def fmus(catalogue_fmus):
+    return catalogue_fmus(FMU_NAMES)
 
 
 @pytest.fixture

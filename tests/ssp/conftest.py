@@ -1,5 +1,5 @@
-"""Fixtures of the SSP tests: the FMUs they use, built once from fmu_src/ (dist/ is a build product, absent on a
-fresh clone), and small scenarios written against them."""
+"""Fixtures of the SSP tests: the FMUs they use, from the session's shared build of fmu_src/ (dist/ is a build
+product, absent on a fresh clone), and small scenarios written against them."""
 from __future__ import annotations
 
 import stat
@@ -19,11 +19,8 @@ TLM_LINES = [f"motor{{k}}.{p}_{v} -> valve{{k}}.{p}_{v}" for p in "AB" for v in 
 
 
 @pytest.fixture(scope="session")
-def ssp_fmus(tmp_path_factory):
-    from ehsm_build.build import FMU_SRC, build_fmu
-
-    out = tmp_path_factory.mktemp("ssp-fmus")
-    return {name: build_fmu(FMU_SRC / f"{name}.py", out) for name in SSP_FMUS}
+def ssp_fmus(catalogue_fmus):
+    return catalogue_fmus(SSP_FMUS)
 
 
 def _connections(lines) -> str:

@@ -63,11 +63,8 @@ def _results(folder: Path) -> dict[str, np.ndarray]:
 
 
 @pytest.fixture(scope="module")
-def fmi3_fmus(tmp_path_factory) -> dict[str, Path]:
-    from ehsm_build.build import build_all
-
-    out = tmp_path_factory.mktemp("ssp-fmus-fmi3")
-    return {p.stem: p for p in build_all(out, FMUS, smoke=False, fmi=3)}
+def fmi3_fmus(catalogue_fmus) -> dict[str, Path]:
+    return catalogue_fmus(FMUS, fmi=3)
 
 
 @pytest.fixture(scope="module")

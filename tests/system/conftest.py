@@ -1,5 +1,5 @@
 """Fixtures of the system tests (bonds, line delays, parameter checks, results on disk): the FMUs the shipped
-scenarios use, built once from the catalogue (fmu_src/), and scenario runs on them."""
+scenarios use, from the session's shared build of the catalogue (fmu_src/), and scenario runs on them."""
 from __future__ import annotations
 
 import tomllib
@@ -35,11 +35,8 @@ def set_args(overrides: dict) -> list[str]:
 
 
 @pytest.fixture(scope="session")
-def fmus(tmp_path_factory):
-    from ehsm_build.build import FMU_SRC, build_fmu
-
-    out = tmp_path_factory.mktemp("bond-fmus")
-    return {name: build_fmu(FMU_SRC / f"{name}.py", out) for name in FMU_NAMES}
+def fmus(catalogue_fmus):
+    return catalogue_fmus(FMU_NAMES)
 
 
 def fmu_overrides(path: Path, fmus: dict) -> dict:

@@ -6,13 +6,12 @@ from pathlib import Path
 
 import pytest
 
-from ehsm_build.build import FMU_SRC, build_fmu
 from ehsm.validate import validate_fmu
 
 
 @pytest.fixture(scope="module")
-def motor_fmu(tmp_path_factory):
-    return build_fmu(FMU_SRC / "BentAxisMotor.py", tmp_path_factory.mktemp("ports"))
+def motor_fmu(catalogue_fmus):
+    return catalogue_fmus(["BentAxisMotor"])["BentAxisMotor"]
 
 
 def _with_description(src: Path, dst: Path, edit) -> Path:

@@ -1,33 +1,23 @@
 """Every FMU of this project passes ``ehsm validate`` with no error and no warning.
 
-The FMUs are built once per session with ``ehsm build --out <tmp> --no-smoke`` (the validator's dynamic checks
-cover more than the build's smoke run). The FMUs are those of the catalogue (fmu_src/); a build that fails, or an FMU
-missing from its output, fails the tests: nothing here is skipped.
+The FMUs are the session's shared build of the catalogue (fmu_src/, tests/shared_fmus.py: what ``ehsm build
+--no-smoke`` writes, the validator's dynamic checks cover more than the build's smoke run; the command itself is
+tested by tests/fmu/test_units_and_build.py). A build that fails fails the tests: nothing here is skipped.
 """
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 from ehsm_fmi.catalog import fmu_names
 
-ROOT = Path(__file__).resolve().parents[2]
 NAMES = fmu_names()
 
 
 @pytest.fixture(scope="session")
-def project_fmus(tmp_path_factory) -> dict[str, Path]:
-    out = tmp_path_factory.mktemp("project_fmus")
-    proc = subprocess.run([sys.executable, "-m", "ehsm.commands.cli", "build", "--out", str(out), "--no-smoke"],
-                          capture_output=True, text=True, timeout=600, cwd=ROOT)
-    if proc.returncode != 0:
-        pytest.fail(f"ehsm build failed:\n{proc.stdout}\n{proc.stderr}")
-    missing = [n for n in NAMES if not (out / f"{n}.fmu").is_file()]
-    assert not missing, f"ehsm build wrote no FMU for {', '.join(missing)}:\n{proc.stdout}"
-    return {n: out / f"{n}.fmu" for n in NAMES}
+def project_fmus(catalogue_fmus) -> dict[str, Path]:
+    return catalogue_fmus(NAMES)
 
 
 @pytest.mark.parametrize("name", NAMES)
