@@ -36,3 +36,19 @@ def fmu_cache(tmp_path, monkeypatch) -> Path:
     monkeypatch.setenv("EHSM_CACHE_DIR", str(cache))
     return cache
 
+
+@pytest.fixture
+def run_cache(tmp_path, monkeypatch) -> Path:
+    """A fresh $EHSM_CACHE_DIR for the master's FMU extraction whose ``numba/`` is a link to the session's kernel
+    cache (the one every other test loads its kernels from): the runs check what they extract and leave behind, and
+    load the FMUs' kernels instead of compiling all of them again in each test (up to a minute of a test's time,
+    and a compilation inside a call that experiment.call_timeout watches)."""
+    from ehsm_physics import _numba_cache
+
+    kernels = _numba_cache.cache_base() / "numba"
+    kernels.mkdir(parents=True, exist_ok=True)
+    cache = tmp_path / "fmu_cache"
+    cache.mkdir()
+    (cache / "numba").symlink_to(kernels, target_is_directory=True)
+    monkeypatch.setenv("EHSM_CACHE_DIR", str(cache))
+    return cache

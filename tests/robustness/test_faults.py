@@ -88,7 +88,7 @@ def assert_outputs_complete(out: Path) -> None:
     (1, "faulty", ["fmi2DoStep", "Fatal", "exception injected"]),
     (2, "faulty", ["non-finite output", "y = nan", "status OK"]),
 ])
-def test_component_failing_at_a_chosen_time(tmp_path, fmus, faulty_fmu, fmu_cache, capsys, mode, component,
+def test_component_failing_at_a_chosen_time(tmp_path, fmus, faulty_fmu, run_cache, capsys, mode, component,
                                             words):
     out = tmp_path / "out"
     code = main(["run", str(faulty_scenario(tmp_path, faulty_fmu, fmus["PID"], mode)), "--out", str(out)])
@@ -108,7 +108,7 @@ def test_component_failing_at_a_chosen_time(tmp_path, fmus, faulty_fmu, fmu_cach
     assert_outputs_complete(out)
 
 
-def test_hung_fmu_is_aborted_by_the_call_timeout(tmp_path, fmus, faulty_fmu, fmu_cache):
+def test_hung_fmu_is_aborted_by_the_call_timeout(tmp_path, fmus, faulty_fmu, run_cache):
     """mode 3 loops forever in do_step; experiment.call_timeout = 5 s (more than fmi2Instantiate takes on a loaded
     machine). The run goes in a child process so that a broken watchdog fails the test (after 120 s) instead of
     hanging the test session."""
@@ -139,7 +139,7 @@ def test_call_timeout_is_validated(tmp_path):
         load_system(scen)
 
 
-def test_watchdog_does_not_fire_on_a_healthy_run(tmp_path, fmus, faulty_fmu, fmu_cache):
+def test_watchdog_does_not_fire_on_a_healthy_run(tmp_path, fmus, faulty_fmu, run_cache):
     """A healthy run with a timeout of 5 s (each call takes microseconds; fmi2Instantiate up to a second or two)
     completes; the timer and the SIGALRM handler are restored afterwards."""
     scen = faulty_scenario(tmp_path, faulty_fmu, fmus["PID"], 0, stop=0.05, extra="call_timeout = 5.0")
@@ -262,7 +262,7 @@ def test_interrupt_while_writing_keeps_the_previous_files(tmp_path, monkeypatch)
     assert_outputs_complete(out)
 
 
-def test_sigint_during_a_closed_loop_run(tmp_path, fmus, fmu_cache):
+def test_sigint_during_a_closed_loop_run(tmp_path, fmus, run_cache):
     """``ehsm run`` of the closed loop (HPS, EHSV, motor, PID) in a child process, SIGINT once results are being
     produced: exit status 130, a complete partial CSV and MAT, manifest status "interrupted"."""
     scen = Path(__file__).resolve().parents[2] / "scenarios" / "default.toml"
@@ -272,7 +272,7 @@ def test_sigint_during_a_closed_loop_run(tmp_path, fmus, fmu_cache):
     local = tmp_path / "default.toml"
     local.write_text(text)
     out = tmp_path / "out"
-    env = dict(os.environ, EHSM_CACHE_DIR=str(fmu_cache))
+    env = dict(os.environ, EHSM_CACHE_DIR=str(run_cache))
     proc = subprocess.Popen([sys.executable, "-m", "ehsm.commands.cli", "run", str(local), "--out", str(out),
                              "--progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     fd = proc.stderr.fileno()

@@ -21,10 +21,10 @@ SOAK = Path(__file__).resolve().parent / "soak.py"
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def run_soak(args, tmp_path, fmu_cache, timeout=600) -> dict:
+def run_soak(args, tmp_path, cache, timeout=600) -> dict:
     tmp = tmp_path / "tmpdir"
     tmp.mkdir(exist_ok=True)
-    env = dict(os.environ, TMPDIR=str(tmp), EHSM_CACHE_DIR=str(fmu_cache))
+    env = dict(os.environ, TMPDIR=str(tmp), EHSM_CACHE_DIR=str(cache))
     proc = subprocess.run([sys.executable, str(SOAK), *map(str, args)], capture_output=True, text=True,
                           env=env, timeout=timeout)
     line = next((x for x in proc.stdout.splitlines() if x.startswith("SOAK ")), None)
@@ -41,8 +41,8 @@ def cache_is_clean(cache: Path) -> None:
             assert (p / "modelDescription.xml").is_file()
 
 
-def test_instantiate_free_cycles_do_not_leak(fmus, tmp_path, fmu_cache):
-    res = run_soak(["cycles", 50, *fmus.values()], tmp_path, fmu_cache)
+def test_instantiate_free_cycles_do_not_leak(fmus, tmp_path, run_cache):
+    res = run_soak(["cycles", 50, *fmus.values()], tmp_path, run_cache)
     assert set(res) == set(fmus)
     for name, r in res.items():
         assert r["non_finite"] == 0, name
@@ -51,11 +51,11 @@ def test_instantiate_free_cycles_do_not_leak(fmus, tmp_path, fmu_cache):
     # pythonfmu adds the resources folder to sys.path at every fmi2Instantiate; the prologue drops the repeats,
     # so after 6 x 60 instantiations there is one entry per FMU, not 360
     assert max(r["sys_path_growth"] for r in res.values()) <= len(fmus)
-    cache_is_clean(fmu_cache)
-    assert len([p for p in fmu_cache.iterdir() if p.name != "numba"]) == len(fmus)
+    cache_is_clean(run_cache)
+    assert len([p for p in run_cache.iterdir() if p.name != "numba"]) == len(fmus)
 
 
-def test_closed_loop_run_memory_and_descriptors_stay_flat(fmus, tmp_path, fmu_cache):
+def test_closed_loop_run_memory_and_descriptors_stay_flat(fmus, tmp_path, run_cache):
     """The two-axis closed loop of scenarios/default.toml (8 FMUs) for 0.3 s, 3,000 steps: RSS growth between 20 %
     and 100 % of the run below 8 MB (the recorder adds about 15 columns x 8 bytes per recorded row, well under
     1 MB here), no file descriptor opened for good."""
@@ -64,11 +64,11 @@ def test_closed_loop_run_memory_and_descriptors_stay_flat(fmus, tmp_path, fmu_ca
         text = text.replace(f'"../dist/{name}.fmu"', f'"{fmus[name]}"')
     scen = tmp_path / "default.toml"
     scen.write_text(text)
-    r = run_soak(["loop", scen, 0.3], tmp_path, fmu_cache)
+    r = run_soak(["loop", scen, 0.3], tmp_path, run_cache)
     assert r["status"] == "completed", r["reason"]
     assert r["ticks_between"] >= 2000, r          # sampled every 500 steps: growth measured over most of the run
     assert r["rss_growth_mb"] < 8.0 and r["fds_end"] <= r["fds_start"], r
-    cache_is_clean(fmu_cache)
+    cache_is_clean(run_cache)
 
 
 def test_fmpy_extract_in_tests_is_cleaned_up(fmus, tmp_path):
