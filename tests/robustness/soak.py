@@ -1,12 +1,15 @@
 """Soak runs in a fresh process, measured: resident memory (VmRSS) and open file descriptors.
 
-``python soak.py cycles N FMU...``: N instantiate / setupExperiment / initialise / 10 doStep / getReal /
-terminate / free cycles of every FMU through the master's :class:`ehsm.slaves.slave.FmuSlave` (extracted once into the
-SHA-keyed cache). ``python soak.py loop SCENARIO STOP``: one closed-loop run of a scenario to ``STOP`` seconds
-with memory sampled every 500 communication steps. Each prints one ``SOAK {json}`` line.
+``python soak.py cycles N [--keep-instances] FMU...``: N instantiate / setupExperiment / initialise / 10 doStep /
+getReal / terminate / free cycles of every FMU through the master's :class:`ehsm.slaves.slave.FmuSlave` (extracted
+once into the SHA-keyed cache); ``--keep-instances`` leaves out the free and keeps every instance alive, the leak
+the soak is for, so a test can show it is caught. ``python soak.py loop SCENARIO STOP``: one closed-loop run of a
+scenario to ``STOP`` seconds with memory sampled every 500 communication steps. Each prints one ``SOAK {json}`` line.
 
-Memory is sampled after a warm-up (the first 5 % of the cycles, at least 20: numba kernels loaded, caches
-filled), so the growth measured is what a long campaign would add.
+Memory is sampled after a warm-up (the first 5 % of the cycles, at least 3: kernels loaded from the cache, caches
+filled), so the growth measured is what a long campaign would add; then every ``stride`` cycles (every cycle up to
+200 cycles, about 100 samples beyond), which gives the median growth per cycle: a leak of every cycle shows in every
+interval, while the allocator's occasional arena steps (about 2 MB, one interval each) do not move the median.
 """
 from __future__ import annotations
 
@@ -29,18 +32,20 @@ def fds() -> int:
     return len(os.listdir("/proc/self/fd"))
 
 
-def cycles(n: int, paths: list[str]) -> dict:
+def cycles(n: int, paths: list[str], keep_instances: bool = False) -> dict:
     import numpy as np
 
     from ehsm.slaves.slave import FmuSlave, read_model_info
 
     out = {}
     path0 = len(sys.path)
+    kept = []
     for path in paths:
         info = read_model_info(path)
         outputs = info.outputs()
         buf = np.zeros(len(outputs))
-        warm = max(20, n // 20)
+        warm = max(3, n // 20)
+        stride = max(1, (n - warm) // 100)
         samples = []
         t0 = time.perf_counter()
         bad = 0
@@ -56,14 +61,18 @@ def cycles(n: int, paths: list[str]) -> dict:
             b.get()
             bad += int(not np.isfinite(buf).all())
             s.terminate()
-            s.free()
-            if k + 1 == warm or (k + 1) % max(1, n // 10) == 0:
+            if keep_instances:
+                kept.append(s)
+            else:
+                s.free()
+            if k + 1 >= warm and (k + 1 - warm) % stride == 0:
                 gc.collect()
                 samples.append((k + 1, rss_mb(), fds()))
-        w = next(x for x in samples if x[0] == warm)
-        end = samples[-1]
+        w, end = samples[0], samples[-1]
+        growth = [(b[1] - a[1]) / (b[0] - a[0]) for a, b in zip(samples, samples[1:])]
         out[info.name] = {"cycles": n, "warmup": warm, "rss_warm_mb": w[1], "rss_end_mb": end[1],
                           "rss_growth_mb_per_1000": (end[1] - w[1]) * 1000.0 / max(1, end[0] - w[0]),
+                          "rss_median_growth_mb_per_cycle": float(np.median(growth)) if growth else 0.0,
                           "fds_warm": w[2], "fds_end": end[2], "non_finite": bad,
                           "seconds": time.perf_counter() - t0, "samples": samples,
                           "sys_path_growth": len(sys.path) - path0}
@@ -99,7 +108,8 @@ def loop(scenario: str, stop: float, out_dir: str) -> dict:
 
 def main(argv: list[str]) -> None:
     if argv[0] == "cycles":
-        res = cycles(int(argv[1]), argv[2:])
+        keep = "--keep-instances" in argv[2:]
+        res = cycles(int(argv[1]), [a for a in argv[2:] if a != "--keep-instances"], keep_instances=keep)
     else:
         res = loop(argv[1], float(argv[2]), argv[3] if len(argv) > 3 else "")
     print("SOAK " + json.dumps(res), flush=True)
