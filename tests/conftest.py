@@ -1,4 +1,5 @@
-"""Fixtures every test directory shares: the catalogue's FMUs, built once per session (:mod:`shared_fmus`)."""
+"""What every test directory shares: the catalogue's FMUs, built once per session (:mod:`shared_fmus`), and the
+grouping of the tests for pytest-xdist (README's test command: ``-n 2 --dist loadgroup``)."""
 from __future__ import annotations
 
 import os
@@ -20,3 +21,13 @@ def catalogue_fmus(tmp_path_factory):
     if os.environ.get("PYTEST_XDIST_WORKER"):
         root = root.parent
     return lambda names, fmi=2: shared_build(root / "catalogue-fmus", names, fmi)[0]
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(items):
+    """A test without an ``xdist_group`` mark joins its file's group, so under ``--dist loadgroup`` a file runs in
+    one worker and its module fixtures are made once (xdist's ``loadfile``), while a group marked explicitly may
+    span files. Runs before xdist's own hook, which reads the marks."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
