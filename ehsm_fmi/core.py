@@ -137,9 +137,10 @@ class SubsystemCore:
 
     def _compiled_path(self):
         """What the FMU binary may answer without Python (ehsm_build/native/pythonfmu/CompiledPath.hpp), asked after
-        every call that entered Python: None, or (the frame's and the int frame's addresses, the kind's compiled step
-        and output update as C functions, the step size it may take (NaN: any), where the dirty flag is, the table
-        (value reference, kind, frame offset, lo, hi) of the inputs (1), outputs (2) and states (3)).
+        every call that entered Python: False (never: the Python path chosen, or no compiled step), None (not now), or
+        (the frame's and the int frame's addresses, the kind's compiled step and output update as C functions, the
+        step size it may take (NaN: any), where the dirty flag is, the table (value reference, kind, frame offset,
+        lo, hi) of the inputs (1), outputs (2) and states (3)).
 
         Granted only while the compiled step cannot differ from :meth:`do_step`: the instance initialised, not
         terminated, no value refused, a step taken here since (the first step, and the first after a parameter or a
@@ -148,10 +149,11 @@ class SubsystemCore:
         else only the size last checked; the kind has a compiled step
         (:attr:`ehsm_physics.component.Subsystem.frame_step`) and the host did not choose the Python path."""
         model = self.model
-        kind = type(model)
-        if not self._compiled_calls or kind.frame_step is None or not self._initialized or self._terminated \
-                or self._problems or self._h_checked is None:
+        if not self._compiled_calls:
+            return False
+        if not self._initialized or self._terminated or self._problems or self._h_checked is None:
             return None
+        kind = type(model)
         outputs = None if kind.frame_outputs is None else frame.c_entry(kind.frame_outputs, outputs=True).address
         step_size = math.nan if self._step_size_unchecked() else self._h_checked
         return (model.frame.ctypes.data, model.frame_ints.ctypes.data, frame.c_entry(kind.frame_step).address,

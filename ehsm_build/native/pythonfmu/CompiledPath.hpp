@@ -31,17 +31,31 @@ public:
     static constexpr int32_t OK = 1;
     enum Kind : uint8_t { NONE = 0, INPUT = 1, OUTPUT = 2, READ_ONLY = 3 };
 
-    // Ask the model again (the GIL held). Any surprise turns the path off: the Python path is always right.
+    // Ask the model again (the GIL held). Any surprise turns the path off: the Python path is always right. False
+    // from the model means never (the Python path chosen, or a kind without a compiled step): not asked again until
+    // `fresh` (a new model after fmi2Reset / fmi3Reset).
     void refresh(PyObject* instance)
     {
         on_ = false;
+        if (never_) return;
         PyObject* grant = PyObject_CallMethod(instance, "_compiled_path", nullptr);
         if (grant == nullptr) {
             PyErr_Clear();
             return;
         }
-        if (grant != Py_None && !parse(grant)) PyErr_Clear();
+        if (grant == Py_False) {
+            never_ = true;
+        } else if (grant != Py_None && !parse(grant)) {
+            PyErr_Clear();
+        }
         Py_DECREF(grant);
+    }
+
+    // The model was made again: ask it afresh.
+    void fresh(PyObject* instance)
+    {
+        never_ = false;
+        refresh(instance);
     }
 
     // The model is released: nothing here may be used any more.
@@ -133,6 +147,7 @@ private:
     }
 
     bool on_ = false;
+    bool never_ = false;
     double* f_ = nullptr;
     int64_t* i_ = nullptr;
     Entry step_ = nullptr;

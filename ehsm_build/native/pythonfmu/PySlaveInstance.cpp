@@ -368,7 +368,7 @@ public:
     {
         py_safe_run([this](PyGILState_STATE gilState) {
             initialize(gilState);
-            compiled_.refresh(pInstance_);
+            compiled_.fresh(pInstance_); // ehsm: CompiledPath.hpp
         });
     }
 

@@ -331,7 +331,7 @@ void PySlaveInstance::Reset()
 {
     py_safe_run([this](PyGILState_STATE gilState) {
         initialize(gilState);
-        compiled_.refresh(pInstance_); // ehsm: CompiledPath.hpp
+        compiled_.fresh(pInstance_); // ehsm: CompiledPath.hpp
     });
 }
 
