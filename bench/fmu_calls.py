@@ -39,7 +39,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "fmu"))
 sys.path.insert(0, str(ROOT / "tests" / "validate"))
 
-N_SHORT, N_LONG = 2_000, 22_000
+N_SHORT, N_LONG = 2_000, 202_000
+"""Steps of the short and the long run: 200,000 steps between them, so that a step of 1 us is 0.2 s, well above the
+spread of a process's start-up (tens of ms)."""
 C_FMU = "Feedthrough"
 DOC = ROOT / "docs" / "performance.md"
 BEGIN, END = "<!-- bench/fmu_calls.py: begin -->", "<!-- bench/fmu_calls.py: end -->"
@@ -70,16 +72,17 @@ def _per_step(host: list[str], unpacked, values: dict, output: str, env: dict) -
 
 
 def _physics_per_step(name: str, boundary: dict, h: float) -> float:
+    """Seconds per step of the subsystem's Python step in a Python loop, the difference of a long and a short run
+    from fresh instances at the boundary (as the hosts' figures)."""
     from ehsm_fmi.catalog import subsystem_class
 
     cls = subsystem_class(name)
-    model = cls(**boundary["params"])
-    model.u[:] = [boundary["inputs"].get(v.name, v.start) for v in cls.inputs]
-    model.x[:] = model.initial_state()
-    model.update_outputs()
 
     def run(n):
-        t = 0.0
+        model = cls(**boundary["params"])
+        model.u[:] = [boundary["inputs"].get(v.name, v.start) for v in cls.inputs]
+        model.update_outputs()
+        t = model.t
         t0 = time.perf_counter()
         for _ in range(n):
             model.step(t, h)
@@ -91,7 +94,9 @@ def _physics_per_step(name: str, boundary: dict, h: float) -> float:
 
 
 def _kernel_per_step(name: str, boundary: dict, h: float) -> float | None:
-    """Seconds per step of the kind's compiled step on its frame, in a compiled loop (None: the kind has none)."""
+    """Seconds per step of the kind's compiled step on its frame, in a compiled loop (None: the kind has none); like
+    the hosts' figures, the difference of a long and a short run, each from a fresh instance at the boundary (the
+    cost of a step depends on where the state is), the least of three."""
     from numba import njit
 
     from ehsm_fmi.catalog import subsystem_class
@@ -99,9 +104,6 @@ def _kernel_per_step(name: str, boundary: dict, h: float) -> float | None:
     cls = subsystem_class(name)
     if cls.frame_step is None:
         return None
-    model = cls(**boundary["params"])
-    model.u[:] = [boundary["inputs"].get(v.name, v.start) for v in cls.inputs]
-    model.update_outputs()
 
     @njit
     def loop(step, n, t, h, f, i):
@@ -112,6 +114,9 @@ def _kernel_per_step(name: str, boundary: dict, h: float) -> float | None:
         return failed
 
     def run(n):
+        model = cls(**boundary["params"])
+        model.u[:] = [boundary["inputs"].get(v.name, v.start) for v in cls.inputs]
+        model.update_outputs()
         t0 = time.perf_counter()
         failed = loop(cls.frame_step, n, model.t, h, model.frame, model.frame_ints)
         if failed:
