@@ -71,6 +71,14 @@ def _per_step(host: list[str], unpacked, values: dict, output: str, env: dict) -
     return (long - short) / (N_LONG - N_SHORT)
 
 
+def _at_boundary(cls, boundary: dict):
+    """A fresh instance of the subsystem with the FMU tests' boundary parameters and inputs, outputs computed."""
+    model = cls(**boundary["params"])
+    model.u[:] = [boundary["inputs"].get(v.name, v.start) for v in cls.inputs]
+    model.update_outputs()
+    return model
+
+
 def _physics_per_step(name: str, boundary: dict, h: float) -> float:
     """Seconds per step of the subsystem's Python step in a Python loop, the difference of a long and a short run
     from fresh instances at the boundary (as the hosts' figures)."""
@@ -79,9 +87,7 @@ def _physics_per_step(name: str, boundary: dict, h: float) -> float:
     cls = subsystem_class(name)
 
     def run(n):
-        model = cls(**boundary["params"])
-        model.u[:] = [boundary["inputs"].get(v.name, v.start) for v in cls.inputs]
-        model.update_outputs()
+        model = _at_boundary(cls, boundary)
         t = model.t
         t0 = time.perf_counter()
         for _ in range(n):
@@ -114,9 +120,7 @@ def _kernel_per_step(name: str, boundary: dict, h: float) -> float | None:
         return failed
 
     def run(n):
-        model = cls(**boundary["params"])
-        model.u[:] = [boundary["inputs"].get(v.name, v.start) for v in cls.inputs]
-        model.update_outputs()
+        model = _at_boundary(cls, boundary)
         t0 = time.perf_counter()
         failed = loop(cls.frame_step, n, model.t, h, model.frame, model.frame_ints)
         if failed:

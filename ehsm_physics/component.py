@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from typing import Callable, ClassVar, Mapping, Sequence
 
 import numpy as np
-from numba import njit
 
 from . import frame, integrator
 from .params import ParameterError, ParameterSet
@@ -197,7 +196,7 @@ class Subsystem:
     # --- common behaviour ---------------------------------------------------------------------------
     def update_outputs(self) -> None:
         self.compute_outputs()
-        k = _first_nonfinite(self.y)
+        k = frame.first_nonfinite(self.y)
         if k >= 0:
             raise StepError(f"{self.name}: output {self.outputs[k].name} is {float(self.y[k])!r} at t = "
                             f"{self.t:g} s")
@@ -329,12 +328,3 @@ class Subsystem:
     def set_extra_state(self, extra: list[float]) -> None:
         if extra:
             raise PhysicsError(f"{self.name}: unexpected extra state of length {len(extra)}")
-
-
-@njit(cache=True)
-def _first_nonfinite(y):
-    """Index of the first non-finite entry of y, or -1."""
-    for k in range(y.shape[0]):
-        if not math.isfinite(y[k]):
-            return k
-    return -1

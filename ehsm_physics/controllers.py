@@ -247,11 +247,7 @@ def _controller_frame_step(t, H, f, i, pdpi):
             controller_advance(P, Q, R, S, x[0], x[1], e, p[k], p[k + 2], p[k + 1], H, x)
     f[0] = t + H
     _controller_outputs(u, x, p, y, pdpi)
-    if not frame.all_finite(y):
-        frame.restore(f, i)
-        return frame.STEP_FAILED
-    i[frame.H_DIRTY] = 0
-    return frame.STEP_OK
+    return frame.finish(f, i, y)
 
 
 @njit(cache=True)
@@ -270,7 +266,7 @@ def _controller_frame_outputs(f, i, pdpi):
     finite (else left set, for the Python path to say why)."""
     _, u, y, x, p, _, _, _, _, _, _ = frame.views(f, i)
     _controller_outputs(u, x, p, y, pdpi)
-    if not frame.all_finite(y):
+    if frame.first_nonfinite(y) >= 0:
         return frame.STEP_FAILED
     i[frame.H_DIRTY] = 0
     return frame.STEP_OK

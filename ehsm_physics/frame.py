@@ -109,11 +109,23 @@ def restore(f, i):
 
 
 @njit(cache=True)
-def all_finite(y) -> bool:
+def first_nonfinite(y):
+    """Index of the first non-finite entry of y, or -1."""
     for k in range(y.shape[0]):
         if not np.isfinite(y[k]):
-            return False
-    return True
+            return k
+    return -1
+
+
+@njit(cache=True)
+def finish(f, i, y, ok=True):
+    """The end of a kind's step: when ``ok`` and every output is finite, the dirty flag cleared and
+    :data:`STEP_OK`; else the frame restored and :data:`STEP_FAILED`."""
+    if ok and first_nonfinite(y) < 0:
+        i[H_DIRTY] = 0
+        return STEP_OK
+    restore(f, i)
+    return STEP_FAILED
 
 
 @njit(cache=True)

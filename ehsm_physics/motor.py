@@ -627,7 +627,7 @@ def motor_frame_step(t, H, f, i):
         motor_tlm_outputs(x, ode if interpolating and H > 0.0 else held, p, H, y)
         y[Y_EA] = line_energy(y[Y_PA], p[P_VA], p[P_B])
         y[Y_EB] = line_energy(y[Y_PB], p[P_VB], p[P_B])
-        if frame.all_finite(y):
+        if frame.first_nonfinite(y) < 0:
             i[frame.H_DIRTY] = 0
             return frame.STEP_OK
     frame.restore(f, i)

@@ -610,11 +610,7 @@ def ehsv_frame_step(t, H, f, i):
             return frame.STEP_FAILED
     f[0] = t + H
     held = q_rest_inputs(u, 1, p[I_REST:I_REST + 4]) if extra[STEPS_SLOT] == 1.0 else u
-    if ehsv_outputs(x, held, p, y) < 0 or not frame.all_finite(y):
-        frame.restore(f, i)
-        return frame.STEP_FAILED
-    i[frame.H_DIRTY] = 0
-    return frame.STEP_OK
+    return frame.finish(f, i, y, ehsv_outputs(x, held, p, y) >= 0)
 
 
 # --- the subsystem ------------------------------------------------------------------------------------------------

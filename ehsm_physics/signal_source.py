@@ -188,11 +188,7 @@ def signal_frame_step(t, H, f, i):
     extra[GRID_STEP_SLOT] = H
     f[0] = t + H
     y[0] = signal_value(grid_time(f[0], H, p[I_ORIGIN]), p)
-    if not frame.all_finite(y):
-        frame.restore(f, i)
-        return frame.STEP_FAILED
-    i[frame.H_DIRTY] = 0
-    return frame.STEP_OK
+    return frame.finish(f, i, y)
 
 
 class SignalSource(Subsystem):

@@ -344,7 +344,7 @@ def _supply_frame_step(t, H, f, i, shared):
             shared_hps_ports(held, x, p, y)
         else:
             hps_port(held, x, p, y)
-        if frame.all_finite(y):
+        if frame.first_nonfinite(y) < 0:
             i[frame.H_DIRTY] = 0
             return frame.STEP_OK
     frame.restore(f, i)

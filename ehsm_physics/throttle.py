@@ -70,11 +70,7 @@ def throttle_frame_step(t, H, f, i):
     f[0] = t + H
     held = q_rest_inputs(u, 1, p[I_REST:I_REST + N_PORTS]) if extra[STEPS_SLOT] == 1.0 else u
     throttle_ports(held, p, y)
-    if not frame.all_finite(y):
-        frame.restore(f, i)
-        return frame.STEP_FAILED
-    i[frame.H_DIRTY] = 0
-    return frame.STEP_OK
+    return frame.finish(f, i, y)
 
 
 class Throttle(StartsAtRest, Subsystem):
